@@ -1,0 +1,53 @@
+// graspctl: command line for graspd. See README.md for the verbs.
+#include <exception>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: graspctl VERB [options]\n"
+    "verbs:\n"
+    "  evaluate --input FILE|- [--mu X] [--method geometric|exact|all] [--cone-edges N]\n"
+    "           [--length L] [--threads N] [--no-quality]\n"
+    "  plan     --local|--domain ID --object SPEC --mu X [--candidates N] [--time-ms T] [--top K]\n"
+    "           [--seed S] [--method geometric|exact] [--workspace FILE.json] [--threads N] [--json]\n"
+    "  objects | load | unload | status   (online verbs, see README.md)\n"
+    "run 'graspctl VERB --help' for a verb's options\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::cerr << kUsage;
+    return 2;
+  }
+  const std::string verb = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (verb == "evaluate") return graspctl::RunEvaluate(args);
+    if (verb == "plan") return graspctl::RunPlan(args);
+    if (verb == "objects") return graspctl::RunObjects(args);
+    if (verb == "load") return graspctl::RunLoad(args);
+    if (verb == "unload") return graspctl::RunUnload(args);
+    if (verb == "status") return graspctl::RunStatus(args);
+    if (verb == "--help" || verb == "-h" || verb == "help") {
+      std::cout << kUsage;
+      return 0;
+    }
+    std::cerr << "graspctl: unknown verb '" << verb << "'\n" << kUsage;
+    return 2;
+  } catch (const graspctl::UsageError& e) {
+    std::cerr << "graspctl " << verb << ": " << e.message << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "graspctl " << verb << ": " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "graspctl " << verb << ": " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,86 @@
+#include "grasp/contact.h"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace grasp {
+namespace {
+
+// A normal shorter than this cannot be given a direction reliably.
+constexpr double kMinNormalLength = 1e-12;
+// Normals stored in a Contact are unit to within this.
+constexpr double kUnitTolerance = 1e-9;
+
+std::string FormatVector(const Eigen::Vector3d& v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
+  return out.str();
+}
+
+void CheckFinite(const Eigen::Vector3d& v, const std::string& what, const char* field) {
+  if (!v.allFinite()) {
+    throw std::invalid_argument(what + ": " + field + " " + FormatVector(v) +
+                                " has a NaN or infinite coordinate");
+  }
+}
+
+void CheckFriction(double mu, const std::string& what) {
+  if (!std::isfinite(mu) || !(mu > 0.0)) {
+    std::ostringstream out;
+    out << what << ": mu " << mu << " is not a finite friction coefficient > 0";
+    throw std::invalid_argument(out.str());
+  }
+}
+
+}  // namespace
+
+Contact MakeContact(const Eigen::Vector3d& p_OC, const Eigen::Vector3d& normal_O, double mu,
+                    const std::string& what) {
+  CheckFinite(p_OC, what, "point");
+  CheckFinite(normal_O, what, "normal");
+  const double length = normal_O.norm();
+  if (!(length > kMinNormalLength) || !std::isfinite(length)) {
+    throw std::invalid_argument(what + ": normal " + FormatVector(normal_O) +
+                                " is zero or too short to give a direction");
+  }
+  CheckFriction(mu, what);
+  Contact contact;
+  contact.p_OC = p_OC;
+  contact.n_O = normal_O / length;
+  contact.mu = mu;
+  return contact;
+}
+
+void ValidateContact(const Contact& contact, const std::string& what) {
+  CheckFinite(contact.p_OC, what, "point");
+  CheckFinite(contact.n_O, what, "normal");
+  if (std::abs(contact.n_O.norm() - 1.0) > kUnitTolerance) {
+    throw std::invalid_argument(what + ": normal " + FormatVector(contact.n_O) +
+                                " is not of unit length (build contacts with MakeContact)");
+  }
+  CheckFriction(contact.mu, what);
+}
+
+Grasp::Grasp(std::span<const Contact> contacts, const std::string& what) {
+  if (contacts.size() < 2 || contacts.size() > static_cast<std::size_t>(kMaxContacts)) {
+    throw std::invalid_argument(what + ": has " + std::to_string(contacts.size()) +
+                                " contacts; between 2 and " + std::to_string(kMaxContacts) +
+                                " are supported");
+  }
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    ValidateContact(contacts[i], what + ", contact " + std::to_string(i));
+    contacts_[i] = contacts[i];
+  }
+  size_ = static_cast<int>(contacts.size());
+}
+
+Grasp Grasp::WithFriction(double mu) const {
+  CheckFriction(mu, "friction override");
+  Grasp copy = *this;
+  for (int i = 0; i < size_; ++i) copy.contacts_[static_cast<std::size_t>(i)].mu = mu;
+  return copy;
+}
+
+}  // namespace grasp

@@ -1,0 +1,61 @@
+#pragma once
+// The sufficient four-finger force-closure test of Liu, Jiang & Cheng, "A Fast
+// Grasp Planning Algorithm for Humanoid Robot Hands", Biomimetics 9(10):599, 2024
+// (Section 3), with the equations as restored in the project's reading notes.
+//
+// Contact 0 is the thumb (the paper's P1), contacts 1..3 are P2..P4. The test is
+// SUFFICIENT only: a "yes" is always force closure under the grasp's friction
+// cones, a "no" means "not shown", and the result names the step that gave up.
+// The paper's three-point condition (eqs. 25-26) fixes the force directions to the
+// projected normals and so cannot guarantee concurrent lines of action; by default
+// each plane's verdict is therefore confirmed by an exact planar check within the
+// friction fans (see GeometricOptions::confirm_three_point), which keeps the test
+// sound.
+
+#include <string_view>
+
+#include "grasp/contact.h"
+
+namespace grasp {
+
+/// The step of the paper's test that decided the grasp.
+enum class GeometricStep {
+  kAccepted,             ///< all three contact planes are in planar force closure
+  kNotFourContacts,      ///< the test is defined for exactly four contacts
+  kCoplanar,             ///< the four points are (numerically) coplanar (Sec. 2.3)
+  kNotAntipodal,         ///< the thumb's cone misses triangle P2P3P4 (Sec. 2.2)
+  kNoFrictionFan,        ///< fewer than two cones meet a contact plane (eqs. 7-9)
+  kNoPlanarEquilibrium,  ///< neither two- nor three-point equilibrium (eqs. 13, 25-26)
+};
+
+struct GeometricOptions {
+  /// Relative coplanarity tolerance: the points are coplanar when
+  /// |(P2-P1) x (P3-P1) . (P4-P1)| <= coplanar_tolerance * s^3, where s is the
+  /// longest distance between two of the points.
+  double coplanar_tolerance{1e-9};
+  /// When true (the default), a plane accepted by the paper's simplified
+  /// three-point condition is confirmed by an exact check that forces inside the
+  /// three friction fans can balance every in-plane wrench. When false, the
+  /// condition is used as printed; that variant is NOT sound and exists only so
+  /// that benchmarks can report how often the paper's shortcut errs.
+  bool confirm_three_point{true};
+};
+
+struct GeometricResult {
+  bool force_closure{false};  ///< the paper's verdict ("yes" is certain)
+  bool coplanar{false};       ///< the four points are coplanar
+  bool antipodal{false};      ///< the thumb's friction cone meets triangle P2P3P4
+  GeometricStep rejected_by{GeometricStep::kNotFourContacts};  ///< kAccepted on yes
+  int plane{-1};  ///< 0, 1, 2 for P123, P124, P134 when a plane step rejected; else -1
+
+  /// Short machine-friendly name of the deciding step: "accepted", "not_four_contacts",
+  /// "coplanar", "antipodal", "friction_fan:P124", "equilibrium:P134", ...
+  std::string RejectedByName() const;
+};
+
+/// Runs the paper's test. No heap allocation. `grasp` is assumed valid (it is, if
+/// built through Grasp's constructor); each contact's own mu is used.
+GeometricResult CalcGeometricForceClosure(const Grasp& grasp,
+                                          const GeometricOptions& options = {});
+
+}  // namespace grasp

@@ -1,0 +1,113 @@
+#pragma once
+// Object models: triangle meshes loaded through assimp or analytic primitives,
+// with an area-weighted, seeded sample of their surface. An ObjectModel is
+// immutable once built and is shared read-only across threads (as MuJoCo's
+// mjModel); planning scratch lives elsewhere.
+//
+// Frame O is the object frame: the file's own coordinates after unit scaling
+// (metres), or for primitives a frame centred on the primitive (the cylinder's
+// axis is z, the box's edges are along x, y, z). The centroid is reported in O,
+// never subtracted from the geometry.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace grasp {
+
+/// Length unit of a mesh file; coordinates are multiplied by the factor to metres.
+enum class LengthUnit { kMetre, kCentimetre, kMillimetre };
+
+/// Parses "m", "cm" or "mm". @throws std::invalid_argument naming the text.
+LengthUnit ParseLengthUnit(const std::string& text);
+double MetresPer(LengthUnit unit);
+
+/// What was loaded and what was derived from it. Lengths in metres, areas in m^2,
+/// volumes in m^3, all in frame O.
+struct ObjectReport {
+  std::string name;            ///< catalogue name (defaults to the source)
+  std::string source;          ///< mesh path, or the primitive spec
+  std::string kind;            ///< "mesh", "sphere", "cylinder" or "box"
+  std::int64_t triangles{0};   ///< triangles kept (0 for primitives)
+  std::int64_t degenerate_triangles_dropped{0};
+  double area{0.0};
+  double volume{0.0};          ///< enclosed volume (0 for open meshes)
+  bool watertight{true};       ///< every edge shared by exactly two triangles
+  bool manifold{true};
+  std::string centroid_kind;   ///< "volume" (closed) or "area" (open surface)
+  Eigen::Vector3d p_OCentroid{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d bbox_min_O{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d bbox_max_O{Eigen::Vector3d::Zero()};
+  /// L for torques: the largest distance from the centroid to the surface.
+  double characteristic_length{0.0};
+  std::vector<std::string> warnings;  ///< e.g. open or non-manifold mesh, flipped winding
+};
+
+/// One surface sample: a point on the surface, the INWARD unit normal there, and
+/// the triangle it comes from (-1 for analytic primitives).
+struct SurfaceSample {
+  Eigen::Vector3d p_OS;
+  Eigen::Vector3d n_O;
+  std::int32_t triangle{-1};
+};
+
+struct SamplingOptions {
+  int count{20000};        ///< number of area-weighted samples
+  std::uint64_t seed{1};   ///< the same seed gives the same samples
+};
+
+class ObjectModel {
+ public:
+  const ObjectReport& report() const { return report_; }
+  const std::vector<SurfaceSample>& samples() const { return samples_; }
+  /// Vertices (O, metres) and triangles with inward-facing winding; empty for
+  /// primitives.
+  const std::vector<Eigen::Vector3d>& vertices() const { return vertices_; }
+  const std::vector<Eigen::Vector3i>& triangles() const { return triangles_; }
+
+  /// Distance from `p_O` to the surface in metres (exact for primitives and meshes).
+  double CalcDistanceToSurface(const Eigen::Vector3d& p_O) const;
+
+  // Factories; each validates its input and samples the surface.
+  /// Loads any format assimp reads, merging all meshes with their node transforms.
+  /// @throws std::runtime_error with the path and assimp's message for an unreadable
+  ///         or unsupported file; std::invalid_argument for no triangles, NaN or
+  ///         infinite coordinates.
+  static std::shared_ptr<const ObjectModel> LoadMesh(const std::string& path, LengthUnit unit,
+                                                     const SamplingOptions& sampling = {},
+                                                     const std::string& name = "");
+  /// Same, from bytes in memory (`format_hint` is a file extension like "stl").
+  static std::shared_ptr<const ObjectModel> LoadMeshFromMemory(
+      const std::string& bytes, const std::string& format_hint, LengthUnit unit,
+      const SamplingOptions& sampling = {}, const std::string& name = "");
+  /// @throws std::invalid_argument for a dimension that is not finite and > 0.
+  static std::shared_ptr<const ObjectModel> MakeSphere(double radius,
+                                                       const SamplingOptions& sampling = {},
+                                                       const std::string& name = "");
+  static std::shared_ptr<const ObjectModel> MakeCylinder(double radius, double height,
+                                                         const SamplingOptions& sampling = {},
+                                                         const std::string& name = "");
+  static std::shared_ptr<const ObjectModel> MakeBox(const Eigen::Vector3d& size,
+                                                    const SamplingOptions& sampling = {},
+                                                    const std::string& name = "");
+  /// Parses an object SPEC: "PATH[:scale=mm|cm|m]", "sphere:radius=R",
+  /// "cylinder:radius=R,height=H", "box:x=X,y=Y,z=Z" (metres).
+  /// @throws std::invalid_argument naming the bad part of the spec.
+  static std::shared_ptr<const ObjectModel> FromSpec(const std::string& spec,
+                                                     const SamplingOptions& sampling = {},
+                                                     const std::string& name = "");
+
+ private:
+  ObjectModel() = default;
+  ObjectReport report_;
+  std::vector<SurfaceSample> samples_;
+  std::vector<Eigen::Vector3d> vertices_;
+  std::vector<Eigen::Vector3i> triangles_;
+  double sphere_radius_{0}, cylinder_radius_{0}, cylinder_height_{0};
+  Eigen::Vector3d box_size_{Eigen::Vector3d::Zero()};
+};
+
+}  // namespace grasp

@@ -1,0 +1,1 @@
+# DDS types, generated with Cyclone's idlc (see issue: service).
