@@ -5,6 +5,22 @@
 //
 // Frames: O is the object frame (see object_model.h); P is the planning frame,
 // in which the request gives the object's pose X_PO and the fingers' regions.
+//
+// Pipeline (Method::kExact), per drawn set:
+//  1. cheap necessary conditions (internal::IsCheaplyNotForceClosure): a set whose
+//     friction cones cannot make some linear functional of the wrench negative is
+//     not force closure, whatever the exact test would say;
+//  2. the paper's sufficient test (four fingers; for five, the four-contact
+//     subsets containing the thumb, since adding a contact keeps force closure);
+//  3. the exact test (ForceClosureSolver) for the rest.
+// Method::kGeometric runs step 2 alone on every set, so its coplanar/antipodal/
+// geometric counts are the paper's Table 1 columns.
+// Epsilon is computed for force-closure sets only; min_mu for the returned ones.
+//
+// Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
+// and results are merged in set order, so without a time budget the result
+// depends only on (object, request minus threads). With a time budget the number
+// of sets drawn, hence the result, depends on the machine's speed.
 
 #include <chrono>
 #include <cstdint>
@@ -14,77 +30,141 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "grasp/contact.h"
 #include "grasp/force_closure.h"
+#include "grasp/geometric_test.h"
 #include "grasp/object_model.h"
 
 namespace grasp {
 
 enum class Method {
-  kGeometric,  ///< the paper's sufficient test alone (four fingers)
+  kGeometric,  ///< the paper's sufficient test alone (four or five fingers)
   kExact,      ///< cheap rejections, the paper's test, then the exact test
 };
+
+/// Parses "geometric" or "exact". @throws std::invalid_argument naming the text.
+Method ParseMethod(const std::string& text);
+const char* MethodName(Method method);
+
+/// Fewest and most fingers a request may have.
+inline constexpr int kMinFingers = 2;
+inline constexpr int kMaxFingers = 5;
 
 /// Where one finger may touch, in the planning frame P.
 struct FingerRegion {
   enum class Shape { kAnywhere, kBox, kSphere };
-  std::string finger;                 ///< name, e.g. "thumb", "index"
+  std::string finger;                 ///< name, e.g. "thumb", "index"; unique, non-empty
   Shape shape{Shape::kAnywhere};
-  Eigen::Vector3d box_min_P{Eigen::Vector3d::Zero()};  ///< kBox corners, metres
+  Eigen::Vector3d box_min_P{Eigen::Vector3d::Zero()};  ///< kBox corners, metres (closed box)
   Eigen::Vector3d box_max_P{Eigen::Vector3d::Zero()};
   Eigen::Vector3d center_P{Eigen::Vector3d::Zero()};   ///< kSphere centre, metres
-  double radius{0.0};                                  ///< kSphere radius, metres
+  double radius{0.0};                                  ///< kSphere radius, metres (closed ball)
   /// Optional approach cone, used iff has_approach: the contact's inward normal
-  /// (in P) must lie within approach_angle (radians) of the unit vector approach_P.
+  /// (in P) must lie within approach_angle (radians, in [0, pi]) of approach_P
+  /// (any non-zero vector; only its direction matters).
   bool has_approach{false};
   Eigen::Vector3d approach_P{Eigen::Vector3d::UnitZ()};
   double approach_angle{0.0};
 };
 
+/// `count` fingers that may each touch the whole surface, named thumb, index,
+/// middle, ring, little (in that order). @throws std::invalid_argument unless
+/// kMinFingers <= count <= kMaxFingers.
+std::vector<FingerRegion> MakeUnconstrainedFingers(int count = 4);
+
 struct PlanRequest {
-  Eigen::Isometry3d X_PO{Eigen::Isometry3d::Identity()};  ///< pose of O in P
+  /// Pose of O in P. Its rotation must be orthonormal with det +1 (to 1e-6).
+  Eigen::Isometry3d X_PO{Eigen::Isometry3d::Identity()};
   std::vector<FingerRegion> fingers;  ///< thumb first, 2..5 fingers
   double mu{0.5};                     ///< friction coefficient, finite, > 0
   std::int64_t max_sets{10000};       ///< budget of contact sets drawn (> 0)
-  double time_budget_ms{0.0};         ///< wall-time budget; <= 0 means none
+  /// Wall-time budget of the search, from the start of Plan(); <= 0 means none
+  /// (NaN is an error). It is checked every few hundred sets per worker; ranking
+  /// the sets found still runs after it expires.
+  double time_budget_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
-  int threads{1};                     ///< worker threads (>= 1)
-  ForceClosureOptions exact;          ///< cone model; L defaults to the object's
+  int threads{1};                     ///< worker threads (1..1024)
+  /// Cone model and L for the exact test and the quality measures;
+  /// characteristic_length <= 0 means the object's (ObjectReport).
+  ForceClosureOptions exact;
+  GeometricOptions geometric;         ///< options of the paper's test
 };
 
 struct PlannedContact {
   std::string finger;
-  Eigen::Vector3d p_OC, n_O;  ///< in the object frame (n inward, unit)
-  Eigen::Vector3d p_PC, n_P;  ///< in the planning frame
-  std::int32_t triangle{-1};
+  /// Surface point in O (the object's own coordinates, NOT relative to the
+  /// centroid) and inward unit normal in O.
+  Eigen::Vector3d p_OC, n_O;
+  Eigen::Vector3d p_PC, n_P;  ///< the same in the planning frame
+  std::int32_t triangle{-1};  ///< source triangle, -1 for primitives
+  std::int32_t sample{-1};    ///< index into ObjectModel::samples()
 };
 
 struct PlannedGrasp {
   int rank{0};            ///< 1-based
-  double epsilon{0.0};    ///< Ferrari-Canny, see force_closure.h
-  double min_mu{0.0};     ///< smallest closing friction
+  double epsilon{0.0};    ///< Ferrari-Canny, torques about the centroid, see force_closure.h
+  double min_mu{0.0};     ///< smallest closing friction (NaN if the solver found none)
   bool geometric{false};  ///< accepted by the paper's test
-  std::vector<PlannedContact> contacts;
+  std::int64_t set{0};    ///< index of the drawn set (reproduce with the same seed)
+  std::vector<PlannedContact> contacts;  ///< one per finger, in request order
 };
 
+/// Per-stage counts. Stages form a funnel under Method::kExact:
+/// sets -> cheap_rejected -> (paper's test: coplanar, antipodal, geometric yes)
+/// -> exact yes among the sets the paper's test did not accept. So
+/// force_closure = geometric + exact. Under kGeometric nothing is cheaply
+/// rejected and exact is 0. coplanar/antipodal are counted for four and five
+/// fingers only (five: all points coplanar / some thumb subset antipodal).
 struct PlanStats {
-  std::int64_t sets{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
+  std::int64_t sets{0}, cheap_rejected{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
+  std::int64_t force_closure{0};  ///< geometric + exact
   std::int64_t unique{0};  ///< force-closure grasps left after merging near-duplicates
+  /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
+  /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
 };
 
 struct PlanResult {
-  std::vector<PlannedGrasp> grasps;
+  std::vector<PlannedGrasp> grasps;  ///< best first, at most top_k
   PlanStats stats;
 };
 
+/// Two grasps whose contacts are, finger by finger, within this fraction of the
+/// object's characteristic length of each other are merged (the better is kept).
+inline constexpr double kDuplicateFraction = 0.01;
+
 /// Checks a request against an object. @throws std::invalid_argument naming the
 /// field: friction, finger count, region shape, empty region ("finger 'index'
-/// region contains no surface sample"), budgets, quaternion of X_PO, threads.
+/// region contains no surface sample"), budgets, rotation of X_PO (e.g. built
+/// from a non-unit quaternion), threads, method vs finger count.
 void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request);
 
 /// Plans. @throws std::invalid_argument as ValidatePlanRequest.
 PlanResult Plan(const ObjectModel& object, const PlanRequest& request);
 
+/// True when `p_P` and inward normal `n_P` (planning frame) satisfy `region`.
+bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
+                    const Eigen::Vector3d& n_P);
+
+namespace internal {
+
+/// Cheap NECESSARY conditions for force closure, on circular cones with each
+/// contact's mu (so also valid for the inscribed linearised cones). Returns true
+/// only for grasps that are certainly not force closure. Force closure means the
+/// contact wrenches span all of R^6 positively, so every non-zero linear
+/// functional phi of the wrench must take a negative value on some contact's
+/// cone. Two families of phi are tried:
+///  - net force along -d, d the normalised sum of the normals: cone i yields only
+///    f.d >= 0 iff n_i.d >= sin(atan(mu_i));
+///  - moment about the line through contacts i and j (direction a): contact k
+///    contributes f.m_k with m_k = a x (p_k - p_i), one-signed over its cone iff
+///    |n_k.m_k| >= sin(atan(mu_k)) |m_k|; contacts on the line contribute 0.
+///    (This rejects every two-contact grasp: nothing resists torque about the
+///    line joining two point contacts.)
+/// A set is rejected when, for one phi, every cone is on the same closed side.
+bool IsCheaplyNotForceClosure(const Grasp& grasp);
+
+}  // namespace internal
 }  // namespace grasp

@@ -1,0 +1,659 @@
+#include "grasp/planner.h"
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cassert>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace grasp {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Sets per work item. Workers claim items in order and check the clock between
+// items, so this is also the period of the time-budget check.
+constexpr std::int64_t kChunkSets = 256;
+// Rotation of X_PO: |R^T R - I| and |det R - 1| allowed (a unit quaternion
+// converted in double is far inside this).
+constexpr double kRotationTolerance = 1e-6;
+// Epsilons closer than this are ties, broken by min_mu.
+constexpr double kEpsilonTie = 1e-9;
+// A cone is "on one side" of a functional only with this margin (in cosine), so
+// rounding never rejects a grasp that is force closure.
+constexpr double kOneSidedMargin = 1e-12;
+constexpr int kMaxThreads = 1024;
+constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
+                                                                       "ring", "little"};
+
+double MsSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+std::string Format(double value) {
+  std::ostringstream out;
+  out.precision(17);
+  out << value;
+  return out.str();
+}
+
+std::string FormatVector(const Eigen::Vector3d& v) {
+  return "[" + Format(v.x()) + ", " + Format(v.y()) + ", " + Format(v.z()) + "]";
+}
+
+std::string FingerWhat(const FingerRegion& region, std::size_t index) {
+  return "finger " + std::to_string(index) + " '" + region.finger + "'";
+}
+
+// SplitMix64 (Steele, Lea & Flood 2014): a tiny counter-based generator whose
+// state can be derived from (seed, set index) directly, which makes every set
+// independent of which worker draws it.
+std::uint64_t SplitMix64(std::uint64_t* state) {
+  std::uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+void CheckFields(const PlanRequest& request) {
+  if (!std::isfinite(request.mu) || !(request.mu > 0.0)) {
+    throw std::invalid_argument("plan request: mu " + Format(request.mu) +
+                                " is not a finite friction coefficient > 0");
+  }
+  const int count = static_cast<int>(request.fingers.size());
+  if (count < kMinFingers || count > kMaxFingers) {
+    throw std::invalid_argument("plan request: fingers: " + std::to_string(count) +
+                                " given; " + std::to_string(kMinFingers) + " to " +
+                                std::to_string(kMaxFingers) + " are supported (thumb first)");
+  }
+  if (request.method == Method::kGeometric && count < 4) {
+    throw std::invalid_argument("plan request: method geometric needs 4 or 5 fingers (the "
+                                "paper's test is for four contacts); " +
+                                std::to_string(count) + " given");
+  }
+  for (std::size_t i = 0; i < request.fingers.size(); ++i) {
+    const FingerRegion& region = request.fingers[i];
+    const std::string what = "plan request: " + FingerWhat(region, i);
+    if (region.finger.empty()) {
+      throw std::invalid_argument("plan request: finger " + std::to_string(i) +
+                                  ": name is empty");
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      if (request.fingers[j].finger == region.finger) {
+        throw std::invalid_argument(what + ": name is also used by finger " + std::to_string(j));
+      }
+    }
+    switch (region.shape) {
+      case FingerRegion::Shape::kAnywhere:
+        break;
+      case FingerRegion::Shape::kBox:
+        if (!region.box_min_P.allFinite() || !region.box_max_P.allFinite()) {
+          throw std::invalid_argument(what + ": box min " + FormatVector(region.box_min_P) +
+                                      " / max " + FormatVector(region.box_max_P) +
+                                      " has a NaN or infinite coordinate");
+        }
+        if ((region.box_min_P.array() > region.box_max_P.array()).any()) {
+          throw std::invalid_argument(what + ": box min " + FormatVector(region.box_min_P) +
+                                      " exceeds max " + FormatVector(region.box_max_P));
+        }
+        break;
+      case FingerRegion::Shape::kSphere:
+        if (!region.center_P.allFinite()) {
+          throw std::invalid_argument(what + ": sphere center " + FormatVector(region.center_P) +
+                                      " has a NaN or infinite coordinate");
+        }
+        if (!std::isfinite(region.radius) || !(region.radius > 0.0)) {
+          throw std::invalid_argument(what + ": sphere radius " + Format(region.radius) +
+                                      " is not finite and > 0");
+        }
+        break;
+      default:
+        throw std::invalid_argument(what + ": unknown region shape " +
+                                    std::to_string(static_cast<int>(region.shape)));
+    }
+    if (region.has_approach) {
+      const double length = region.approach_P.norm();
+      if (!region.approach_P.allFinite() || !(length > 0.0)) {
+        throw std::invalid_argument(what + ": approach direction " +
+                                    FormatVector(region.approach_P) +
+                                    " is not a finite non-zero vector");
+      }
+      if (!std::isfinite(region.approach_angle) || region.approach_angle < 0.0 ||
+          region.approach_angle > std::numbers::pi) {
+        throw std::invalid_argument(what + ": approach angle " + Format(region.approach_angle) +
+                                    " rad is not in [0, pi]");
+      }
+    }
+  }
+  if (request.max_sets < 1) {
+    throw std::invalid_argument("plan request: max_sets " + std::to_string(request.max_sets) +
+                                " must be >= 1");
+  }
+  if (std::isnan(request.time_budget_ms)) {
+    throw std::invalid_argument("plan request: time_budget_ms is NaN (use <= 0 for no limit)");
+  }
+  if (request.top_k < 1) {
+    throw std::invalid_argument("plan request: top_k " + std::to_string(request.top_k) +
+                                " must be >= 1");
+  }
+  if (request.threads < 1 || request.threads > kMaxThreads) {
+    throw std::invalid_argument("plan request: threads " + std::to_string(request.threads) +
+                                " must be in 1.." + std::to_string(kMaxThreads));
+  }
+  const Eigen::Matrix4d& m = request.X_PO.matrix();
+  if (!m.allFinite()) {
+    throw std::invalid_argument("plan request: X_PO has a NaN or infinite entry");
+  }
+  const Eigen::Matrix3d R = request.X_PO.linear();
+  const double orthonormality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = R.determinant();
+  if (orthonormality > kRotationTolerance || std::abs(det - 1.0) > kRotationTolerance) {
+    throw std::invalid_argument(
+        "plan request: X_PO rotation is not a rotation (max |R^T R - I| = " +
+        Format(orthonormality) + ", det = " + Format(det) +
+        "); build it from a unit quaternion (|q| = 1 to 1e-6)");
+  }
+  if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0.0) {
+    throw std::invalid_argument("plan request: X_PO's last row is not [0 0 0 1]");
+  }
+  ValidateForceClosureOptions(request.exact);
+}
+
+// Per finger, the indices of the object's samples inside its region.
+std::vector<std::vector<std::int32_t>> BuildCandidates(const ObjectModel& object,
+                                                       const PlanRequest& request) {
+  const std::vector<SurfaceSample>& samples = object.samples();
+  const Eigen::Matrix3d R_PO = request.X_PO.linear();
+  const Eigen::Vector3d p_PO = request.X_PO.translation();
+  std::vector<std::vector<std::int32_t>> candidates(request.fingers.size());
+  for (std::size_t s = 0; s < samples.size(); ++s) {
+    const Eigen::Vector3d p_PS = R_PO * samples[s].p_OS + p_PO;
+    const Eigen::Vector3d n_P = R_PO * samples[s].n_O;
+    for (std::size_t f = 0; f < request.fingers.size(); ++f) {
+      if (RegionContains(request.fingers[f], p_PS, n_P)) {
+        candidates[f].push_back(static_cast<std::int32_t>(s));
+      }
+    }
+  }
+  for (std::size_t f = 0; f < request.fingers.size(); ++f) {
+    if (candidates[f].empty()) {
+      throw std::invalid_argument("plan request: finger '" + request.fingers[f].finger +
+                                  "' region contains no surface sample (of " +
+                                  std::to_string(samples.size()) + ")");
+    }
+  }
+  return candidates;
+}
+
+// Runs fn(worker) on `threads` workers (worker 0 on the calling thread) and
+// rethrows the first exception once all have finished.
+template <typename Fn>
+void RunWorkers(int threads, Fn&& fn) {
+  if (threads == 1) {
+    fn(0);
+    return;
+  }
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto guarded = [&](int worker) {
+    try {
+      fn(worker);
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(error_mutex);
+      if (!error) error = std::current_exception();
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(threads - 1));
+  for (int w = 1; w < threads; ++w) pool.emplace_back(guarded, w);
+  guarded(0);
+  for (std::thread& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+// A force-closure set found by the search.
+struct Found {
+  std::int64_t set{0};
+  std::array<std::int32_t, kMaxFingers> sample{};
+  double epsilon{0.0};
+  double min_mu{std::numeric_limits<double>::quiet_NaN()};
+  bool geometric{false};
+};
+
+struct Counts {
+  std::int64_t sets{0}, cheap_rejected{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
+  void Add(const Counts& o) {
+    sets += o.sets;
+    cheap_rejected += o.cheap_rejected;
+    coplanar += o.coplanar;
+    antipodal += o.antipodal;
+    geometric += o.geometric;
+    exact += o.exact;
+  }
+};
+
+// The four-contact subsets of five fingers that contain the thumb.
+constexpr std::array<std::array<int, 4>, 4> kThumbSubsets = {
+    {{0, 1, 2, 3}, {0, 1, 2, 4}, {0, 1, 3, 4}, {0, 2, 3, 4}}};
+
+// Everything a worker needs, read-only and shared.
+struct SearchInput {
+  const PlanRequest* request{nullptr};
+  const std::vector<std::vector<std::int32_t>>* candidates{nullptr};
+  const std::vector<Contact>* contacts{nullptr};  // per sample, about the centroid
+  std::uint64_t seed_base{0};
+  Clock::time_point start;
+};
+
+struct WorkerOutput {
+  Counts counts;
+  std::vector<Found> found;
+};
+
+void SearchWorker(const SearchInput& in, ForceClosureSolver* solver, std::atomic<std::int64_t>* next_chunk,
+                  std::atomic<bool>* stop, WorkerOutput* out) {
+  const PlanRequest& request = *in.request;
+  const int n = static_cast<int>(request.fingers.size());
+  const std::vector<Contact>& contacts = *in.contacts;
+  const auto& candidates = *in.candidates;
+  const bool exact = request.method == Method::kExact;
+  const bool has_time_budget = request.time_budget_ms > 0.0;
+
+  // Grasps are built once and overwritten in place: the Grasp constructor
+  // validates and formats messages, which would allocate per set.
+  std::array<Contact, kMaxFingers> init{};
+  for (int f = 0; f < n; ++f) init[static_cast<std::size_t>(f)] = contacts[static_cast<std::size_t>(candidates[static_cast<std::size_t>(f)][0])];
+  Grasp grasp(std::span<const Contact>(init.data(), static_cast<std::size_t>(n)));
+  Grasp four(std::span<const Contact>(init.data(), 4));
+  std::array<std::int32_t, kMaxFingers> pick{};
+
+  out->found.reserve(static_cast<std::size_t>(std::min<std::int64_t>(request.max_sets, 4096)));
+  Counts& counts = out->counts;
+  for (;;) {
+    if (stop->load(std::memory_order_relaxed)) break;
+    if (has_time_budget && MsSince(in.start) >= request.time_budget_ms) {
+      stop->store(true, std::memory_order_relaxed);
+      break;
+    }
+    const std::int64_t chunk = next_chunk->fetch_add(1, std::memory_order_relaxed);
+    if (chunk >= (request.max_sets + kChunkSets - 1) / kChunkSets) break;
+    const std::int64_t begin = chunk * kChunkSets;
+    const std::int64_t end = std::min(begin + kChunkSets, request.max_sets);
+    for (std::int64_t s = begin; s < end; ++s) {
+      std::uint64_t state = in.seed_base ^ (static_cast<std::uint64_t>(s) * 0xD1B54A32D192ED03ULL);
+      for (int f = 0; f < n; ++f) {
+        const std::vector<std::int32_t>& list = candidates[static_cast<std::size_t>(f)];
+        const std::int32_t sample = list[SplitMix64(&state) % list.size()];
+        pick[static_cast<std::size_t>(f)] = sample;
+        grasp[f] = contacts[static_cast<std::size_t>(sample)];
+      }
+      ++counts.sets;
+      if (exact && internal::IsCheaplyNotForceClosure(grasp)) {
+        ++counts.cheap_rejected;
+        continue;
+      }
+      bool geometric = false;
+      if (n == 4) {
+        const GeometricResult r = CalcGeometricForceClosure(grasp, request.geometric);
+        counts.coplanar += r.coplanar ? 1 : 0;
+        counts.antipodal += r.antipodal ? 1 : 0;
+        geometric = r.force_closure;
+      } else if (n == 5) {
+        bool all_coplanar = true, any_antipodal = false;
+        for (const std::array<int, 4>& subset : kThumbSubsets) {
+          for (int k = 0; k < 4; ++k) four[k] = grasp[subset[static_cast<std::size_t>(k)]];
+          const GeometricResult r = CalcGeometricForceClosure(four, request.geometric);
+          all_coplanar = all_coplanar && r.coplanar;
+          any_antipodal = any_antipodal || r.antipodal;
+          if (r.force_closure) {
+            geometric = true;
+            break;
+          }
+        }
+        // A subset accepted early leaves the rest untested; only count coplanar
+        // when every subset was seen to be coplanar.
+        counts.coplanar += (all_coplanar && !geometric) ? 1 : 0;
+        counts.antipodal += any_antipodal ? 1 : 0;
+      }
+      bool closure = geometric;
+      if (geometric) {
+        ++counts.geometric;
+      } else if (exact) {
+        closure = solver->CalcForceClosure(grasp);
+        counts.exact += closure ? 1 : 0;
+      }
+      if (!closure) continue;
+      Found found;
+      found.set = s;
+      found.sample = pick;
+      found.geometric = geometric;
+      found.epsilon = solver->CalcEpsilon(grasp);
+      out->found.push_back(found);
+    }
+  }
+}
+
+// Open-addressing table from grid cells to the head of a chain of kept grasps,
+// so that near-duplicates are merged in O(n) rather than by comparing all pairs.
+class CellTable {
+ public:
+  explicit CellTable(std::size_t entries) {
+    std::size_t capacity = 16;
+    while (capacity < 2 * entries + 1) capacity *= 2;
+    cells_.assign(capacity, Eigen::Vector3i::Zero());
+    heads_.assign(capacity, -1);
+    mask_ = capacity - 1;
+  }
+  // Slot holding `cell`, or the empty slot where it would go.
+  std::size_t Find(const Eigen::Vector3i& cell) const {
+    std::uint64_t h = static_cast<std::uint32_t>(cell.x());
+    h = (h << 21) ^ static_cast<std::uint32_t>(cell.y());
+    h = (h << 21) ^ static_cast<std::uint32_t>(cell.z());
+    std::size_t slot = static_cast<std::size_t>(SplitMix64(&h)) & mask_;
+    while (heads_[slot] >= 0 && cells_[slot] != cell) slot = (slot + 1) & mask_;
+    return slot;
+  }
+  int head(std::size_t slot) const { return heads_[slot]; }
+  void Set(std::size_t slot, const Eigen::Vector3i& cell, int head) {
+    cells_[slot] = cell;
+    heads_[slot] = head;
+  }
+
+ private:
+  std::vector<Eigen::Vector3i> cells_;
+  std::vector<int> heads_;
+  std::size_t mask_{0};
+};
+
+}  // namespace
+
+Method ParseMethod(const std::string& text) {
+  if (text == "geometric") return Method::kGeometric;
+  if (text == "exact") return Method::kExact;
+  throw std::invalid_argument("method '" + text + "' is not one of geometric, exact");
+}
+
+const char* MethodName(Method method) {
+  return method == Method::kGeometric ? "geometric" : "exact";
+}
+
+std::vector<FingerRegion> MakeUnconstrainedFingers(int count) {
+  if (count < kMinFingers || count > kMaxFingers) {
+    throw std::invalid_argument("fingers: " + std::to_string(count) + " requested; " +
+                                std::to_string(kMinFingers) + " to " +
+                                std::to_string(kMaxFingers) + " are supported");
+  }
+  std::vector<FingerRegion> fingers(static_cast<std::size_t>(count));
+  for (int i = 0; i < count; ++i) fingers[static_cast<std::size_t>(i)].finger = kDefaultFingerNames[static_cast<std::size_t>(i)];
+  return fingers;
+}
+
+bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
+                    const Eigen::Vector3d& n_P) {
+  switch (region.shape) {
+    case FingerRegion::Shape::kAnywhere:
+      break;
+    case FingerRegion::Shape::kBox:
+      if ((p_P.array() < region.box_min_P.array()).any() ||
+          (p_P.array() > region.box_max_P.array()).any()) {
+        return false;
+      }
+      break;
+    case FingerRegion::Shape::kSphere:
+      if ((p_P - region.center_P).squaredNorm() > region.radius * region.radius) return false;
+      break;
+  }
+  if (region.has_approach) {
+    const double length = region.approach_P.norm();
+    if (n_P.dot(region.approach_P) < std::cos(region.approach_angle) * length) return false;
+  }
+  return true;
+}
+
+namespace internal {
+
+bool IsCheaplyNotForceClosure(const Grasp& grasp) {
+  const int n = grasp.size();
+  std::array<double, kMaxContacts> sin_theta{};
+  Eigen::Vector3d d = Eigen::Vector3d::Zero();
+  for (int i = 0; i < n; ++i) {
+    const double mu = grasp[i].mu;
+    sin_theta[static_cast<std::size_t>(i)] = mu / std::sqrt(1.0 + mu * mu);
+    d += grasp[i].n_O;
+  }
+  // Net force along -d: cone i only yields f.d >= 0 when its axis is within
+  // pi/2 - theta of d, i.e. n.d >= sin(theta).
+  const double d_norm = d.norm();
+  if (d_norm > 0.0) {
+    bool all_positive = true;
+    for (int i = 0; i < n && all_positive; ++i) {
+      all_positive = grasp[i].n_O.dot(d) >= (sin_theta[static_cast<std::size_t>(i)] + kOneSidedMargin) * d_norm;
+    }
+    if (all_positive) return true;
+  }
+  // Moment about the line through contacts i and j.
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const Eigen::Vector3d a = grasp[j].p_OC - grasp[i].p_OC;
+      if (a.squaredNorm() == 0.0) continue;  // coincident contacts define no line
+      bool can_be_positive = false, can_be_negative = false;
+      for (int k = 0; k < n && !(can_be_positive && can_be_negative); ++k) {
+        if (k == i || k == j) continue;  // on the line: no moment about it
+        const Eigen::Vector3d m = a.cross(grasp[k].p_OC - grasp[i].p_OC);
+        const double m_norm = m.norm();
+        if (m_norm == 0.0) continue;
+        const double c = grasp[k].n_O.dot(m) / m_norm;
+        const double s = sin_theta[static_cast<std::size_t>(k)] + kOneSidedMargin;
+        if (c < s) can_be_negative = true;   // some force in the cone has f.m < 0
+        if (c > -s) can_be_positive = true;  // some force in the cone has f.m > 0
+      }
+      if (!(can_be_positive && can_be_negative)) return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace internal
+
+void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request) {
+  CheckFields(request);
+  BuildCandidates(object, request);
+}
+
+PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
+  const Clock::time_point start = Clock::now();
+  CheckFields(request);
+  PlanResult result;
+  PlanStats& stats = result.stats;
+  const int n = static_cast<int>(request.fingers.size());
+  const ObjectReport& report = object.report();
+
+  // Stage 1: candidate lists and per-sample contacts about the centroid.
+  const std::vector<std::vector<std::int32_t>> candidates = BuildCandidates(object, request);
+  const std::vector<SurfaceSample>& samples = object.samples();
+  std::vector<Contact> contacts(samples.size());
+  for (const std::vector<std::int32_t>& list : candidates) {
+    for (const std::int32_t s : list) {
+      const SurfaceSample& sample = samples[static_cast<std::size_t>(s)];
+      // Built directly: samples are valid by ObjectModel's contract and mu was
+      // checked, and MakeContact's message argument would allocate per sample.
+      Contact& c = contacts[static_cast<std::size_t>(s)];
+      c.p_OC = sample.p_OS - report.p_OCentroid;
+      c.n_O = sample.n_O.normalized();
+      c.mu = request.mu;
+    }
+  }
+  stats.sample_ms = MsSince(start);
+
+  // Stage 2: draw and classify, in parallel; quality of force-closure sets.
+  const Clock::time_point classify_start = Clock::now();
+  ForceClosureOptions solver_options = request.exact;
+  if (!(solver_options.characteristic_length > 0.0)) {
+    solver_options.characteristic_length = report.characteristic_length;
+  }
+  const std::int64_t chunks = (request.max_sets + kChunkSets - 1) / kChunkSets;
+  const int threads = static_cast<int>(std::min<std::int64_t>(request.threads, chunks));
+  std::vector<ForceClosureSolver> solvers;
+  solvers.reserve(static_cast<std::size_t>(threads));
+  for (int w = 0; w < threads; ++w) solvers.emplace_back(solver_options);
+  std::vector<WorkerOutput> outputs(static_cast<std::size_t>(threads));
+  SearchInput input;
+  input.request = &request;
+  input.candidates = &candidates;
+  input.contacts = &contacts;
+  std::uint64_t seed_state = request.seed;
+  input.seed_base = SplitMix64(&seed_state);
+  input.start = start;
+  std::atomic<std::int64_t> next_chunk{0};
+  std::atomic<bool> stop{false};
+  RunWorkers(threads, [&](int w) {
+    SearchWorker(input, &solvers[static_cast<std::size_t>(w)], &next_chunk, &stop,
+                 &outputs[static_cast<std::size_t>(w)]);
+  });
+  Counts counts;
+  std::size_t total_found = 0;
+  for (const WorkerOutput& out : outputs) {
+    counts.Add(out.counts);
+    total_found += out.found.size();
+  }
+  std::vector<Found> found;
+  found.reserve(total_found);
+  for (WorkerOutput& out : outputs) found.insert(found.end(), out.found.begin(), out.found.end());
+  stats.classify_ms = MsSince(classify_start);
+
+  // Stage 3: rank. Order by epsilon, merge near-duplicates greedily (the better
+  // one of a close pair comes first and is kept), then min_mu for the top ones.
+  const Clock::time_point rank_start = Clock::now();
+  std::sort(found.begin(), found.end(), [](const Found& a, const Found& b) {
+    if (a.epsilon != b.epsilon) return a.epsilon > b.epsilon;
+    return a.set < b.set;
+  });
+  const double tolerance = kDuplicateFraction * report.characteristic_length;
+  const double tolerance2 = tolerance * tolerance;
+  auto point = [&](std::int32_t s) -> const Eigen::Vector3d& {
+    return samples[static_cast<std::size_t>(s)].p_OS;
+  };
+  std::vector<int> kept;
+  kept.reserve(found.size());
+  {
+    CellTable table(found.size());
+    std::vector<int> next(found.size(), -1);
+    const double cell_size = tolerance > 0.0 ? tolerance : 1.0;
+    for (std::size_t r = 0; r < found.size(); ++r) {
+      const Eigen::Vector3d& thumb = point(found[r].sample[0]);
+      const Eigen::Vector3i cell = (thumb / cell_size).array().floor().cast<int>();
+      bool duplicate = false;
+      for (int dx = -1; dx <= 1 && !duplicate; ++dx) {
+        for (int dy = -1; dy <= 1 && !duplicate; ++dy) {
+          for (int dz = -1; dz <= 1 && !duplicate; ++dz) {
+            const std::size_t slot = table.Find(cell + Eigen::Vector3i(dx, dy, dz));
+            for (int k = table.head(slot); k >= 0 && !duplicate; k = next[static_cast<std::size_t>(k)]) {
+              bool close = true;
+              for (int f = 0; f < n && close; ++f) {
+                close = (point(found[static_cast<std::size_t>(k)].sample[static_cast<std::size_t>(f)]) -
+                         point(found[r].sample[static_cast<std::size_t>(f)]))
+                            .squaredNorm() <= tolerance2;
+              }
+              duplicate = close;
+            }
+          }
+        }
+      }
+      if (duplicate) continue;
+      const std::size_t slot = table.Find(cell);
+      next[r] = table.head(slot);
+      table.Set(slot, cell, static_cast<int>(r));
+      kept.push_back(static_cast<int>(r));
+    }
+  }
+
+  // min_mu for the top_k and for every grasp tied with the k-th, so that ties
+  // are broken correctly.
+  std::size_t scored = std::min(kept.size(), static_cast<std::size_t>(request.top_k));
+  if (scored > 0) {
+    const double last = found[static_cast<std::size_t>(kept[scored - 1])].epsilon;
+    while (scored < kept.size() &&
+           found[static_cast<std::size_t>(kept[scored])].epsilon >= last - kEpsilonTie) {
+      ++scored;
+    }
+  }
+  {
+    std::array<Contact, kMaxFingers> init{};
+    ForceClosureSolver& solver = solvers[0];
+    for (std::size_t i = 0; i < scored; ++i) {
+      Found& g = found[static_cast<std::size_t>(kept[i])];
+      for (int f = 0; f < n; ++f) init[static_cast<std::size_t>(f)] = contacts[static_cast<std::size_t>(g.sample[static_cast<std::size_t>(f)])];
+      const Grasp grasp(std::span<const Contact>(init.data(), static_cast<std::size_t>(n)));
+      g.min_mu = solver.CalcMinFriction(grasp);
+    }
+  }
+  // Tie groups: runs whose epsilon is within kEpsilonTie of the run's first.
+  std::vector<std::pair<int, int>> order;  // (group, index into kept)
+  order.reserve(scored);
+  int group = -1;
+  double group_epsilon = 0.0;
+  for (std::size_t i = 0; i < scored; ++i) {
+    const double e = found[static_cast<std::size_t>(kept[i])].epsilon;
+    if (group < 0 || e < group_epsilon - kEpsilonTie) {
+      ++group;
+      group_epsilon = e;
+    }
+    order.emplace_back(group, static_cast<int>(i));
+  }
+  std::sort(order.begin(), order.end(), [&](const std::pair<int, int>& a, const std::pair<int, int>& b) {
+    if (a.first != b.first) return a.first < b.first;
+    const Found& ga = found[static_cast<std::size_t>(kept[static_cast<std::size_t>(a.second)])];
+    const Found& gb = found[static_cast<std::size_t>(kept[static_cast<std::size_t>(b.second)])];
+    const bool a_nan = std::isnan(ga.min_mu), b_nan = std::isnan(gb.min_mu);
+    if (a_nan != b_nan) return b_nan;
+    if (!a_nan && ga.min_mu != gb.min_mu) return ga.min_mu < gb.min_mu;
+    return ga.set < gb.set;
+  });
+  const std::size_t returned = std::min(order.size(), static_cast<std::size_t>(request.top_k));
+  const Eigen::Matrix3d R_PO = request.X_PO.linear();
+  result.grasps.reserve(returned);
+  for (std::size_t i = 0; i < returned; ++i) {
+    const Found& g = found[static_cast<std::size_t>(kept[static_cast<std::size_t>(order[i].second)])];
+    PlannedGrasp planned;
+    planned.rank = static_cast<int>(i) + 1;
+    planned.epsilon = g.epsilon;
+    planned.min_mu = g.min_mu;
+    planned.geometric = g.geometric;
+    planned.set = g.set;
+    planned.contacts.resize(static_cast<std::size_t>(n));
+    for (int f = 0; f < n; ++f) {
+      const std::int32_t s = g.sample[static_cast<std::size_t>(f)];
+      const SurfaceSample& sample = samples[static_cast<std::size_t>(s)];
+      PlannedContact& c = planned.contacts[static_cast<std::size_t>(f)];
+      c.finger = request.fingers[static_cast<std::size_t>(f)].finger;
+      c.p_OC = sample.p_OS;
+      c.n_O = contacts[static_cast<std::size_t>(s)].n_O;
+      c.p_PC = request.X_PO * sample.p_OS;
+      c.n_P = R_PO * c.n_O;
+      c.triangle = sample.triangle;
+      c.sample = s;
+    }
+    result.grasps.push_back(std::move(planned));
+  }
+  stats.sets = counts.sets;
+  stats.cheap_rejected = counts.cheap_rejected;
+  stats.coplanar = counts.coplanar;
+  stats.antipodal = counts.antipodal;
+  stats.geometric = counts.geometric;
+  stats.exact = counts.exact;
+  stats.force_closure = counts.geometric + counts.exact;
+  stats.unique = static_cast<std::int64_t>(kept.size());
+  assert(static_cast<std::size_t>(stats.force_closure) == found.size());
+  stats.rank_ms = MsSince(rank_start);
+  stats.total_ms = MsSince(start);
+  return result;
+}
+
+}  // namespace grasp
