@@ -1,0 +1,99 @@
+#pragma once
+// grasp::Client: talks to graspd over DDS (topics and types in idl/graspd.idl).
+//
+// One Client owns one DomainParticipant; its client id is that participant's GUID.
+// Calls are thread-safe and may overlap: each gets its own request id, and replies
+// are routed back by (client id, request id). A call first waits for a service to
+// match (request and reply topics in both directions), then sends; while no reply
+// has come it re-sends the SAME request id every retry_interval, which graspd
+// answers from its reply cache, so a retry never plans twice.
+//
+// Errors: a service's answer, good or bad, is returned in the reply's status and
+// message (never thrown). Thrown are:
+//  - grasp::TimeoutError when no service matched, or no reply came, in time;
+//  - std::invalid_argument when the call cannot be encoded (a name over its IDL
+//    bound, more than 5 fingers, a mesh over 16 MiB), naming the field;
+//  - grasp::dds::DdsError when Cyclone fails (e.g. the domain cannot be created).
+//
+// DDS configuration: when CYCLONEDDS_URI is unset the project's loopback
+// configuration is used (see grasp::dds::EnsureDdsConfig()).
+
+#include <chrono>
+#include <future>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "grasp/service_types.h"
+
+namespace grasp {
+
+/// No service matched, or no reply arrived, within the call's timeout.
+class TimeoutError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ClientOptions {
+  int domain_id{0};  ///< DDS domain of the service (0..229 with Cyclone's defaults)
+  /// Interval after which a request still unanswered is sent again (same id).
+  std::chrono::milliseconds retry_interval{std::chrono::seconds(5)};
+};
+
+namespace internal {
+class ClientImpl;
+}  // namespace internal
+
+class Client {
+ public:
+  /// Creates the participant, topics, readers and writers.
+  /// @throws grasp::dds::DdsError, std::runtime_error (no DDS configuration).
+  explicit Client(const ClientOptions& options = {});
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  /// This client's id (its participant's GUID), the key of its requests.
+  Id16 client_id() const;
+
+  /// Waits until a service is matched for planning and object requests in both
+  /// directions. @returns false on timeout.
+  bool WaitForService(std::chrono::milliseconds timeout);
+
+  /// Sends a plan request and waits for its reply, at most `timeout` in all
+  /// (matching included). Without a deadline in `call`, the service's default
+  /// applies; pass a timeout longer than the deadline you ask for.
+  /// @throws TimeoutError, std::invalid_argument (see above).
+  PlanReply Plan(const PlanCall& call, std::chrono::milliseconds timeout);
+
+  /// Plan() on another thread; the future holds the reply or the exception.
+  std::future<PlanReply> PlanAsync(const PlanCall& call, std::chrono::milliseconds timeout);
+
+  /// Sends a load or unload request and waits for its reply.
+  /// @throws TimeoutError, std::invalid_argument (see above).
+  ObjectReply Object(const ObjectCall& call, std::chrono::milliseconds timeout);
+  /// Conveniences over Object().
+  ObjectReply LoadPrimitive(const std::string& name, const std::string& spec,
+                            std::chrono::milliseconds timeout);
+  ObjectReply Unload(const std::string& name, std::chrono::milliseconds timeout);
+
+  /// The catalogue: every object of every live service. Waits up to `timeout`
+  /// for a catalogue writer to match and for its (transient-local) history to
+  /// arrive; returns what is known then (possibly nothing), sorted by name.
+  std::vector<ObjectInfo> Objects(std::chrono::milliseconds timeout);
+
+  /// The latest status of each live service, waiting up to `timeout` for at least
+  /// one. Empty when none answered.
+  std::vector<ServiceInfo> Services(std::chrono::milliseconds timeout);
+
+  /// True while at least one service's status writer is alive under its
+  /// liveliness lease (false soon after a service dies or stops).
+  bool ServiceAlive() const;
+
+ private:
+  std::unique_ptr<internal::ClientImpl> impl_;
+};
+
+}  // namespace grasp

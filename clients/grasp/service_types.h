@@ -1,0 +1,101 @@
+#pragma once
+// graspd's request and reply types as seen by C++ code on either side of DDS.
+// They mirror idl/graspd.idl (which documents every field's units and frames) and
+// reuse the core's PlanRequest, PlanResult and ObjectReport.
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "grasp/object_model.h"
+#include "grasp/planner.h"
+
+namespace grasp {
+
+/// 16 octets: a client's participant GUID, an object id or a service id.
+using Id16 = std::array<std::uint8_t, 16>;
+
+/// Outcome of a request (graspd::Status).
+enum class ReplyStatus {
+  kOk,
+  kBusy,              ///< the service's queue was full
+  kUnknownObject,     ///< no object of that name
+  kBadRequest,        ///< the message names the field and value
+  kDeadlineExceeded,  ///< the deadline passed before the request could be served
+  kShuttingDown,      ///< the service is stopping
+  kInternalError,
+};
+
+/// "OK", "BUSY", "UNKNOWN_OBJECT", "BAD_REQUEST", "DEADLINE_EXCEEDED",
+/// "SHUTTING_DOWN", "INTERNAL_ERROR".
+std::string_view ToString(ReplyStatus status);
+
+/// The catalogue's object id: 128-bit FNV-1a of the UTF-8 name, most significant
+/// octet first (so that any client, in any language, can compute it).
+Id16 ObjectIdOf(std::string_view name);
+
+/// A plan request as sent to graspd.
+struct PlanCall {
+  std::string object;     ///< catalogue name
+  PlanRequest request;    ///< `threads` is not sent: the service sizes its own pool
+  double deadline_ms{0};  ///< longest time from receipt to reply; <= 0: service default
+};
+
+struct PlanReply {
+  ReplyStatus status{ReplyStatus::kInternalError};
+  std::string message;  ///< empty on kOk, else names the field and value
+  PlanResult result;    ///< grasps are empty unless kOk
+  double queue_ms{0};   ///< time waiting for a worker
+  double service_ms{0}; ///< receipt to reply
+};
+
+/// Load or unload an object (graspd::ObjectRequest).
+struct ObjectCall {
+  enum class Operation { kLoadFile, kLoadMesh, kLoadPrimitive, kUnload };
+  Operation operation{Operation::kLoadPrimitive};
+  std::string name;         ///< catalogue name (1..128 characters)
+  std::string source;       ///< kLoadFile: path under the model root; kLoadPrimitive: spec
+  LengthUnit unit{LengthUnit::kMetre};  ///< kLoadFile, kLoadMesh
+  std::string format_hint;  ///< kLoadMesh: extension such as "stl"
+  std::string mesh_bytes;   ///< kLoadMesh: the file's content
+  int sample_count{0};      ///< 0: the service's default
+  std::uint64_t sample_seed{0};  ///< 0: 1
+};
+
+/// One catalogue entry (graspd::ObjectInfo).
+struct ObjectInfo {
+  Id16 object_id{};
+  ObjectReport report;
+  int sample_count{0};
+};
+
+struct ObjectReply {
+  ReplyStatus status{ReplyStatus::kInternalError};
+  std::string message;
+  ObjectInfo object;  ///< kOk on load: the loaded object; on unload: name and id
+};
+
+/// The service's limits; requests beyond them are answered kBadRequest.
+struct ServiceLimits {
+  std::int64_t max_sets{1000000};
+  double max_time_budget_ms{30000};
+  double default_deadline_ms{30000};
+  double max_deadline_ms{120000};
+  int max_top_k{64};
+  std::int64_t max_mesh_bytes{16 * 1024 * 1024};
+  int max_objects{256};
+};
+
+/// graspd's published status (graspd::ServiceStatus).
+struct ServiceInfo {
+  Id16 service_id{};
+  std::string version;
+  bool shutting_down{false};
+  int objects{0}, workers{0}, queue_depth{0}, queue_capacity{0}, in_flight{0};
+  std::uint64_t requests_served{0}, errors{0}, busy_rejections{0};
+  double uptime_s{0}, lease_ms{0};
+  ServiceLimits limits;
+};
+
+}  // namespace grasp

@@ -1,0 +1,38 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- EXAMPLE ONLY: graspd on a robot cell's LAN. Copy it, replace the addresses and
+     point CYCLONEDDS_URI at the copy on every host (service and clients alike):
+       export CYCLONEDDS_URI=file:///etc/graspd/cyclonedds.xml
+     Unicast discovery to a fixed peer list is used rather than multicast, so that
+     traffic goes only where it is meant to; uncomment AllowMulticast spdp to use
+     multicast discovery on a network that permits it. -->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain Id="any">
+    <General>
+      <Interfaces>
+        <!-- The interface facing the cell's network (name or address). -->
+        <NetworkInterface name="eth1"/>
+      </Interfaces>
+      <AllowMulticast>false</AllowMulticast>
+      <!-- <AllowMulticast>spdp</AllowMulticast> -->
+      <!-- Large plan replies and inline meshes are fragmented; jumbo frames help. -->
+      <MaxMessageSize>65500B</MaxMessageSize>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
+      <Peers>
+        <!-- Every host running graspd or a client. -->
+        <Peer address="192.168.10.20"/>  <!-- planning server -->
+        <Peer address="192.168.10.31"/>  <!-- robot controller -->
+        <Peer address="192.168.10.40"/>  <!-- operator workstation -->
+      </Peers>
+    </Discovery>
+    <Internal>
+      <!-- Needed for interoperability with Fast DDS readers. -->
+      <GenerateKeyhash>true</GenerateKeyhash>
+    </Internal>
+    <SharedMemory>
+      <Enable>false</Enable>
+    </SharedMemory>
+  </Domain>
+</CycloneDDS>
