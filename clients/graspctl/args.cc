@@ -1,0 +1,72 @@
+#include "args.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+
+namespace graspctl {
+
+ArgParser::ArgParser(Args args, const std::set<std::string>& valued,
+                     const std::set<std::string>& flags) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string name = args[i];
+    if (name.rfind("--", 0) != 0) throw UsageError{"unexpected argument '" + name + "'"};
+    std::optional<std::string> value;
+    if (const std::size_t eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    }
+    const std::string key = name.substr(2);
+    if (flags.count(key) > 0) {
+      if (value) throw UsageError{"option " + name + " takes no value"};
+      values_.emplace(key, "");
+    } else if (valued.count(key) > 0) {
+      if (!value) {
+        if (i + 1 >= args.size()) throw UsageError{"option " + name + " needs a value"};
+        value = args[++i];
+      }
+      values_.emplace(key, *value);
+    } else {
+      throw UsageError{"unknown option " + name};
+    }
+  }
+}
+
+std::optional<std::string> ArgParser::String(const std::string& name) const {
+  const auto it = values_.find(name);
+  if (it == values_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::optional<double> ArgParser::Double(const std::string& name) const {
+  const std::optional<std::string> text = String(name);
+  if (!text) return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const double value = std::strtod(text->c_str(), &end);
+  if (text->empty() || *end != '\0' || errno == ERANGE || !std::isfinite(value)) {
+    throw UsageError{"option --" + name + " needs a finite number, got '" + *text + "'"};
+  }
+  return value;
+}
+
+std::optional<std::int64_t> ArgParser::Int(const std::string& name) const {
+  const std::optional<std::string> text = String(name);
+  if (!text) return std::nullopt;
+  char* end = nullptr;
+  errno = 0;
+  const long long value = std::strtoll(text->c_str(), &end, 10);
+  if (text->empty() || *end != '\0' || errno == ERANGE) {
+    throw UsageError{"option --" + name + " needs an integer, got '" + *text + "'"};
+  }
+  return value;
+}
+
+std::vector<std::string> ArgParser::All(const std::string& name) const {
+  std::vector<std::string> out;
+  const auto range = values_.equal_range(name);
+  for (auto it = range.first; it != range.second; ++it) out.push_back(it->second);
+  return out;
+}
+
+}  // namespace graspctl

@@ -1,0 +1,223 @@
+// graspctl evaluate: verdicts and quality of grasps read from JSON.
+//
+// Input:  {"mu": 0.6, "grasps": [[{"point":[x,y,z], "normal":[x,y,z], "mu":0.5}, ...], ...]}
+//   points in metres relative to the torque reference (the object's centroid),
+//   normals pointing into the object (any length), a per-contact "mu" overrides the
+//   top-level one and --mu overrides both.
+// Output: one JSON object on stdout (see README.md, "graspctl evaluate").
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "commands.h"
+#include "grasp/evaluation.h"
+
+namespace graspctl {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kEvaluateHelp =
+    "usage: graspctl evaluate --input FILE|- [--mu X] [--method geometric|exact|all]\n"
+    "                         [--cone-edges N] [--length L] [--threads N] [--no-quality]\n"
+    "  --cone-edges N  0 = exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
+    "  --length L      characteristic length (m) dividing torques; default: the largest\n"
+    "                  contact distance from the reference point in the whole input\n";
+
+std::string ReadInput(const std::string& path) {
+  if (path == "-") {
+    return std::string(std::istreambuf_iterator<char>(std::cin), {});
+  }
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw std::invalid_argument("cannot open input file '" + path + "'");
+  return std::string(std::istreambuf_iterator<char>(file), {});
+}
+
+Eigen::Vector3d ReadVector(const json& contact, const char* field, const std::string& what) {
+  const auto it = contact.find(field);
+  if (it == contact.end()) throw std::invalid_argument(what + ": missing \"" + field + "\"");
+  if (!it->is_array() || it->size() != 3) {
+    throw std::invalid_argument(what + ": \"" + field + "\" must be an array of 3 numbers, got " +
+                                it->dump());
+  }
+  Eigen::Vector3d v;
+  for (int k = 0; k < 3; ++k) {
+    const json& x = (*it)[static_cast<std::size_t>(k)];
+    if (!x.is_number()) {
+      throw std::invalid_argument(what + ": \"" + field + "\"[" + std::to_string(k) +
+                                  "] is not a number: " + x.dump());
+    }
+    v[k] = x.get<double>();
+  }
+  return v;
+}
+
+std::optional<double> ReadMu(const json& object, const std::string& what) {
+  const auto it = object.find("mu");
+  if (it == object.end()) return std::nullopt;
+  if (!it->is_number()) {
+    throw std::invalid_argument(what + ": \"mu\" is not a number: " + it->dump());
+  }
+  return it->get<double>();
+}
+
+std::vector<grasp::Grasp> ParseGrasps(const std::string& text, std::optional<double> mu_override) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw std::invalid_argument(std::string("input is not valid JSON: ") + e.what());
+  }
+  if (!doc.is_object()) throw std::invalid_argument("input must be a JSON object");
+  const std::optional<double> top_mu = ReadMu(doc, "input");
+  const auto grasps_it = doc.find("grasps");
+  if (grasps_it == doc.end() || !grasps_it->is_array()) {
+    throw std::invalid_argument("input: missing \"grasps\" array");
+  }
+  std::vector<grasp::Grasp> grasps;
+  grasps.reserve(grasps_it->size());
+  for (std::size_t g = 0; g < grasps_it->size(); ++g) {
+    const std::string grasp_what = "grasp " + std::to_string(g);
+    const json& contacts = (*grasps_it)[g];
+    if (!contacts.is_array()) {
+      throw std::invalid_argument(grasp_what + ": must be an array of contacts");
+    }
+    if (contacts.size() < 2 || contacts.size() > static_cast<std::size_t>(grasp::kMaxContacts)) {
+      throw std::invalid_argument(grasp_what + ": has " + std::to_string(contacts.size()) +
+                                  " contacts; between 2 and " +
+                                  std::to_string(grasp::kMaxContacts) + " are supported");
+    }
+    std::vector<grasp::Contact> parsed;
+    for (std::size_t c = 0; c < contacts.size(); ++c) {
+      const std::string what = grasp_what + ", contact " + std::to_string(c);
+      const json& contact = contacts[c];
+      if (!contact.is_object()) throw std::invalid_argument(what + ": must be an object");
+      const Eigen::Vector3d point = ReadVector(contact, "point", what);
+      const Eigen::Vector3d normal = ReadVector(contact, "normal", what);
+      std::optional<double> mu = mu_override;
+      if (!mu) mu = ReadMu(contact, what);
+      if (!mu) mu = top_mu;
+      if (!mu) {
+        throw std::invalid_argument(what +
+                                    ": no friction coefficient (give \"mu\" at the top level, "
+                                    "per contact, or --mu)");
+      }
+      parsed.push_back(grasp::MakeContact(point, normal, *mu, what));
+    }
+    grasps.emplace_back(parsed, grasp_what);
+  }
+  return grasps;
+}
+
+json NullableNumber(bool valid, double value) {
+  if (!valid || !std::isfinite(value)) return nullptr;
+  return value;
+}
+
+}  // namespace
+
+int RunEvaluate(Args args) {
+  const ArgParser parser(args, {"input", "mu", "method", "cone-edges", "length", "threads"},
+                         {"no-quality", "help"});
+  if (parser.Has("help")) {
+    std::cout << kEvaluateHelp;
+    return 0;
+  }
+  const std::optional<std::string> input = parser.String("input");
+  if (!input) throw UsageError{std::string("missing --input FILE|-\n") + kEvaluateHelp};
+
+  grasp::EvaluationOptions options;
+  const std::string method = parser.String("method").value_or("all");
+  if (method == "geometric") {
+    options.method = grasp::EvaluationMethod::kGeometric;
+  } else if (method == "exact") {
+    options.method = grasp::EvaluationMethod::kExact;
+  } else if (method == "all") {
+    options.method = grasp::EvaluationMethod::kAll;
+  } else {
+    throw UsageError{"--method must be geometric, exact or all, got '" + method + "'"};
+  }
+  options.exact.cone_edges = static_cast<int>(parser.Int("cone-edges").value_or(0));
+  options.threads = static_cast<int>(parser.Int("threads").value_or(1));
+  options.quality = !parser.Has("no-quality");
+  const std::optional<double> mu_override = parser.Double("mu");
+  if (mu_override && !(*mu_override > 0.0)) {
+    throw UsageError{"--mu must be a finite friction coefficient > 0, got " +
+                     std::to_string(*mu_override)};
+  }
+  std::optional<double> length = parser.Double("length");
+  if (length && !(*length > 0.0)) {
+    throw UsageError{"--length must be a length > 0 in metres, got " + std::to_string(*length)};
+  }
+  grasp::ValidateEvaluationOptions(options);
+
+  const std::vector<grasp::Grasp> grasps = ParseGrasps(ReadInput(*input), mu_override);
+  if (!length) {
+    // One L for the whole input, so that epsilons of different grasps compare.
+    double largest = 0.0;
+    for (const grasp::Grasp& g : grasps) {
+      for (const grasp::Contact& c : g.contacts()) largest = std::max(largest, c.p_OC.norm());
+    }
+    length = largest > 0.0 ? largest : 1.0;
+  }
+  options.exact.characteristic_length = *length;
+
+  grasp::EvaluationTimings timings;
+  const std::vector<grasp::GraspEvaluation> results =
+      grasp::EvaluateGrasps(grasps, options, &timings);
+
+  json out_grasps = json::array();
+  std::int64_t antipodal = 0, geometric = 0, force_closure = 0;
+  for (const grasp::GraspEvaluation& r : results) {
+    json g;
+    if (r.geometric_evaluated) {
+      g["coplanar"] = r.geometric.coplanar;
+      g["antipodal"] = r.geometric.antipodal;
+      g["geometric"] = r.geometric.force_closure;
+      g["rejected_by"] = r.geometric.force_closure ? json(nullptr)
+                                                   : json(r.geometric.RejectedByName());
+      antipodal += r.geometric.antipodal ? 1 : 0;
+      geometric += r.geometric.force_closure ? 1 : 0;
+    } else {
+      g["coplanar"] = nullptr;
+      g["antipodal"] = nullptr;
+      g["geometric"] = nullptr;
+      g["rejected_by"] = nullptr;
+    }
+    if (r.exact_evaluated) {
+      g["force_closure"] = r.force_closure;
+      force_closure += r.force_closure ? 1 : 0;
+    } else {
+      g["force_closure"] = nullptr;
+    }
+    g["epsilon"] = NullableNumber(r.quality_evaluated, r.quality.epsilon);
+    g["min_mu"] = NullableNumber(r.quality_evaluated, r.quality.min_mu);
+    out_grasps.push_back(std::move(g));
+  }
+  const bool geometric_run = options.method != grasp::EvaluationMethod::kExact;
+  const bool exact_run = options.method != grasp::EvaluationMethod::kGeometric;
+  json summary = {
+      {"grasps", results.size()},
+      {"antipodal", geometric_run ? json(antipodal) : json(nullptr)},
+      {"geometric", geometric_run ? json(geometric) : json(nullptr)},
+      {"force_closure", exact_run ? json(force_closure) : json(nullptr)},
+      {"classify_ns", timings.classify_ns},
+      {"quality_ns", options.quality ? json(timings.quality_ns) : json(nullptr)},
+      {"cone_edges", options.exact.cone_edges},
+      {"characteristic_length", *length},
+      {"threads", options.threads},
+  };
+  const json out = {{"grasps", std::move(out_grasps)}, {"summary", std::move(summary)}};
+  std::cout << out.dump() << "\n";
+  return 0;
+}
+
+}  // namespace graspctl
