@@ -12,6 +12,19 @@
 //
 // Force closure (Salisbury): the primitive wrenches positively span R^6, i.e. the
 // origin is interior to their convex hull W.
+//
+// How the verdict is decided, and its tolerance. (1) The contacts' wrenches must
+// span R^6: a diagonally pivoted LDL^T of M = sum_i G_i G_i^T (G_i = [I; [p_i]x/L])
+// must have smallest/largest pivot > kRankTolerance (two contacts, or contacts on
+// one line, never pass). (2) c, the centroid of the primitive set, is interior to
+// W; the grasp is force closure iff the point q = -kVerdictMargin * c, slightly
+// beyond the origin on the ray from c, lies in W, decided by a minimum-norm-point
+// (GJK) iteration on W's support function that ends with either a 6-simplex of
+// primitive wrenches containing q or a separating hyperplane. So a "yes" means
+// the origin is interior with a depth of at least kVerdictMargin*|c| along that
+// ray; grasps closer than that to the boundary are called "no". Its effect on the
+// verdict is far below 1% of mu. Runs that hit the iteration cap, or stall on the
+// boundary in rounding, answer "no" and are counted in stats().undecided.
 
 #include <cstdint>
 #include <memory>
@@ -39,11 +52,41 @@ struct GraspQuality {
   /// Ferrari-Canny epsilon: radius of the largest origin-centred ball inside W,
   /// in units of force per unit of total (summed) contact force magnitude
   /// (dimensionless since torques are divided by L). 0 when not force closure.
+  /// A rigorous lower bound: the true value lies in [epsilon, epsilon_upper].
   double epsilon{0.0};
+  /// Upper bound of the Ferrari-Canny epsilon (0 when not force closure).
+  double epsilon_upper{0.0};
   /// Smallest friction coefficient, applied to every contact alike, at which the
   /// grasp is still force closure under the chosen cone model. NaN when the grasp
   /// is not force closure at its own friction.
   double min_mu{0.0};
+};
+
+/// The verdict's relative margin along the ray from the centroid (see above).
+inline constexpr double kVerdictMargin = 1e-6;
+/// Smallest accepted pivot ratio of M (see above).
+inline constexpr double kRankTolerance = 1e-9;
+/// Cap of minimum-norm-point iterations per verdict.
+inline constexpr int kMaxVerdictIterations = 200;
+/// Relative gap (upper - lower) / lower at which the epsilon search stops:
+/// linearised cones are polytopes, solved to rounding; circular cones are curved
+/// and would need ever more vertices.
+inline constexpr double kEpsilonRelTolLinearised = 1e-6;
+inline constexpr double kEpsilonRelTolExact = 1e-3;
+/// min_mu is searched by bisection on log(mu) in [kMinFrictionFloor * mu_max,
+/// mu_max] (mu_max the grasp's largest mu) to a relative precision of
+/// kMinFrictionRelPrecision; the value returned is the upper end of the final
+/// bracket, so the grasp is force closure at it. A grasp still closed at the floor
+/// returns the floor (it closes with any friction down to there).
+inline constexpr double kMinFrictionFloor = 1e-4;
+inline constexpr double kMinFrictionRelPrecision = 1e-4;
+
+/// Counters, for tests and benchmarks.
+struct ForceClosureStats {
+  std::int64_t verdicts{0};   ///< CalcForceClosure-type decisions made
+  std::int64_t undecided{0};  ///< of which answered "no" on the iteration cap or a stall
+  std::int64_t epsilons{0};   ///< epsilon searches run on force-closure grasps
+  std::int64_t epsilon_capped{0};  ///< of which stopped on capacity or degeneracy
 };
 
 namespace internal {
@@ -64,14 +107,21 @@ class ForceClosureSolver {
 
   /// The exact verdict, each contact with its own mu.
   bool CalcForceClosure(const Grasp& grasp);
-  /// Ferrari-Canny epsilon (0 if not force closure).
+  /// Ferrari-Canny epsilon (0 if not force closure), the lower bound of
+  /// GraspQuality::epsilon.
   double CalcEpsilon(const Grasp& grasp);
   /// Smallest common friction coefficient that keeps force closure (NaN if none <=
   /// the grasp's own largest mu).
   double CalcMinFriction(const Grasp& grasp);
+  /// Epsilon with both bounds (epsilon_upper filled), plus min_mu.
   GraspQuality CalcQuality(const Grasp& grasp);
 
+  const ForceClosureStats& stats() const;
+  void ResetStats();
+
  private:
+  double CalcEpsilonBounds(const Grasp& grasp, double* upper);
+
   ForceClosureOptions options_;
   std::unique_ptr<internal::ForceClosureScratch> scratch_;
 };

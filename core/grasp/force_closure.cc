@@ -1,0 +1,158 @@
+#include "grasp/force_closure.h"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "grasp/internal/epa_polytope.h"
+#include "grasp/internal/gjk_containment.h"
+#include "grasp/internal/wrench_space.h"
+
+namespace grasp {
+
+namespace internal {
+
+struct ForceClosureScratch {
+  WrenchSpace ws;
+  GjkScratch gjk;
+  EpaScratch epa;
+  ForceClosureStats stats;
+};
+
+}  // namespace internal
+
+namespace {
+
+using internal::Containment;
+using internal::Vector6d;
+
+// A centroid this close to the origin (primitive wrenches have norm ~1) is the
+// origin: it is interior whenever W is full-dimensional.
+constexpr double kCentroidAtOrigin = 1e-12;
+
+// The verdict on an already built wrench space.
+bool DecideForceClosure(internal::ForceClosureScratch* s) {
+  ++s->stats.verdicts;
+  if (!(internal::CalcRankRatio(s->ws) > kRankTolerance)) return false;
+  const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
+  if (c.norm() <= kCentroidAtOrigin) return true;
+  const Vector6d q = -kVerdictMargin * c;
+  const Containment result =
+      internal::CalcContainment(s->ws, q, c, kMaxVerdictIterations, &s->gjk);
+  if (result == Containment::kUndecided) ++s->stats.undecided;
+  return result == Containment::kInside;
+}
+
+double LargestFriction(const Grasp& grasp) {
+  double mu_max = 0.0;
+  for (const Contact& c : grasp.contacts()) mu_max = std::max(mu_max, c.mu);
+  return mu_max;
+}
+
+}  // namespace
+
+void ValidateForceClosureOptions(const ForceClosureOptions& options) {
+  if (options.cone_edges != 0 &&
+      (options.cone_edges < 3 || options.cone_edges > kMaxConeEdges)) {
+    std::ostringstream out;
+    out << "ForceClosureOptions: cone_edges " << options.cone_edges
+        << " must be 0 (exact cones) or between 3 and " << kMaxConeEdges;
+    throw std::invalid_argument(out.str());
+  }
+  if (!std::isfinite(options.characteristic_length)) {
+    std::ostringstream out;
+    out << "ForceClosureOptions: characteristic_length " << options.characteristic_length
+        << " is not finite (use a length > 0 in metres, or <= 0 for automatic)";
+    throw std::invalid_argument(out.str());
+  }
+}
+
+ForceClosureSolver::ForceClosureSolver(const ForceClosureOptions& options)
+    : options_(options) {
+  ValidateForceClosureOptions(options_);
+  scratch_ = std::make_unique<internal::ForceClosureScratch>();
+}
+
+ForceClosureSolver::~ForceClosureSolver() = default;
+ForceClosureSolver::ForceClosureSolver(ForceClosureSolver&&) noexcept = default;
+ForceClosureSolver& ForceClosureSolver::operator=(ForceClosureSolver&&) noexcept = default;
+
+const ForceClosureStats& ForceClosureSolver::stats() const { return scratch_->stats; }
+void ForceClosureSolver::ResetStats() { scratch_->stats = ForceClosureStats{}; }
+
+bool ForceClosureSolver::CalcForceClosure(const Grasp& grasp) {
+  internal::ForceClosureScratch* s = scratch_.get();
+  const double length =
+      internal::CalcCharacteristicLength(grasp, options_.characteristic_length);
+  internal::BuildWrenchSpace(grasp, options_.cone_edges, length, 0.0, &s->ws);
+  return DecideForceClosure(s);
+}
+
+double ForceClosureSolver::CalcMinFriction(const Grasp& grasp) {
+  if (!CalcForceClosure(grasp)) return std::numeric_limits<double>::quiet_NaN();
+  internal::ForceClosureScratch* s = scratch_.get();
+  const double length =
+      internal::CalcCharacteristicLength(grasp, options_.characteristic_length);
+  const auto closes_at = [&](double mu) {
+    internal::BuildWrenchSpace(grasp, options_.cone_edges, length, mu, &s->ws);
+    return DecideForceClosure(s);
+  };
+  // Bisection on log(mu): hi always closes, lo never does.
+  double hi = LargestFriction(grasp);
+  double lo = kMinFrictionFloor * hi;
+  if (closes_at(lo)) return lo;
+  // Closed at own friction implies closed at the common largest mu (monotone),
+  // save for the margin; keep hi verified.
+  if (!closes_at(hi)) return hi;
+  while (hi > lo * (1.0 + kMinFrictionRelPrecision)) {
+    const double mid = std::sqrt(lo * hi);
+    if (closes_at(mid)) {
+      hi = mid;
+    } else {
+      lo = mid;
+    }
+  }
+  return hi;
+}
+
+double ForceClosureSolver::CalcEpsilon(const Grasp& grasp) {
+  double upper = 0.0;
+  return CalcEpsilonBounds(grasp, &upper);
+}
+
+GraspQuality ForceClosureSolver::CalcQuality(const Grasp& grasp) {
+  GraspQuality quality;
+  quality.epsilon = CalcEpsilonBounds(grasp, &quality.epsilon_upper);
+  quality.min_mu = quality.epsilon > 0.0 || CalcForceClosure(grasp)
+                       ? CalcMinFriction(grasp)
+                       : std::numeric_limits<double>::quiet_NaN();
+  return quality;
+}
+
+double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper) {
+  *upper = 0.0;
+  internal::ForceClosureScratch* s = scratch_.get();
+  if (!CalcForceClosure(grasp)) return 0.0;
+  ++s->stats.epsilons;
+  // A simplex of primitive wrenches around the origin itself to start the
+  // expanding polytope from; any point of W starts the iteration.
+  Vector6d start = internal::CalcPrimitiveCentroid(s->ws);
+  if (start.norm() <= kCentroidAtOrigin) {
+    internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
+  }
+  const Containment around_origin = internal::CalcContainment(
+      s->ws, Vector6d::Zero(), start, kMaxVerdictIterations, &s->gjk);
+  if (around_origin != Containment::kInside) {
+    ++s->stats.epsilon_capped;
+    return 0.0;
+  }
+  const double rel_tol =
+      options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
+  const internal::EpaResult epa = internal::CalcEpaDepth(s->ws, s->gjk, rel_tol, &s->epa);
+  if (!epa.converged) ++s->stats.epsilon_capped;
+  *upper = epa.upper;
+  return epa.lower;
+}
+
+}  // namespace grasp

@@ -1,0 +1,182 @@
+#pragma once
+// Does a point q lie in W (the hull of a grasp's unit primitive wrenches)?
+// Wolfe's minimum-norm-point iteration (a GJK in R^6) on W - q, driven by the
+// support function. Header-only, no heap allocation.
+
+#include <array>
+#include <cmath>
+
+#include "grasp/internal/wrench_space.h"
+
+namespace grasp::internal {
+
+enum class Containment {
+  kInside,     // a full 6-simplex of points of W contains q (all weights > 0)
+  kOutside,    // a hyperplane strictly separates q from W (certificate)
+  kUndecided,  // iteration cap or no progress: q is (numerically) on W's boundary
+};
+
+/// Corral of at most 7 points of W - q, their weights, and the small
+/// least-squares workspace. Reused across calls.
+struct GjkScratch {
+  static constexpr int kMaxPoints = 7;
+  std::array<Vector6d, kMaxPoints> y;    // corral points, shifted by -q
+  std::array<double, kMaxPoints> lambda;  // weights of the current point x
+  std::array<double, kMaxPoints> alpha;   // affine minimiser's weights
+  int size{0};
+  int iterations{0};  // major iterations of the last call
+  // Modified Gram-Schmidt factors of the differences y_j - y_0.
+  std::array<Vector6d, kMaxPoints - 1> q_cols;
+  double r[kMaxPoints - 1][kMaxPoints - 1];
+};
+
+namespace gjk_detail {
+
+// Affine minimum-norm point of the corral: weights alpha (sum 1) minimising
+// |sum alpha_j y_j|, written to g->alpha, the point to *z. False when the corral is
+// numerically affinely dependent.
+inline bool SolveAffineMinNorm(GjkScratch* g, Vector6d* z) {
+  const int m = g->size;
+  const Vector6d& y0 = g->y[0];
+  if (m == 1) {
+    g->alpha[0] = 1.0;
+    *z = y0;
+    return true;
+  }
+  // Factor D = [y_1 - y_0, ..., y_{m-1} - y_0] = Q R (Gram-Schmidt, twice for
+  // stability).
+  for (int j = 0; j < m - 1; ++j) {
+    Vector6d d = g->y[static_cast<std::size_t>(j + 1)] - y0;
+    const double d_norm = d.norm();
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int i = 0; i < j; ++i) {
+        const double proj = g->q_cols[static_cast<std::size_t>(i)].dot(d);
+        if (pass == 0) {
+          g->r[i][j] = proj;
+        } else {
+          g->r[i][j] += proj;
+        }
+        d -= proj * g->q_cols[static_cast<std::size_t>(i)];
+      }
+    }
+    const double rjj = d.norm();
+    // A direction this short relative to its edge is lost in rounding.
+    if (!(rjj > 1e-10 * d_norm) || !(d_norm > 0.0)) return false;
+    g->r[j][j] = rjj;
+    g->q_cols[static_cast<std::size_t>(j)] = d / rjj;
+  }
+  // a = -R^{-1} Q^T y0
+  double a[GjkScratch::kMaxPoints - 1];
+  for (int i = m - 2; i >= 0; --i) {
+    double t = -g->q_cols[static_cast<std::size_t>(i)].dot(y0);
+    for (int j = i + 1; j < m - 1; ++j) t -= g->r[i][j] * a[j];
+    a[i] = t / g->r[i][i];
+  }
+  double sum = 0.0;
+  Vector6d point = y0;
+  for (int j = 0; j < m - 1; ++j) {
+    g->alpha[static_cast<std::size_t>(j + 1)] = a[j];
+    sum += a[j];
+    point += a[j] * (g->y[static_cast<std::size_t>(j + 1)] - y0);
+  }
+  g->alpha[0] = 1.0 - sum;
+  *z = point;
+  return true;
+}
+
+inline void RemovePoint(GjkScratch* g, int i) {
+  const int last = g->size - 1;
+  const std::size_t ii = static_cast<std::size_t>(i);
+  const std::size_t ll = static_cast<std::size_t>(last);
+  g->y[ii] = g->y[ll];
+  g->lambda[ii] = g->lambda[ll];
+  g->alpha[ii] = g->alpha[ll];
+  g->size = last;
+}
+
+}  // namespace gjk_detail
+
+/// Decides q in W. `start` must be a point of W (e.g. the primitive centroid).
+/// On kInside, g->y[0..6] + q are 7 points of W whose simplex contains q with
+/// weights g->lambda (all > 0).
+inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
+                                   const Vector6d& start, int max_iterations,
+                                   GjkScratch* g) {
+  g->size = 1;
+  g->y[0] = start - q;
+  g->lambda[0] = 1.0;
+  Vector6d x = g->y[0];
+  Vector6d s;
+  for (int iter = 0; iter < max_iterations; ++iter) {
+    g->iterations = iter + 1;
+    const double xx = x.squaredNorm();
+    CalcSupport(ws, -x, &s);
+    const Vector6d y_new = s - q;
+    const double xy = x.dot(y_new);
+    // min over W - q of x.y is positive: the hyperplane x.y = 0 separates.
+    if (xy > 0.0) return Containment::kOutside;
+    // No progress possible: x is (numerically) the closest point yet x.y_new <= 0,
+    // so q is within rounding of W's boundary.
+    if (xx - xy <= 1e-15 * (xx + y_new.squaredNorm()) || xx == 0.0) {
+      return Containment::kUndecided;
+    }
+    if (g->size == GjkScratch::kMaxPoints) return Containment::kUndecided;  // not reached
+    const std::size_t m = static_cast<std::size_t>(g->size);
+    g->y[m] = y_new;
+    g->lambda[m] = 0.0;
+    g->size += 1;
+    // Minor cycle: move to the affine minimiser, dropping points that would get
+    // a non-positive weight.
+    for (;;) {
+      Vector6d z;
+      if (!gjk_detail::SolveAffineMinNorm(g, &z)) return Containment::kUndecided;
+      bool all_positive = true;
+      for (int i = 0; i < g->size; ++i) {
+        if (!(g->alpha[static_cast<std::size_t>(i)] > 0.0)) all_positive = false;
+      }
+      if (all_positive) {
+        for (int i = 0; i < g->size; ++i) {
+          g->lambda[static_cast<std::size_t>(i)] = g->alpha[static_cast<std::size_t>(i)];
+        }
+        x = z;
+        if (g->size == GjkScratch::kMaxPoints) return Containment::kInside;
+        break;
+      }
+      // Largest step from x towards z keeping all weights >= 0.
+      double theta = 1.0;
+      int blocking = -1;
+      for (int i = 0; i < g->size; ++i) {
+        const double al = g->alpha[static_cast<std::size_t>(i)];
+        const double la = g->lambda[static_cast<std::size_t>(i)];
+        if (!(al > 0.0)) {
+          const double denom = la - al;
+          const double t = denom > 0.0 ? la / denom : 0.0;
+          if (blocking < 0 || t < theta) {
+            theta = t;
+            blocking = i;
+          }
+        }
+      }
+      x.setZero();
+      for (int i = 0; i < g->size; ++i) {
+        const std::size_t ii = static_cast<std::size_t>(i);
+        g->lambda[ii] = theta * g->alpha[ii] + (1.0 - theta) * g->lambda[ii];
+      }
+      g->lambda[static_cast<std::size_t>(blocking)] = 0.0;
+      for (int i = g->size - 1; i >= 0; --i) {
+        if (!(g->lambda[static_cast<std::size_t>(i)] > 0.0)) gjk_detail::RemovePoint(g, i);
+      }
+      // Renormalise against drift and recompute x from the kept points.
+      double sum = 0.0;
+      for (int i = 0; i < g->size; ++i) sum += g->lambda[static_cast<std::size_t>(i)];
+      for (int i = 0; i < g->size; ++i) {
+        const std::size_t ii = static_cast<std::size_t>(i);
+        g->lambda[ii] /= sum;
+        x += g->lambda[ii] * g->y[ii];
+      }
+    }
+  }
+  return Containment::kUndecided;
+}
+
+}  // namespace grasp::internal
