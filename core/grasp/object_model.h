@@ -18,6 +18,10 @@
 
 namespace grasp {
 
+namespace internal {
+struct ObjectModelBuilder;
+}  // namespace internal
+
 /// Length unit of a mesh file; coordinates are multiplied by the factor to metres.
 enum class LengthUnit { kMetre, kCentimetre, kMillimetre };
 
@@ -55,16 +59,20 @@ struct SurfaceSample {
 };
 
 struct SamplingOptions {
-  int count{20000};        ///< number of area-weighted samples
-  std::uint64_t seed{1};   ///< the same seed gives the same samples
+  int count{20000};        ///< number of area-weighted samples, 0..kMaxSurfaceSamples
+  std::uint64_t seed{1};   ///< the same seed gives the same samples on every platform
 };
+
+/// Upper bound on SamplingOptions::count (a guard against absurd allocations).
+inline constexpr int kMaxSurfaceSamples = 50'000'000;
 
 class ObjectModel {
  public:
   const ObjectReport& report() const { return report_; }
   const std::vector<SurfaceSample>& samples() const { return samples_; }
-  /// Vertices (O, metres) and triangles with inward-facing winding; empty for
-  /// primitives.
+  /// Vertices (O, metres) and triangles; empty for primitives. The winding is
+  /// INWARD-facing: for triangle (a, b, c), (b - a) x (c - a) points into the
+  /// object. Only vertices used by a kept triangle are stored.
   const std::vector<Eigen::Vector3d>& vertices() const { return vertices_; }
   const std::vector<Eigen::Vector3i>& triangles() const { return triangles_; }
 
@@ -72,10 +80,15 @@ class ObjectModel {
   double CalcDistanceToSurface(const Eigen::Vector3d& p_O) const;
 
   // Factories; each validates its input and samples the surface.
-  /// Loads any format assimp reads, merging all meshes with their node transforms.
-  /// @throws std::runtime_error with the path and assimp's message for an unreadable
-  ///         or unsupported file; std::invalid_argument for no triangles, NaN or
-  ///         infinite coordinates.
+  // All of them throw std::invalid_argument for a SamplingOptions::count outside
+  // 0..kMaxSurfaceSamples.
+  /// Loads any format assimp reads, merging all meshes with their node transforms
+  /// (and welding coincident vertices across meshes). Points and lines are dropped,
+  /// degenerate triangles are dropped and counted, an open or non-manifold mesh loads
+  /// with a warning, and the winding is made consistent and inward-facing.
+  /// @throws std::runtime_error with the path and assimp's message for a missing,
+  ///         unreadable, unsupported or malformed file; std::invalid_argument (with
+  ///         the path) for no triangles, NaN or infinite coordinates.
   static std::shared_ptr<const ObjectModel> LoadMesh(const std::string& path, LengthUnit unit,
                                                      const SamplingOptions& sampling = {},
                                                      const std::string& name = "");
@@ -83,6 +96,8 @@ class ObjectModel {
   static std::shared_ptr<const ObjectModel> LoadMeshFromMemory(
       const std::string& bytes, const std::string& format_hint, LengthUnit unit,
       const SamplingOptions& sampling = {}, const std::string& name = "");
+  /// Analytic primitives centred on O (cylinder axis z; box edges along x, y, z;
+  /// `size` holds the full edge lengths). Metres.
   /// @throws std::invalid_argument for a dimension that is not finite and > 0.
   static std::shared_ptr<const ObjectModel> MakeSphere(double radius,
                                                        const SamplingOptions& sampling = {},
@@ -94,14 +109,20 @@ class ObjectModel {
                                                     const SamplingOptions& sampling = {},
                                                     const std::string& name = "");
   /// Parses an object SPEC: "PATH[:scale=mm|cm|m]", "sphere:radius=R",
-  /// "cylinder:radius=R,height=H", "box:x=X,y=Y,z=Z" (metres).
-  /// @throws std::invalid_argument naming the bad part of the spec.
+  /// "cylinder:radius=R,height=H", "box:x=X,y=Y,z=Z" (metres). Only a trailing
+  /// ":scale=..." is taken from a path, so paths may contain ':' otherwise.
+  /// @throws std::invalid_argument naming the bad part of the spec (unknown,
+  ///         missing, repeated or bad key/value, bad scale); for a path, whatever
+  ///         LoadMesh throws.
   static std::shared_ptr<const ObjectModel> FromSpec(const std::string& spec,
                                                      const SamplingOptions& sampling = {},
                                                      const std::string& name = "");
 
  private:
+  friend struct internal::ObjectModelBuilder;
+  enum class Shape { kMesh, kSphere, kCylinder, kBox };
   ObjectModel() = default;
+  Shape shape_{Shape::kMesh};
   ObjectReport report_;
   std::vector<SurfaceSample> samples_;
   std::vector<Eigen::Vector3d> vertices_;

@@ -1,0 +1,262 @@
+#include "grasp/mesh_geometry.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <utility>
+
+namespace grasp::internal {
+namespace {
+
+struct EdgeUse {
+  std::uint64_t key;  // (min vertex << 32) | max vertex
+  std::int32_t triangle;
+  bool forward;       // traversed from the smaller to the larger index
+};
+
+std::uint64_t EdgeKey(int a, int b) {
+  const auto lo = static_cast<std::uint64_t>(std::min(a, b));
+  const auto hi = static_cast<std::uint64_t>(std::max(a, b));
+  return (lo << 32) | hi;
+}
+
+void Rewind(Eigen::Vector3i* t) { std::swap((*t)[1], (*t)[2]); }
+
+}  // namespace
+
+MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
+                         std::vector<Eigen::Vector3i>* triangles_in, double degenerate_rel_area) {
+  std::vector<Eigen::Vector3d>& vertices = *vertices_in;
+  std::vector<Eigen::Vector3i>& triangles = *triangles_in;
+  MeshAnalysis out;
+
+  // 1. Degenerate triangles.
+  std::size_t kept = 0;
+  for (const Eigen::Vector3i& t : triangles) {
+    bool degenerate = t[0] == t[1] || t[1] == t[2] || t[0] == t[2];
+    if (!degenerate) {
+      const Eigen::Vector3d& a = vertices[t[0]];
+      const Eigen::Vector3d& b = vertices[t[1]];
+      const Eigen::Vector3d& c = vertices[t[2]];
+      const double longest =
+          std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+      const double twice_area = (b - a).cross(c - a).norm();
+      degenerate = !(twice_area > degenerate_rel_area * longest);
+    }
+    if (degenerate) {
+      ++out.degenerate_dropped;
+    } else {
+      triangles[kept++] = t;
+    }
+  }
+  triangles.resize(kept);
+  if (triangles.empty()) {
+    vertices.clear();
+    return out;
+  }
+
+  // 2. Unused vertices.
+  std::vector<int> new_index(vertices.size(), -1);
+  int used = 0;
+  for (Eigen::Vector3i& t : triangles) {
+    for (int j = 0; j < 3; ++j) {
+      int& n = new_index[static_cast<std::size_t>(t[j])];
+      if (n < 0) n = used++;
+      t[j] = n;
+    }
+  }
+  std::vector<Eigen::Vector3d> compact(static_cast<std::size_t>(used));
+  for (std::size_t v = 0; v < new_index.size(); ++v) {
+    if (new_index[v] >= 0) compact[static_cast<std::size_t>(new_index[v])] = vertices[v];
+  }
+  vertices = std::move(compact);
+
+  // 3. Edge map and consistent winding.
+  const std::size_t n_tri = triangles.size();
+  std::vector<EdgeUse> edges;
+  edges.reserve(3 * n_tri);
+  for (std::size_t t = 0; t < n_tri; ++t) {
+    for (int j = 0; j < 3; ++j) {
+      const int a = triangles[t][j];
+      const int b = triangles[t][(j + 1) % 3];
+      edges.push_back({EdgeKey(a, b), static_cast<std::int32_t>(t), a < b});
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const EdgeUse& x, const EdgeUse& y) {
+    return x.key != y.key ? x.key < y.key : x.triangle < y.triangle;
+  });
+  // Pairs of triangles sharing a two-triangle edge; `same` when both traverse it in
+  // the same direction, i.e. their windings disagree.
+  struct Pair {
+    std::int32_t t0, t1;
+    bool same;
+  };
+  std::vector<Pair> pairs;
+  pairs.reserve(3 * n_tri / 2);
+  for (std::size_t i = 0; i < edges.size();) {
+    std::size_t j = i;
+    while (j < edges.size() && edges[j].key == edges[i].key) ++j;
+    const std::size_t uses = j - i;
+    if (uses == 1) {
+      ++out.boundary_edges;
+    } else if (uses == 2) {
+      pairs.push_back({edges[i].triangle, edges[i + 1].triangle,
+                       edges[i].forward == edges[i + 1].forward});
+    } else {
+      ++out.nonmanifold_edges;
+    }
+    i = j;
+  }
+  // Adjacency in CSR form.
+  std::vector<std::int32_t> offset(n_tri + 1, 0);
+  for (const Pair& p : pairs) {
+    ++offset[static_cast<std::size_t>(p.t0) + 1];
+    ++offset[static_cast<std::size_t>(p.t1) + 1];
+  }
+  for (std::size_t t = 0; t < n_tri; ++t) offset[t + 1] += offset[t];
+  std::vector<std::pair<std::int32_t, bool>> neighbours(static_cast<std::size_t>(offset[n_tri]));
+  {
+    std::vector<std::int32_t> fill(offset.begin(), offset.end() - 1);
+    for (const Pair& p : pairs) {
+      neighbours[static_cast<std::size_t>(fill[static_cast<std::size_t>(p.t0)]++)] = {p.t1, p.same};
+      neighbours[static_cast<std::size_t>(fill[static_cast<std::size_t>(p.t1)]++)] = {p.t0, p.same};
+    }
+  }
+  std::vector<std::int8_t> flip(n_tri, -1);
+  std::vector<std::int32_t> component;
+  for (std::size_t seed = 0; seed < n_tri; ++seed) {
+    if (flip[seed] >= 0) continue;
+    component.clear();
+    component.push_back(static_cast<std::int32_t>(seed));
+    flip[seed] = 0;
+    std::int64_t flipped_here = 0;
+    for (std::size_t head = 0; head < component.size(); ++head) {
+      const auto t = static_cast<std::size_t>(component[head]);
+      for (std::int32_t k = offset[t]; k < offset[t + 1]; ++k) {
+        const auto [nb, same] = neighbours[static_cast<std::size_t>(k)];
+        const auto nbi = static_cast<std::size_t>(nb);
+        if (flip[nbi] >= 0) continue;
+        flip[nbi] = static_cast<std::int8_t>(flip[t] ^ (same ? 1 : 0));
+        flipped_here += flip[nbi];
+        component.push_back(nb);
+      }
+    }
+    // Keep the winding most of the piece already had.
+    if (2 * flipped_here > static_cast<std::int64_t>(component.size())) {
+      for (std::int32_t t : component) flip[static_cast<std::size_t>(t)] ^= 1;
+    }
+  }
+  for (std::size_t t = 0; t < n_tri; ++t) {
+    if (flip[t] != 0) {
+      Rewind(&triangles[t]);
+      ++out.rewound_triangles;
+    }
+  }
+  for (const Pair& p : pairs) {
+    const bool disagree = p.same != ((flip[static_cast<std::size_t>(p.t0)] ^
+                                      flip[static_cast<std::size_t>(p.t1)]) != 0);
+    if (disagree) ++out.orientation_conflicts;  // non-orientable (e.g. a Moebius strip)
+  }
+
+  // 4. Integral properties and global orientation.
+  out.bbox_min_O = vertices.front();
+  out.bbox_max_O = vertices.front();
+  for (const Eigen::Vector3d& v : vertices) {
+    out.bbox_min_O = out.bbox_min_O.cwiseMin(v);
+    out.bbox_max_O = out.bbox_max_O.cwiseMax(v);
+  }
+  // Sums relative to the box centre lose less to cancellation far from the origin.
+  const Eigen::Vector3d p_OBoxCenter = 0.5 * (out.bbox_min_O + out.bbox_max_O);
+  double area = 0.0;
+  Eigen::Vector3d area_moment = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3i& t : triangles) {
+    const Eigen::Vector3d a = vertices[t[0]] - p_OBoxCenter;
+    const Eigen::Vector3d b = vertices[t[1]] - p_OBoxCenter;
+    const Eigen::Vector3d c = vertices[t[2]] - p_OBoxCenter;
+    const double dA = 0.5 * (b - a).cross(c - a).norm();
+    area += dA;
+    area_moment += dA * (a + b + c) / 3.0;
+  }
+  out.area = area;
+  out.p_OAreaCentroid = p_OBoxCenter + area_moment / area;
+  const bool closed =
+      out.boundary_edges == 0 && out.nonmanifold_edges == 0 && out.orientation_conflicts == 0;
+  const Eigen::Vector3d p_ORef = closed ? p_OBoxCenter : out.p_OAreaCentroid;
+  double six_volume = 0.0;
+  Eigen::Vector3d volume_moment = Eigen::Vector3d::Zero();  // times 24
+  for (const Eigen::Vector3i& t : triangles) {
+    const Eigen::Vector3d a = vertices[t[0]] - p_ORef;
+    const Eigen::Vector3d b = vertices[t[1]] - p_ORef;
+    const Eigen::Vector3d c = vertices[t[2]] - p_ORef;
+    const double dV6 = a.dot(b.cross(c));
+    six_volume += dV6;
+    volume_moment += dV6 * (a + b + c);  // tetra (ref, a, b, c) centroid is (a+b+c)/4
+  }
+  out.flipped = six_volume < 0.0;
+  out.volume = std::abs(six_volume) / 6.0;
+  out.p_OVolumeCentroid = six_volume != 0.0 ? Eigen::Vector3d(p_ORef + volume_moment /
+                                                                           (4.0 * six_volume))
+                                            : out.p_OAreaCentroid;
+
+  // 5. Outward winding -> stored inward winding.
+  if (!out.flipped) {
+    for (Eigen::Vector3i& t : triangles) Rewind(&t);
+  }
+  return out;
+}
+
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a;
+  const Eigen::Vector3d ac = c - a;
+  const Eigen::Vector3d ap = p - a;
+  const double d1 = ab.dot(ap);
+  const double d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp);
+  const double d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    const double denom = d1 - d3;
+    return denom > 0.0 ? Eigen::Vector3d(a + (d1 / denom) * ab) : a;
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp);
+  const double d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    const double denom = d2 - d6;
+    return denom > 0.0 ? Eigen::Vector3d(a + (d2 / denom) * ac) : a;
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    const double denom = (d4 - d3) + (d5 - d6);
+    return denom > 0.0 ? Eigen::Vector3d(b + ((d4 - d3) / denom) * (c - b)) : b;
+  }
+  const double sum = va + vb + vc;
+  if (!(sum > 0.0)) {
+    // Degenerate triangle: fall back to the nearest of its edges.
+    Eigen::Vector3d best = a;
+    const std::pair<Eigen::Vector3d, Eigen::Vector3d> segs[3] = {{a, b}, {b, c}, {c, a}};
+    double best_d = (p - a).squaredNorm();
+    for (const auto& [s0, s1] : segs) {
+      const Eigen::Vector3d d = s1 - s0;
+      const double len2 = d.squaredNorm();
+      const double u = len2 > 0.0 ? std::clamp((p - s0).dot(d) / len2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector3d q = s0 + u * d;
+      if ((p - q).squaredNorm() < best_d) {
+        best_d = (p - q).squaredNorm();
+        best = q;
+      }
+    }
+    return best;
+  }
+  const double v = vb / sum;
+  const double w = vc / sum;
+  return a + v * ab + w * ac;
+}
+
+}  // namespace grasp::internal

@@ -1,0 +1,48 @@
+#pragma once
+// Triangle-mesh geometry behind ObjectModel: cleaning, topology, orientation,
+// integral properties and point-triangle distance. Internal to the core.
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace grasp::internal {
+
+/// What AnalyseMesh found and derived. Lengths in the mesh's units.
+struct MeshAnalysis {
+  std::int64_t degenerate_dropped{0};     ///< repeated vertex or ~zero area
+  std::int64_t boundary_edges{0};         ///< edges used by one triangle
+  std::int64_t nonmanifold_edges{0};      ///< edges used by three or more triangles
+  std::int64_t orientation_conflicts{0};  ///< two-triangle edges left wound alike
+  std::int64_t rewound_triangles{0};      ///< re-wound to agree with their neighbours
+  bool flipped{false};  ///< the (made consistent) winding was inward-facing
+  double area{0.0};
+  double volume{0.0};   ///< |signed volume|; meaningful for closed meshes only
+  Eigen::Vector3d p_OAreaCentroid{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d p_OVolumeCentroid{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d bbox_min_O{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d bbox_max_O{Eigen::Vector3d::Zero()};
+};
+
+/// Cleans and orients a welded triangle soup in place:
+///  1. drops triangles with a repeated vertex or with twice their area below
+///     `degenerate_rel_area` times their longest edge squared;
+///  2. drops vertices no triangle uses (and renumbers);
+///  3. builds the edge map (sorted vertex pairs) to count boundary and non-manifold
+///     edges, and re-winds triangles so that neighbours across two-triangle edges
+///     agree, keeping in each connected piece the winding most triangles had;
+///  4. takes the signed volume (about the bounding-box centre if closed, else about
+///     the area centroid, the heuristic for open surfaces) and, if it is negative,
+///     flips everything;
+///  5. finally stores the INWARD winding: (b - a) x (c - a) points into the object.
+/// Preconditions: indices are in range; coordinates are finite.
+MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices,
+                         std::vector<Eigen::Vector3i>* triangles, double degenerate_rel_area);
+
+/// The point of triangle abc closest to p (Ericson, Real-Time Collision Detection,
+/// 5.1.5). Works for degenerate triangles too.
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                       const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+
+}  // namespace grasp::internal

@@ -1,0 +1,757 @@
+#include "grasp/object_model.h"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+#include <utility>
+
+#include <assimp/DefaultLogger.hpp>
+#include <assimp/Importer.hpp>
+#include <assimp/Logger.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <Eigen/Geometry>
+
+#include "grasp/mesh_geometry.h"
+
+namespace grasp {
+namespace {
+
+// A triangle is degenerate when twice its area is below this fraction of its
+// longest edge squared, i.e. its height is ~1e-12 of its length: its normal is
+// then noise.
+constexpr double kDegenerateRelArea = 1e-12;
+// A "closed" mesh whose enclosed volume is below this fraction of its bounding-box
+// diagonal cubed (a doubly covered sheet, say) has no usable volume centroid.
+constexpr double kMinRelVolume = 1e-12;
+// assimp messages copied into a report, at most (a broken file can log thousands).
+constexpr std::size_t kMaxAssimpMessages = 8;
+
+std::string FormatDouble(double value) {
+  std::ostringstream out;
+  out.precision(17);
+  out << value;
+  return out.str();
+}
+
+std::string FormatVector(const Eigen::Vector3d& v) {
+  return "[" + FormatDouble(v.x()) + ", " + FormatDouble(v.y()) + ", " + FormatDouble(v.z()) +
+         "]";
+}
+
+void CheckSampling(const SamplingOptions& sampling, const std::string& source) {
+  if (sampling.count < 0 || sampling.count > kMaxSurfaceSamples) {
+    throw std::invalid_argument(source + ": sample count " + std::to_string(sampling.count) +
+                                " is not in 0.." + std::to_string(kMaxSurfaceSamples));
+  }
+}
+
+void CheckDimension(double value, const char* primitive, const char* key) {
+  if (!std::isfinite(value) || !(value > 0.0)) {
+    throw std::invalid_argument(std::string(primitive) + ": " + key + "=" + FormatDouble(value) +
+                                " is not finite and > 0");
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// assimp log capture. assimp logs through one process-wide logger; ours forwards
+// warnings and errors to a per-thread sink so that concurrent loads each collect
+// their own messages for the report.
+thread_local std::vector<std::string>* t_assimp_messages = nullptr;
+
+class CapturingLogger final : public Assimp::Logger {
+ public:
+  CapturingLogger() : Assimp::Logger(Assimp::Logger::NORMAL) {}
+  bool attachStream(Assimp::LogStream* stream, unsigned int) override {
+    delete stream;  // we own streams passed to us; we write to none
+    return false;
+  }
+  bool detachStream(Assimp::LogStream*, unsigned int) override { return false; }
+
+ private:
+  void OnDebug(const char*) override {}
+  void OnVerboseDebug(const char*) override {}
+  void OnInfo(const char*) override {}
+  void OnWarn(const char* message) override { Keep(message); }
+  void OnError(const char* message) override { Keep(message); }
+  static void Keep(const char* message) {
+    std::vector<std::string>* sink = t_assimp_messages;
+    if (sink == nullptr || sink->size() >= kMaxAssimpMessages) return;
+    std::string text = std::string("assimp: ") + message;
+    while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+    if (std::find(sink->begin(), sink->end(), text) == sink->end()) sink->push_back(text);
+  }
+};
+
+void InstallAssimpLogger() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    // Respect a logger the application installed itself.
+    if (Assimp::DefaultLogger::isNullLogger()) Assimp::DefaultLogger::set(new CapturingLogger());
+  });
+}
+
+class ScopedAssimpCapture {
+ public:
+  explicit ScopedAssimpCapture(std::vector<std::string>* sink) : previous_(t_assimp_messages) {
+    InstallAssimpLogger();
+    t_assimp_messages = sink;
+  }
+  ~ScopedAssimpCapture() { t_assimp_messages = previous_; }
+  ScopedAssimpCapture(const ScopedAssimpCapture&) = delete;
+  ScopedAssimpCapture& operator=(const ScopedAssimpCapture&) = delete;
+
+ private:
+  std::vector<std::string>* previous_;
+};
+
+void ConfigureImporter(Assimp::Importer* importer) {
+  importer->SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                               aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  // Without normals, UVs and colours, JoinIdenticalVertices welds by position.
+  importer->SetPropertyInteger(
+      AI_CONFIG_PP_RVC_FLAGS,
+      aiComponent_NORMALS | aiComponent_TANGENTS_AND_BITANGENTS | aiComponent_COLORS |
+          aiComponent_TEXCOORDS | aiComponent_BONEWEIGHTS | aiComponent_ANIMATIONS |
+          aiComponent_TEXTURES | aiComponent_LIGHTS | aiComponent_CAMERAS);
+}
+
+// ValidateDataStructure runs first and rejects malformed scenes (faces without
+// indices, out-of-range indices) that would otherwise trip assertions inside
+// assimp's later steps. No FixInfacingNormals: orientation is ours.
+constexpr unsigned kImportFlags = aiProcess_ValidateDataStructure | aiProcess_RemoveComponent |
+                                  aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                  aiProcess_SortByPType;
+
+// ---------------------------------------------------------------------------------
+// Gathering the scene: triangles of every mesh instance, node transforms applied,
+// vertices welded by exact position across the whole scene.
+
+struct PositionHash {
+  std::size_t operator()(const std::array<double, 3>& p) const {
+    std::uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (double c : p) {
+      std::uint64_t bits;
+      std::memcpy(&bits, &c, sizeof bits);
+      h ^= bits + 0x9e3779b97f4a7c15ULL + (h << 6) + (h >> 2);
+    }
+    return static_cast<std::size_t>(h);
+  }
+};
+
+struct GatheredMesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> triangles;
+};
+
+Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
+  Eigen::Matrix4d out;
+  out << m.a1, m.a2, m.a3, m.a4, m.b1, m.b2, m.b3, m.b4, m.c1, m.c2, m.c3, m.c4, m.d1, m.d2, m.d3,
+      m.d4;
+  return out;
+}
+
+GatheredMesh GatherScene(const aiScene& scene, double scale, const std::string& source) {
+  GatheredMesh out;
+  std::unordered_map<std::array<double, 3>, int, PositionHash> index_of;
+  std::vector<int> local_to_global;
+  std::size_t total_faces = 0;
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m) total_faces += scene.mMeshes[m]->mNumFaces;
+  out.triangles.reserve(total_faces);
+  index_of.reserve(total_faces);
+
+  // Iterative walk: deep node chains must not overflow the stack.
+  std::vector<std::pair<const aiNode*, Eigen::Matrix4d>> stack;
+  if (scene.mRootNode != nullptr) stack.emplace_back(scene.mRootNode, Eigen::Matrix4d::Identity());
+  while (!stack.empty()) {
+    const aiNode* node = stack.back().first;
+    const Eigen::Matrix4d X_parent = stack.back().second;
+    stack.pop_back();
+    const Eigen::Matrix4d X_ON = X_parent * ToEigen(node->mTransformation);
+    if (!X_ON.allFinite()) {
+      throw std::invalid_argument("mesh '" + source + "': node '" + node->mName.C_Str() +
+                                  "' has a NaN or infinite transform");
+    }
+    for (unsigned c = 0; c < node->mNumChildren; ++c) stack.emplace_back(node->mChildren[c], X_ON);
+    const Eigen::Matrix3d R = X_ON.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = X_ON.topRightCorner<3, 1>();
+    // A mirroring transform reverses the winding; undo that so the file's winding
+    // keeps its meaning.
+    const bool mirrored = R.determinant() < 0.0;
+    for (unsigned k = 0; k < node->mNumMeshes; ++k) {
+      const unsigned mesh_index = node->mMeshes[k];
+      if (mesh_index >= scene.mNumMeshes) continue;  // validated by assimp already
+      const aiMesh& mesh = *scene.mMeshes[mesh_index];
+      local_to_global.assign(mesh.mNumVertices, -1);
+      for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+        const aiFace& face = mesh.mFaces[f];
+        if (face.mNumIndices != 3) continue;  // points and lines are not surfaces
+        Eigen::Vector3i tri;
+        for (int j = 0; j < 3; ++j) {
+          const unsigned v = face.mIndices[j];
+          if (v >= mesh.mNumVertices) {
+            throw std::runtime_error("mesh '" + source + "': face " + std::to_string(f) +
+                                     " of mesh " + std::to_string(mesh_index) +
+                                     " indexes vertex " + std::to_string(v) + " of " +
+                                     std::to_string(mesh.mNumVertices));
+          }
+          if (local_to_global[v] < 0) {
+            const aiVector3D& a = mesh.mVertices[v];
+            const Eigen::Vector3d p_file(a.x, a.y, a.z);
+            if (!p_file.allFinite()) {
+              throw std::invalid_argument(
+                  "mesh '" + source + "': vertex " + std::to_string(v) + " of mesh " +
+                  std::to_string(mesh_index) + " ('" + mesh.mName.C_Str() + "') is " +
+                  FormatVector(p_file) + ", a NaN or infinite coordinate");
+            }
+            Eigen::Vector3d p_O = scale * (R * p_file + t);
+            for (int d = 0; d < 3; ++d) p_O[d] += 0.0;  // -0.0 -> +0.0 for the weld key
+            if (!p_O.allFinite()) {
+              throw std::invalid_argument("mesh '" + source + "': vertex " + std::to_string(v) +
+                                          " of mesh " + std::to_string(mesh_index) +
+                                          " overflows after its node transform");
+            }
+            const std::array<double, 3> key{p_O.x(), p_O.y(), p_O.z()};
+            auto [it, inserted] = index_of.try_emplace(key, static_cast<int>(out.vertices.size()));
+            if (inserted) out.vertices.push_back(p_O);
+            local_to_global[v] = it->second;
+          }
+          tri[j] = local_to_global[v];
+        }
+        if (mirrored) std::swap(tri[1], tri[2]);
+        out.triangles.push_back(tri);
+      }
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------
+// splitmix64-seeded xoshiro256**: fixed output on every platform and library.
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) {
+    for (std::uint64_t& s : state_) s = SplitMix64(&seed);
+  }
+  std::uint64_t Next() {
+    const std::uint64_t result = Rotl(state_[1] * 5, 7) * 9;
+    const std::uint64_t t = state_[1] << 17;
+    state_[2] ^= state_[0];
+    state_[3] ^= state_[1];
+    state_[1] ^= state_[2];
+    state_[0] ^= state_[3];
+    state_[2] ^= t;
+    state_[3] = Rotl(state_[3], 45);
+    return result;
+  }
+  /// Uniform in [0, 1) with 53 random bits.
+  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
+
+ private:
+  static std::uint64_t SplitMix64(std::uint64_t* x) {
+    std::uint64_t z = (*x += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+  static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::array<std::uint64_t, 4> state_{};
+};
+
+std::string JoinWarnings(const std::vector<std::string>& warnings) {
+  std::string out;
+  for (const std::string& w : warnings) out += (out.empty() ? "" : "; ") + w;
+  return out;
+}
+
+// Parses "key=value,key=value" of a primitive spec into a map, rejecting unknown
+// and repeated keys and values that are not numbers.
+std::map<std::string, double> ParsePrimitiveParams(const std::string& spec,
+                                                   const std::string& primitive,
+                                                   const std::string& params,
+                                                   const std::vector<std::string>& keys) {
+  std::string expected;
+  for (const std::string& k : keys) expected += (expected.empty() ? "" : ", ") + k;
+  const std::string where = "object spec '" + spec + "': " + primitive;
+  std::map<std::string, double> values;
+  std::size_t begin = 0;
+  while (begin <= params.size()) {
+    std::size_t end = params.find(',', begin);
+    if (end == std::string::npos) end = params.size();
+    const std::string item = params.substr(begin, end - begin);
+    begin = end + 1;
+    if (item.empty()) {
+      if (end == params.size() && params.empty()) break;
+      throw std::invalid_argument(where + ": empty parameter (expected " + expected + ")");
+    }
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos) {
+      throw std::invalid_argument(where + ": parameter '" + item + "' is not key=value");
+    }
+    const std::string key = item.substr(0, eq);
+    const std::string text = item.substr(eq + 1);
+    if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+      throw std::invalid_argument(where + ": unknown key '" + key + "' (expected " + expected +
+                                  ")");
+    }
+    if (values.count(key) != 0) {
+      throw std::invalid_argument(where + ": key '" + key + "' given twice");
+    }
+    double value = 0.0;
+    const char* first = text.data();
+    const char* last = text.data() + text.size();
+    const auto [ptr, ec] = std::from_chars(first, last, value);
+    if (text.empty() || ec != std::errc() || ptr != last) {
+      throw std::invalid_argument(where + ": " + key + "='" + text + "' is not a number");
+    }
+    values[key] = value;
+  }
+  for (const std::string& k : keys) {
+    if (values.count(k) == 0) {
+      throw std::invalid_argument(where + ": missing key '" + k + "' (expected " + expected +
+                                  ")");
+    }
+  }
+  return values;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------
+LengthUnit ParseLengthUnit(const std::string& text) {
+  if (text == "m") return LengthUnit::kMetre;
+  if (text == "cm") return LengthUnit::kCentimetre;
+  if (text == "mm") return LengthUnit::kMillimetre;
+  throw std::invalid_argument("length unit '" + text + "' is not one of m, cm, mm");
+}
+
+double MetresPer(LengthUnit unit) {
+  switch (unit) {
+    case LengthUnit::kMetre:
+      return 1.0;
+    case LengthUnit::kCentimetre:
+      return 0.01;
+    case LengthUnit::kMillimetre:
+      return 0.001;
+  }
+  throw std::invalid_argument("length unit " + std::to_string(static_cast<int>(unit)) +
+                              " is not a LengthUnit");
+}
+
+namespace internal {
+
+struct ObjectModelBuilder {
+  static std::shared_ptr<ObjectModel> New() {
+    return std::shared_ptr<ObjectModel>(new ObjectModel());
+  }
+
+  // Builds a mesh model from gathered triangles: drops degenerates, analyses the
+  // topology, orients, derives the report and samples.
+  static std::shared_ptr<const ObjectModel> FromGathered(GatheredMesh gathered,
+                                                         const std::string& source,
+                                                         const std::string& name,
+                                                         const SamplingOptions& sampling,
+                                                         std::vector<std::string> warnings) {
+    auto model = New();
+    model->shape_ = ObjectModel::Shape::kMesh;
+    ObjectReport& report = model->report_;
+    report.source = source;
+    report.name = name.empty() ? source : name;
+    report.kind = "mesh";
+    report.warnings = std::move(warnings);
+
+    MeshAnalysis analysis = AnalyseMesh(&gathered.vertices, &gathered.triangles,
+                                        kDegenerateRelArea);
+    report.degenerate_triangles_dropped = analysis.degenerate_dropped;
+    if (gathered.triangles.empty()) {
+      std::string message = "mesh '" + source + "' has no triangles";
+      if (analysis.degenerate_dropped > 0) {
+        message += " (" + std::to_string(analysis.degenerate_dropped) +
+                   " degenerate triangles dropped)";
+      }
+      if (!report.warnings.empty()) message += "; " + JoinWarnings(report.warnings);
+      throw std::invalid_argument(message);
+    }
+    report.triangles = static_cast<std::int64_t>(gathered.triangles.size());
+    // Watertight: every edge has exactly two triangles. Manifold is checked per edge.
+    report.watertight = analysis.boundary_edges == 0 && analysis.nonmanifold_edges == 0;
+    report.manifold = analysis.nonmanifold_edges == 0;
+    report.area = analysis.area;
+    report.bbox_min_O = analysis.bbox_min_O;
+    report.bbox_max_O = analysis.bbox_max_O;
+    const double diagonal = (analysis.bbox_max_O - analysis.bbox_min_O).norm();
+    bool closed = report.watertight && report.manifold && analysis.orientation_conflicts == 0;
+    if (closed && !(analysis.volume > kMinRelVolume * diagonal * diagonal * diagonal)) {
+      closed = false;
+      report.warnings.push_back("closed mesh encloses no volume; using the area centroid");
+    }
+
+    if (analysis.degenerate_dropped > 0) {
+      report.warnings.push_back(std::to_string(analysis.degenerate_dropped) +
+                                " degenerate triangles dropped");
+    }
+    if (analysis.boundary_edges > 0) {
+      report.warnings.push_back("mesh is open (not watertight): " +
+                                std::to_string(analysis.boundary_edges) +
+                                " boundary edges; volume 0, area centroid");
+    }
+    if (!report.manifold) {
+      report.warnings.push_back("mesh is non-manifold: " +
+                                std::to_string(analysis.nonmanifold_edges) +
+                                " edges shared by more than two triangles");
+    }
+    if (analysis.orientation_conflicts > 0) {
+      report.warnings.push_back("mesh is not orientable: " +
+                                std::to_string(analysis.orientation_conflicts) +
+                                " edges with conflicting winding");
+    }
+    if (analysis.rewound_triangles > 0) {
+      report.warnings.push_back(std::to_string(analysis.rewound_triangles) +
+                                " triangles wound against their neighbours; re-wound");
+    }
+    if (analysis.flipped) {
+      report.warnings.push_back("winding was inward-facing; flipped");
+    }
+    if (closed) {
+      report.volume = analysis.volume;
+      report.centroid_kind = "volume";
+      report.p_OCentroid = analysis.p_OVolumeCentroid;
+    } else {
+      report.volume = 0.0;
+      report.centroid_kind = "area";
+      report.p_OCentroid = analysis.p_OAreaCentroid;
+    }
+    double max_distance = 0.0;
+    for (const Eigen::Vector3d& v : gathered.vertices) {
+      max_distance = std::max(max_distance, (v - report.p_OCentroid).norm());
+    }
+    // The farthest surface point from any point is a vertex (distance is convex).
+    report.characteristic_length = max_distance;
+
+    model->vertices_ = std::move(gathered.vertices);
+    model->triangles_ = std::move(gathered.triangles);
+    SampleMesh(model.get(), sampling);
+    return model;
+  }
+
+  static void SampleMesh(ObjectModel* model, const SamplingOptions& sampling) {
+    const std::vector<Eigen::Vector3d>& v = model->vertices_;
+    const std::vector<Eigen::Vector3i>& tris = model->triangles_;
+    std::vector<double> cumulative(tris.size());
+    std::vector<Eigen::Vector3d> normals(tris.size());
+    double total = 0.0;
+    for (std::size_t t = 0; t < tris.size(); ++t) {
+      const Eigen::Vector3d cross =
+          (v[tris[t][1]] - v[tris[t][0]]).cross(v[tris[t][2]] - v[tris[t][0]]);
+      const double twice_area = cross.norm();
+      normals[t] = cross / twice_area;
+      total += 0.5 * twice_area;
+      cumulative[t] = total;
+    }
+    Rng rng(sampling.seed);
+    model->samples_.resize(static_cast<std::size_t>(sampling.count));
+    for (SurfaceSample& s : model->samples_) {
+      const double target = rng.Uniform() * total;
+      std::size_t t = static_cast<std::size_t>(
+          std::upper_bound(cumulative.begin(), cumulative.end(), target) - cumulative.begin());
+      t = std::min(t, tris.size() - 1);
+      // Uniform in the triangle: the sqrt makes the density flat in area.
+      const double r1 = std::sqrt(rng.Uniform());
+      const double r2 = rng.Uniform();
+      s.p_OS = (1.0 - r1) * v[tris[t][0]] + (r1 * (1.0 - r2)) * v[tris[t][1]] +
+               (r1 * r2) * v[tris[t][2]];
+      s.n_O = normals[t];
+      s.triangle = static_cast<std::int32_t>(t);
+    }
+  }
+
+  static std::shared_ptr<const ObjectModel> LoadScene(Assimp::Importer* importer,
+                                                      const aiScene* scene,
+                                                      const std::string& source,
+                                                      LengthUnit unit,
+                                                      const SamplingOptions& sampling,
+                                                      const std::string& name,
+                                                      std::vector<std::string> messages) {
+    if (scene == nullptr) {
+      std::string message =
+          "cannot load mesh '" + source + "': assimp: " + importer->GetErrorString();
+      throw std::runtime_error(message);
+    }
+    if ((scene->mFlags & AI_SCENE_FLAGS_VALIDATION_WARNING) != 0 && messages.empty()) {
+      messages.push_back("assimp: the scene has validation warnings");
+    }
+    GatheredMesh gathered = GatherScene(*scene, MetresPer(unit), source);
+    importer->FreeScene();
+    return FromGathered(std::move(gathered), source, name, sampling, std::move(messages));
+  }
+};
+
+}  // namespace internal
+
+// ---------------------------------------------------------------------------------
+std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path, LengthUnit unit,
+                                                         const SamplingOptions& sampling,
+                                                         const std::string& name) {
+  CheckSampling(sampling, path);
+  std::error_code error;
+  const std::filesystem::file_status status = std::filesystem::status(path, error);
+  if (!std::filesystem::exists(status)) {
+    throw std::runtime_error("cannot load mesh '" + path + "': no such file");
+  }
+  if (!std::filesystem::is_regular_file(status)) {
+    throw std::runtime_error("cannot load mesh '" + path + "': not a regular file");
+  }
+  std::vector<std::string> messages;
+  Assimp::Importer importer;
+  ConfigureImporter(&importer);
+  const aiScene* scene = nullptr;
+  {
+    ScopedAssimpCapture capture(&messages);
+    scene = importer.ReadFile(path, kImportFlags);
+  }
+  return internal::ObjectModelBuilder::LoadScene(&importer, scene, path, unit, sampling, name,
+                                                 std::move(messages));
+}
+
+std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
+    const std::string& bytes, const std::string& format_hint, LengthUnit unit,
+    const SamplingOptions& sampling, const std::string& name) {
+  const std::string source = "<memory>." + format_hint;
+  CheckSampling(sampling, source);
+  if (bytes.empty()) {
+    throw std::runtime_error("cannot load mesh '" + source + "': no bytes");
+  }
+  std::vector<std::string> messages;
+  Assimp::Importer importer;
+  ConfigureImporter(&importer);
+  const aiScene* scene = nullptr;
+  {
+    ScopedAssimpCapture capture(&messages);
+    scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), kImportFlags,
+                                        format_hint.c_str());
+  }
+  return internal::ObjectModelBuilder::LoadScene(&importer, scene, source, unit, sampling, name,
+                                                 std::move(messages));
+}
+
+// ---------------------------------------------------------------------------------
+// Primitives. Each samples exactly: pick a part with probability proportional to
+// its area, then a point uniform by area on that part.
+
+std::shared_ptr<const ObjectModel> ObjectModel::MakeSphere(double radius,
+                                                           const SamplingOptions& sampling,
+                                                           const std::string& name) {
+  CheckDimension(radius, "sphere", "radius");
+  const std::string source = "sphere:radius=" + FormatDouble(radius);
+  CheckSampling(sampling, source);
+  auto model = internal::ObjectModelBuilder::New();
+  model->shape_ = Shape::kSphere;
+  model->sphere_radius_ = radius;
+  ObjectReport& r = model->report_;
+  r.source = source;
+  r.name = name.empty() ? source : name;
+  r.kind = "sphere";
+  r.area = 4.0 * std::numbers::pi * radius * radius;
+  r.volume = 4.0 / 3.0 * std::numbers::pi * radius * radius * radius;
+  r.centroid_kind = "volume";
+  r.bbox_min_O = Eigen::Vector3d::Constant(-radius);
+  r.bbox_max_O = Eigen::Vector3d::Constant(radius);
+  r.characteristic_length = radius;
+  Rng rng(sampling.seed);
+  model->samples_.resize(static_cast<std::size_t>(sampling.count));
+  for (SurfaceSample& s : model->samples_) {
+    // Archimedes: z is uniform on [-1, 1] for a uniform point on the sphere.
+    const double z = 1.0 - 2.0 * rng.Uniform();
+    const double phi = 2.0 * std::numbers::pi * rng.Uniform();
+    const double rho = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const Eigen::Vector3d u(rho * std::cos(phi), rho * std::sin(phi), z);
+    s.p_OS = radius * u;
+    s.n_O = -u;
+    s.triangle = -1;
+  }
+  return model;
+}
+
+std::shared_ptr<const ObjectModel> ObjectModel::MakeCylinder(double radius, double height,
+                                                             const SamplingOptions& sampling,
+                                                             const std::string& name) {
+  CheckDimension(radius, "cylinder", "radius");
+  CheckDimension(height, "cylinder", "height");
+  const std::string source =
+      "cylinder:radius=" + FormatDouble(radius) + ",height=" + FormatDouble(height);
+  CheckSampling(sampling, source);
+  auto model = internal::ObjectModelBuilder::New();
+  model->shape_ = Shape::kCylinder;
+  model->cylinder_radius_ = radius;
+  model->cylinder_height_ = height;
+  ObjectReport& r = model->report_;
+  r.source = source;
+  r.name = name.empty() ? source : name;
+  r.kind = "cylinder";
+  const double cap_area = std::numbers::pi * radius * radius;
+  const double side_area = 2.0 * std::numbers::pi * radius * height;
+  r.area = side_area + 2.0 * cap_area;
+  r.volume = cap_area * height;
+  r.centroid_kind = "volume";
+  r.bbox_min_O = Eigen::Vector3d(-radius, -radius, -0.5 * height);
+  r.bbox_max_O = Eigen::Vector3d(radius, radius, 0.5 * height);
+  r.characteristic_length = std::hypot(radius, 0.5 * height);
+  Rng rng(sampling.seed);
+  model->samples_.resize(static_cast<std::size_t>(sampling.count));
+  for (SurfaceSample& s : model->samples_) {
+    const double part = rng.Uniform() * r.area;
+    const double phi = 2.0 * std::numbers::pi * rng.Uniform();
+    const double c = std::cos(phi);
+    const double sn = std::sin(phi);
+    if (part < side_area) {
+      const double z = height * (rng.Uniform() - 0.5);
+      s.p_OS = Eigen::Vector3d(radius * c, radius * sn, z);
+      s.n_O = Eigen::Vector3d(-c, -sn, 0.0);
+    } else {
+      const bool top = part < side_area + cap_area;
+      const double rho = radius * std::sqrt(rng.Uniform());
+      const double z = top ? 0.5 * height : -0.5 * height;
+      s.p_OS = Eigen::Vector3d(rho * c, rho * sn, z);
+      s.n_O = Eigen::Vector3d(0.0, 0.0, top ? -1.0 : 1.0);
+    }
+    s.triangle = -1;
+  }
+  return model;
+}
+
+std::shared_ptr<const ObjectModel> ObjectModel::MakeBox(const Eigen::Vector3d& size,
+                                                        const SamplingOptions& sampling,
+                                                        const std::string& name) {
+  CheckDimension(size.x(), "box", "x");
+  CheckDimension(size.y(), "box", "y");
+  CheckDimension(size.z(), "box", "z");
+  const std::string source = "box:x=" + FormatDouble(size.x()) + ",y=" + FormatDouble(size.y()) +
+                             ",z=" + FormatDouble(size.z());
+  CheckSampling(sampling, source);
+  auto model = internal::ObjectModelBuilder::New();
+  model->shape_ = Shape::kBox;
+  model->box_size_ = size;
+  ObjectReport& r = model->report_;
+  r.source = source;
+  r.name = name.empty() ? source : name;
+  r.kind = "box";
+  // Face pair normal to axis k has area size[i] * size[j] (i, j the other two).
+  const Eigen::Vector3d face_area(size.y() * size.z(), size.x() * size.z(), size.x() * size.y());
+  r.area = 2.0 * face_area.sum();
+  r.volume = size.prod();
+  r.centroid_kind = "volume";
+  const Eigen::Vector3d half = 0.5 * size;
+  r.bbox_min_O = -half;
+  r.bbox_max_O = half;
+  r.characteristic_length = half.norm();
+  Rng rng(sampling.seed);
+  model->samples_.resize(static_cast<std::size_t>(sampling.count));
+  for (SurfaceSample& s : model->samples_) {
+    double part = rng.Uniform() * r.area;
+    int axis = 0;
+    while (axis < 2 && part >= 2.0 * face_area[axis]) {
+      part -= 2.0 * face_area[axis];
+      ++axis;
+    }
+    const bool positive = part < face_area[axis];
+    const int i = (axis + 1) % 3;
+    const int j = (axis + 2) % 3;
+    Eigen::Vector3d p;
+    p[axis] = positive ? half[axis] : -half[axis];
+    p[i] = size[i] * (rng.Uniform() - 0.5);
+    p[j] = size[j] * (rng.Uniform() - 0.5);
+    s.p_OS = p;
+    s.n_O = Eigen::Vector3d::Zero();
+    s.n_O[axis] = positive ? -1.0 : 1.0;
+    s.triangle = -1;
+  }
+  return model;
+}
+
+// ---------------------------------------------------------------------------------
+double ObjectModel::CalcDistanceToSurface(const Eigen::Vector3d& p_O) const {
+  switch (shape_) {
+    case Shape::kSphere:
+      return std::abs(p_O.norm() - sphere_radius_);
+    case Shape::kCylinder: {
+      // By symmetry the nearest point lies in p's half-plane through the axis, where
+      // the surface is the rectangle boundary minus the axis: the lateral segment
+      // rho = R, |z| <= H/2, and the caps z = +-H/2, rho <= R.
+      const double rho = std::hypot(p_O.x(), p_O.y());
+      const double half_h = 0.5 * cylinder_height_;
+      const double dz_side = std::max(std::abs(p_O.z()) - half_h, 0.0);
+      const double d_side = std::hypot(rho - cylinder_radius_, dz_side);
+      const double drho_cap = std::max(rho - cylinder_radius_, 0.0);
+      const double d_cap = std::hypot(drho_cap, std::abs(p_O.z()) - half_h);
+      return std::min(d_side, d_cap);
+    }
+    case Shape::kBox: {
+      const Eigen::Vector3d half = 0.5 * box_size_;
+      const Eigen::Vector3d q = p_O.cwiseAbs() - half;
+      const double outside = q.cwiseMax(0.0).norm();
+      if (outside > 0.0) return outside;
+      return -q.maxCoeff();  // inside: nearest face
+    }
+    case Shape::kMesh:
+      break;
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3i& t : triangles_) {
+    const Eigen::Vector3d q =
+        internal::ClosestPointOnTriangle(p_O, vertices_[t[0]], vertices_[t[1]], vertices_[t[2]]);
+    best = std::min(best, (q - p_O).squaredNorm());
+  }
+  return std::sqrt(best);
+}
+
+// ---------------------------------------------------------------------------------
+std::shared_ptr<const ObjectModel> ObjectModel::FromSpec(const std::string& spec,
+                                                         const SamplingOptions& sampling,
+                                                         const std::string& name) {
+  const auto starts_with = [&spec](const char* prefix) {
+    return spec.rfind(prefix, 0) == 0;
+  };
+  if (starts_with("sphere:")) {
+    const auto v = ParsePrimitiveParams(spec, "sphere", spec.substr(7), {"radius"});
+    return MakeSphere(v.at("radius"), sampling, name);
+  }
+  if (starts_with("cylinder:")) {
+    const auto v = ParsePrimitiveParams(spec, "cylinder", spec.substr(9), {"radius", "height"});
+    return MakeCylinder(v.at("radius"), v.at("height"), sampling, name);
+  }
+  if (starts_with("box:")) {
+    const auto v = ParsePrimitiveParams(spec, "box", spec.substr(4), {"x", "y", "z"});
+    return MakeBox(Eigen::Vector3d(v.at("x"), v.at("y"), v.at("z")), sampling, name);
+  }
+  std::string path = spec;
+  LengthUnit unit = LengthUnit::kMetre;
+  constexpr const char* kScale = ":scale=";
+  const std::size_t at = spec.rfind(kScale);
+  if (at != std::string::npos) {
+    const std::string unit_text = spec.substr(at + std::strlen(kScale));
+    path = spec.substr(0, at);
+    try {
+      unit = ParseLengthUnit(unit_text);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("object spec '" + spec + "': bad scale=" + unit_text + ": " +
+                                  e.what());
+    }
+  }
+  if (path.empty()) {
+    throw std::invalid_argument("object spec '" + spec + "': empty mesh path");
+  }
+  return LoadMesh(path, unit, sampling, name);
+}
+
+}  // namespace grasp
