@@ -12,6 +12,7 @@ using Args = std::span<const std::string>;
 
 int RunEvaluate(Args args);   // evaluate_command.cc
 int RunPlan(Args args);       // plan_command.cc (--local in-process, else over DDS)
+int RunPlanOnline(Args args); // dds_commands.cc: plan without --local (args without --local)
 int RunObjects(Args args);    // online verbs, dds_commands.cc
 int RunLoad(Args args);
 int RunUnload(Args args);

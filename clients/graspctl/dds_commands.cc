@@ -1,10 +1,414 @@
-// Online verbs (objects, load, unload, status) go over DDS through grasp::Client.
-// Until the client library lands they report that they are unavailable.
+// graspctl's online verbs: plan (without --local), objects, load, unload and
+// status, all over DDS through grasp::Client (clients/grasp/client.h).
+//
+// Exit codes (commands.h): 0 done; 1 the service refused the request (the status
+// name and the service's message are printed) or no reply came in time; 2 bad
+// usage or bad local input (an unreadable workspace or mesh file).
+// With --json, the result (or {"status", "message"} on a refusal) is one JSON
+// object on stdout; human-readable text otherwise. Errors always go to stderr too.
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <iterator>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
 
+#include "args.h"
 #include "commands.h"
 
+#if __has_include("grasp/client.h")
+#include <nlohmann/json.hpp>
+
+#include "grasp/client.h"
+#include "grasp/workspace_json.h"
+#define GRASPCTL_HAS_DDS 1
+#else
+#define GRASPCTL_HAS_DDS 0
+#endif
+
 namespace graspctl {
+
+#if GRASPCTL_HAS_DDS
+namespace {
+
+using nlohmann::json;
+using std::chrono::milliseconds;
+
+// Cyclone's port mapping (7400 + 250 * domain + ...) leaves room for 0..230.
+constexpr std::int64_t kMaxDomainId = 230;
+constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's default 30 s deadline
+constexpr std::int64_t kDefaultTimeoutMs = 10000;
+
+constexpr const char* kCommonHelp =
+    "  --domain ID       DDS domain of graspd (0..230, default 0)\n"
+    "  --timeout-ms T    give up when graspd has not answered within T ms\n"
+    "  --json            one JSON object on stdout\n";
+
+constexpr const char* kPlanHelp =
+    "usage: graspctl plan --object NAME --mu X [--candidates N] [--time-ms T] [--top K]\n"
+    "                     [--seed S] [--method geometric|exact] [--workspace FILE.json]\n"
+    "                     [--cone-edges N] [--deadline-ms T] [--threads N] [--domain ID]\n"
+    "                     [--timeout-ms T] [--json]\n"
+    "  plans on graspd's catalogue object NAME (see 'graspctl objects'); without --local\n"
+    "  --candidates N    contact sets drawn (default 10000)\n"
+    "  --time-ms T       planner wall-time budget, ms (default none)\n"
+    "  --deadline-ms T   longest time graspd may take from receipt to reply (default: graspd's)\n"
+    "  --threads N       accepted for compatibility with --local; graspd sizes its own pool\n";
+
+constexpr const char* kObjectsHelp = "usage: graspctl objects [--domain ID] [--timeout-ms T] [--json]\n";
+constexpr const char* kLoadHelp =
+    "usage: graspctl load --name NAME (--file PATH | --mesh LOCAL_FILE | --primitive SPEC)\n"
+    "                     [--unit m|cm|mm] [--format EXT] [--samples N] [--sample-seed S]\n"
+    "                     [--domain ID] [--timeout-ms T] [--json]\n"
+    "  --file PATH       a mesh file on graspd's machine, under its model root\n"
+    "  --mesh FILE       a local mesh file, uploaded (format from --format or its extension)\n"
+    "  --primitive SPEC  sphere:radius=R | cylinder:radius=R,height=H | box:x=X,y=Y,z=Z\n";
+constexpr const char* kUnloadHelp = "usage: graspctl unload --name NAME [--domain ID] [--timeout-ms T] [--json]\n";
+constexpr const char* kStatusHelp = "usage: graspctl status [--domain ID] [--timeout-ms T] [--json]\n";
+
+/// Prints `help` and returns true when --help or -h is among the arguments.
+bool WantsHelp(Args args, const char* help) {
+  for (const std::string& a : args) {
+    if (a == "--help" || a == "-h") {
+      std::cout << help << kCommonHelp;
+      return true;
+    }
+  }
+  return false;
+}
+
+int DomainOf(const ArgParser& parser) {
+  const std::int64_t domain = parser.Int("domain").value_or(0);
+  if (domain < 0 || domain > kMaxDomainId) {
+    throw UsageError{"option --domain must be in 0..230, got " + std::to_string(domain)};
+  }
+  return static_cast<int>(domain);
+}
+
+milliseconds TimeoutOf(const ArgParser& parser, std::int64_t default_ms) {
+  const std::int64_t ms = parser.Int("timeout-ms").value_or(default_ms);
+  if (ms <= 0) throw UsageError{"option --timeout-ms must be > 0, got " + std::to_string(ms)};
+  return milliseconds(ms);
+}
+
+grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
+  grasp::ClientOptions options;
+  options.domain_id = DomainOf(parser);
+  return options;
+}
+
+std::string Hex(const grasp::Id16& id) {
+  std::string out;
+  char buf[3];
+  for (const std::uint8_t b : id) {
+    std::snprintf(buf, sizeof buf, "%02x", b);
+    out += buf;
+  }
+  return out;
+}
+
+std::string ReadFile(const std::string& path, const char* what) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw std::invalid_argument(std::string("cannot open ") + what + " '" + path + "'");
+  return std::string(std::istreambuf_iterator<char>(file), {});
+}
+
+int TimedOut(const char* verb, milliseconds timeout, int domain) {
+  std::cerr << "graspctl " << verb << ": no reply from graspd within " << timeout.count()
+            << " ms (DDS domain " << domain << ")\n";
+  return 1;
+}
+
+/// A refusal: status name and the service's message, on stderr and, with --json, stdout.
+int Refused(const char* verb, grasp::ReplyStatus status, const std::string& message, bool as_json) {
+  const std::string name(grasp::ToString(status));
+  std::cerr << "graspctl " << verb << ": graspd answered " << name << ": " << message << "\n";
+  if (as_json) std::cout << json{{"status", name}, {"message", message}}.dump(2) << "\n";
+  return 1;
+}
+
+json ObjectInfoToJson(const grasp::ObjectInfo& info) {
+  json j = grasp::ObjectReportToJson(info.report);
+  j["object_id"] = Hex(info.object_id);
+  j["sample_count"] = info.sample_count;
+  return j;
+}
+
+std::string FormatVector(const Eigen::Vector3d& v, int precision = 4) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(precision);
+  out << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return out.str();
+}
+
+void PrintObject(const grasp::ObjectInfo& info) {
+  const grasp::ObjectReport& r = info.report;
+  std::cout << r.name << "  [" << r.kind << "]  source " << r.source << "\n"
+            << "  triangles " << r.triangles << " (degenerate dropped " << r.degenerate_triangles_dropped
+            << "), samples " << info.sample_count << ", area " << r.area << " m^2, volume " << r.volume
+            << " m^3\n"
+            << "  watertight " << (r.watertight ? "yes" : "no") << ", manifold " << (r.manifold ? "yes" : "no")
+            << ", centroid (" << r.centroid_kind << ") " << FormatVector(r.p_OCentroid) << " m, L "
+            << r.characteristic_length << " m\n"
+            << "  bbox " << FormatVector(r.bbox_min_O) << " .. " << FormatVector(r.bbox_max_O) << " m\n";
+  for (const std::string& w : r.warnings) std::cout << "  warning: " << w << "\n";
+}
+
+// The ranked table of a plan result: one row per grasp, one contact per line.
+void PrintPlanTable(const std::string& object, const grasp::PlanResult& result, const grasp::PlanReply& reply) {
+  std::printf("object %s: %zu grasp(s)\n", object.c_str(), result.grasps.size());
+  std::printf("%4s  %-10s  %-9s  %-8s  %-7s  %-28s  %-24s  %s\n", "rank", "epsilon", "min_mu", "test", "finger",
+              "point p_OC (m)", "normal n_O", "triangle");
+  for (const grasp::PlannedGrasp& g : result.grasps) {
+    for (std::size_t c = 0; c < g.contacts.size(); ++c) {
+      const grasp::PlannedContact& k = g.contacts[c];
+      const std::string p = FormatVector(k.p_OC);
+      const std::string n = FormatVector(k.n_O, 3);
+      if (c == 0) {
+        std::printf("%4d  %-10.6f  %-9.4f  %-8s  %-7s  %-28s  %-24s  %d\n", g.rank, g.epsilon, g.min_mu,
+                    g.geometric ? "paper" : "exact", k.finger.c_str(), p.c_str(), n.c_str(), k.triangle);
+      } else {
+        std::printf("%4s  %-10s  %-9s  %-8s  %-7s  %-28s  %-24s  %d\n", "", "", "", "", k.finger.c_str(), p.c_str(),
+                    n.c_str(), k.triangle);
+      }
+    }
+  }
+  const grasp::PlanStats& s = result.stats;
+  std::printf(
+      "sets %lld: cheap-rejected %lld, coplanar %lld, antipodal %lld, geometric yes %lld, exact yes %lld, "
+      "force closure %lld, unique %lld\n",
+      static_cast<long long>(s.sets), static_cast<long long>(s.cheap_rejected), static_cast<long long>(s.coplanar),
+      static_cast<long long>(s.antipodal), static_cast<long long>(s.geometric), static_cast<long long>(s.exact),
+      static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
+  std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, plan total %.2f; graspd queue %.2f, service %.2f\n",
+              s.sample_ms, s.classify_ms, s.rank_ms, s.total_ms, reply.queue_ms, reply.service_ms);
+}
+
+}  // namespace
+
+int RunPlanOnline(Args args) {
+  if (WantsHelp(args, kPlanHelp)) return 0;
+  const ArgParser parser(args,
+                         {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "threads",
+                          "cone-edges", "deadline-ms", "domain", "timeout-ms"},
+                         {"json"});
+  const std::optional<std::string> object = parser.String("object");
+  if (!object || object->empty()) throw UsageError{"option --object NAME is required (a catalogue name)"};
+  const std::optional<double> mu = parser.Double("mu");
+  if (!mu) throw UsageError{"option --mu X is required"};
+  const bool as_json = parser.Has("json");
+  const milliseconds timeout = TimeoutOf(parser, kDefaultPlanTimeoutMs);
+
+  grasp::PlanCall call;
+  call.object = *object;
+  grasp::PlanRequest& r = call.request;
+  // Bad values are the service's to judge (and name); only the types are checked here.
+  r.mu = *mu;
+  r.max_sets = parser.Int("candidates").value_or(r.max_sets);
+  r.time_budget_ms = parser.Double("time-ms").value_or(0.0);
+  r.top_k = static_cast<int>(parser.Int("top").value_or(r.top_k));
+  r.seed = static_cast<std::uint64_t>(parser.Int("seed").value_or(1));
+  if (const std::optional<std::string> method = parser.String("method")) r.method = grasp::ParseMethod(*method);
+  r.exact.cone_edges = static_cast<int>(parser.Int("cone-edges").value_or(0));
+  call.deadline_ms = parser.Double("deadline-ms").value_or(0.0);
+  if (const std::optional<std::string> path = parser.String("workspace")) {
+    const grasp::Workspace ws = grasp::ParseWorkspaceText(ReadFile(*path, "workspace file"), *path);
+    r.X_PO = ws.X_PO;
+    r.fingers = ws.fingers;
+  }
+  if (r.fingers.empty()) r.fingers = grasp::MakeUnconstrainedFingers(4);
+
+  const grasp::ClientOptions options = ClientOptionsOf(parser);
+  grasp::Client client(options);
+  grasp::PlanReply reply;
+  try {
+    reply = client.Plan(call, timeout);
+  } catch (const grasp::TimeoutError&) {
+    return TimedOut("plan", timeout, options.domain_id);
+  }
+  if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
+
+  if (as_json) {
+    // The object's report comes from the catalogue, as in plan --local's output.
+    grasp::ObjectReport report;
+    report.name = *object;
+    for (const grasp::ObjectInfo& info : client.Objects(milliseconds(2000))) {
+      if (info.report.name == *object) report = info.report;
+    }
+    json out = grasp::PlanResultToJson(reply.result, report);
+    out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
+                      {"domain", options.domain_id}};
+    std::cout << out.dump(2) << "\n";
+  } else {
+    PrintPlanTable(*object, reply.result, reply);
+  }
+  return 0;
+}
+
+int RunObjects(Args args) {
+  if (WantsHelp(args, kObjectsHelp)) return 0;
+  const ArgParser parser(args, {"domain", "timeout-ms"}, {"json"});
+  const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
+  const grasp::ClientOptions options = ClientOptionsOf(parser);
+  grasp::Client client(options);
+  const auto start = std::chrono::steady_clock::now();
+  // A live service is needed to tell "no objects" from "nobody there".
+  if (!client.WaitForService(timeout)) return TimedOut("objects", timeout, options.domain_id);
+  const milliseconds left = std::max(milliseconds(1), timeout - std::chrono::duration_cast<milliseconds>(
+                                                                    std::chrono::steady_clock::now() - start));
+  const std::vector<grasp::ObjectInfo> objects = client.Objects(left);
+  if (parser.Has("json")) {
+    json list = json::array();
+    for (const grasp::ObjectInfo& info : objects) list.push_back(ObjectInfoToJson(info));
+    std::cout << json{{"objects", list}}.dump(2) << "\n";
+    return 0;
+  }
+  if (objects.empty()) std::cout << "no objects loaded\n";
+  for (const grasp::ObjectInfo& info : objects) PrintObject(info);
+  return 0;
+}
+
+int RunLoad(Args args) {
+  if (WantsHelp(args, kLoadHelp)) return 0;
+  const ArgParser parser(args,
+                         {"name", "file", "mesh", "primitive", "unit", "format", "samples", "sample-seed", "domain",
+                          "timeout-ms"},
+                         {"json"});
+  const std::optional<std::string> name = parser.String("name");
+  if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
+  const int sources = static_cast<int>(parser.Has("file")) + static_cast<int>(parser.Has("mesh")) +
+                      static_cast<int>(parser.Has("primitive"));
+  if (sources != 1) throw UsageError{"give exactly one of --file PATH, --mesh LOCAL_FILE, --primitive SPEC"};
+  grasp::ObjectCall call;
+  call.name = *name;
+  if (const std::optional<std::string> unit = parser.String("unit")) call.unit = grasp::ParseLengthUnit(*unit);
+  const std::int64_t samples = parser.Int("samples").value_or(0);
+  if (samples < 0 || samples > INT32_MAX) throw UsageError{"option --samples must be in 0..2^31-1, got " + std::to_string(samples)};
+  call.sample_count = static_cast<int>(samples);
+  call.sample_seed = static_cast<std::uint64_t>(parser.Int("sample-seed").value_or(0));
+  if (const std::optional<std::string> file = parser.String("file")) {
+    call.operation = grasp::ObjectCall::Operation::kLoadFile;
+    call.source = *file;
+  } else if (const std::optional<std::string> mesh = parser.String("mesh")) {
+    call.operation = grasp::ObjectCall::Operation::kLoadMesh;
+    call.mesh_bytes = ReadFile(*mesh, "mesh file");
+    std::string format = parser.String("format").value_or("");
+    if (format.empty()) {
+      const std::size_t dot = mesh->find_last_of('.');
+      if (dot == std::string::npos || dot + 1 == mesh->size()) {
+        throw UsageError{"cannot tell the format of '" + *mesh + "': give --format EXT"};
+      }
+      format = mesh->substr(dot + 1);
+    }
+    call.format_hint = format;
+    call.source = *mesh;
+  } else {
+    call.operation = grasp::ObjectCall::Operation::kLoadPrimitive;
+    call.source = *parser.String("primitive");
+  }
+  const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
+  const grasp::ClientOptions options = ClientOptionsOf(parser);
+  grasp::Client client(options);
+  grasp::ObjectReply reply;
+  try {
+    reply = client.Object(call, timeout);
+  } catch (const grasp::TimeoutError&) {
+    return TimedOut("load", timeout, options.domain_id);
+  }
+  const bool as_json = parser.Has("json");
+  if (reply.status != grasp::ReplyStatus::kOk) return Refused("load", reply.status, reply.message, as_json);
+  if (as_json) {
+    std::cout << json{{"status", "OK"}, {"object", ObjectInfoToJson(reply.object)}}.dump(2) << "\n";
+  } else {
+    std::cout << "loaded ";
+    PrintObject(reply.object);
+  }
+  return 0;
+}
+
+int RunUnload(Args args) {
+  if (WantsHelp(args, kUnloadHelp)) return 0;
+  const ArgParser parser(args, {"name", "domain", "timeout-ms"}, {"json"});
+  const std::optional<std::string> name = parser.String("name");
+  if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
+  const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
+  const grasp::ClientOptions options = ClientOptionsOf(parser);
+  grasp::Client client(options);
+  grasp::ObjectReply reply;
+  try {
+    reply = client.Unload(*name, timeout);
+  } catch (const grasp::TimeoutError&) {
+    return TimedOut("unload", timeout, options.domain_id);
+  }
+  const bool as_json = parser.Has("json");
+  if (reply.status != grasp::ReplyStatus::kOk) return Refused("unload", reply.status, reply.message, as_json);
+  if (as_json) {
+    std::cout << json{{"status", "OK"}, {"name", *name}, {"object_id", Hex(reply.object.object_id)}}.dump(2) << "\n";
+  } else {
+    std::cout << "unloaded " << *name << "\n";
+  }
+  return 0;
+}
+
+int RunStatus(Args args) {
+  if (WantsHelp(args, kStatusHelp)) return 0;
+  const ArgParser parser(args, {"domain", "timeout-ms"}, {"json"});
+  const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
+  const grasp::ClientOptions options = ClientOptionsOf(parser);
+  grasp::Client client(options);
+  const std::vector<grasp::ServiceInfo> services = client.Services(timeout);
+  if (services.empty()) return TimedOut("status", timeout, options.domain_id);
+  if (parser.Has("json")) {
+    json list = json::array();
+    for (const grasp::ServiceInfo& s : services) {
+      const grasp::ServiceLimits& l = s.limits;
+      list.push_back({{"service_id", Hex(s.service_id)},
+                      {"version", s.version},
+                      {"state", s.shutting_down ? "shutting_down" : "running"},
+                      {"objects", s.objects},
+                      {"workers", s.workers},
+                      {"queue_depth", s.queue_depth},
+                      {"queue_capacity", s.queue_capacity},
+                      {"in_flight", s.in_flight},
+                      {"requests_served", s.requests_served},
+                      {"errors", s.errors},
+                      {"busy_rejections", s.busy_rejections},
+                      {"uptime_s", s.uptime_s},
+                      {"lease_ms", s.lease_ms},
+                      {"limits",
+                       {{"max_sets", l.max_sets},
+                        {"max_time_budget_ms", l.max_time_budget_ms},
+                        {"default_deadline_ms", l.default_deadline_ms},
+                        {"max_deadline_ms", l.max_deadline_ms},
+                        {"max_top_k", l.max_top_k},
+                        {"max_mesh_bytes", l.max_mesh_bytes},
+                        {"max_objects", l.max_objects}}}});
+    }
+    std::cout << json{{"services", list}}.dump(2) << "\n";
+    return 0;
+  }
+  for (const grasp::ServiceInfo& s : services) {
+    const grasp::ServiceLimits& l = s.limits;
+    std::cout << "graspd " << s.version << " (" << Hex(s.service_id) << ") "
+              << (s.shutting_down ? "shutting down" : "running") << ", up " << s.uptime_s << " s\n"
+              << "  objects " << s.objects << ", workers " << s.workers << ", queue " << s.queue_depth << "/"
+              << s.queue_capacity << ", in flight " << s.in_flight << "\n"
+              << "  served " << s.requests_served << ", errors " << s.errors << " (busy " << s.busy_rejections
+              << "), liveliness lease " << s.lease_ms << " ms\n"
+              << "  limits: sets " << l.max_sets << ", time budget " << l.max_time_budget_ms << " ms, deadline "
+              << l.default_deadline_ms << " ms (max " << l.max_deadline_ms << "), top " << l.max_top_k
+              << ", mesh " << l.max_mesh_bytes << " bytes, objects " << l.max_objects << "\n";
+  }
+  return 0;
+}
+
+#else  // built without the DDS client library
+
 namespace {
 int Unavailable(const char* verb) {
   std::cerr << "graspctl " << verb << ": the DDS client is not built into this graspctl\n";
@@ -12,9 +416,12 @@ int Unavailable(const char* verb) {
 }
 }  // namespace
 
+int RunPlanOnline(Args) { return Unavailable("plan"); }
 int RunObjects(Args) { return Unavailable("objects"); }
 int RunLoad(Args) { return Unavailable("load"); }
 int RunUnload(Args) { return Unavailable("unload"); }
 int RunStatus(Args) { return Unavailable("status"); }
+
+#endif
 
 }  // namespace graspctl
