@@ -135,21 +135,29 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper) 
   internal::ForceClosureScratch* s = scratch_.get();
   if (!CalcForceClosure(grasp)) return 0.0;
   ++s->stats.epsilons;
-  // A simplex of primitive wrenches around the origin itself to start the
-  // expanding polytope from; any point of W starts the iteration.
-  Vector6d start = internal::CalcPrimitiveCentroid(s->ws);
-  if (start.norm() <= kCentroidAtOrigin) {
+  // The expanding polytope starts from a 6-simplex of points of W around a point
+  // near the origin. Not the origin itself: the contacts' wrench subspaces make
+  // many 6-point sets span hyperplanes through the origin, so a simplex found for
+  // the origin often has it on a facet. The verdict's simplex around
+  // q = -margin * c serves (rerun here; the centroid shortcut skipped it).
+  const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
+  Vector6d start = c;
+  Vector6d q = -kVerdictMargin * c;
+  if (c.norm() <= kCentroidAtOrigin) {
     internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
+    q = -kVerdictMargin * start;
   }
-  const Containment around_origin = internal::CalcContainment(
-      s->ws, Vector6d::Zero(), start, kMaxVerdictIterations, &s->gjk);
-  if (around_origin != Containment::kInside) {
+  const Containment found =
+      internal::CalcContainment(s->ws, q, start, kMaxVerdictIterations, &s->gjk);
+  if (found != Containment::kInside) {
     ++s->stats.epsilon_capped;
     return 0.0;
   }
+  std::array<Vector6d, 7> simplex;
+  for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + q;
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
-  const internal::EpaResult epa = internal::CalcEpaDepth(s->ws, s->gjk, rel_tol, &s->epa);
+  const internal::EpaResult epa = internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa);
   if (!epa.converged) ++s->stats.epsilon_capped;
   *upper = epa.upper;
   return epa.lower;

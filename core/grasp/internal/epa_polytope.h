@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include <Eigen/LU>
@@ -21,7 +22,8 @@ namespace grasp::internal {
 struct EpaFacet {
   std::array<std::uint16_t, 6> v;  // vertex indices, increasing
   Vector6d normal;                 // outward unit normal
-  double offset;                   // normal.x = offset on the facet, > 0
+  double offset;                   // normal.x = offset on the facet (> 0 once
+                                   // the polytope contains the origin)
 };
 
 /// Preallocated storage (allocated once, when the solver is built).
@@ -32,6 +34,7 @@ struct EpaScratch {
   std::vector<EpaFacet> facets = std::vector<EpaFacet>(kMaxFacets);
   std::vector<std::uint64_t> ridges = std::vector<std::uint64_t>(6 * kMaxFacets);
   std::vector<std::uint8_t> visible = std::vector<std::uint8_t>(kMaxFacets);
+  Vector6d z{Vector6d::Zero()};  // interior point the facets are fitted around
   int vertex_count{0};
   int facet_count{0};
   int iterations{0};  // of the last run
@@ -39,7 +42,7 @@ struct EpaScratch {
 
 struct EpaResult {
   double lower{0.0};
-  double upper{0.0};
+  double upper{std::numeric_limits<double>::infinity()};
   bool converged{false};  // false: capacity, iteration cap or degeneracy
 };
 
@@ -57,36 +60,45 @@ inline std::uint64_t RidgeKey(const EpaFacet& f, int omit) {
   return key;
 }
 
-// Plane through the facet's 6 vertices: solve V n = 1 (the origin is strictly
-// inside, so the plane misses it). False when degenerate.
+// Plane through the facet's 6 vertices, found relative to the interior point z
+// (solve (v_j - z).m = 1; z is strictly inside the polytope, so the plane misses
+// it), with the offset then measured from the origin. False when degenerate.
 inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
   Matrix6d v;
   for (int j = 0; j < 6; ++j) {
-    v.row(j) = e.vertices[f->v[static_cast<std::size_t>(j)]].transpose();
+    v.row(j) = (e.vertices[f->v[static_cast<std::size_t>(j)]] - e.z).transpose();
   }
   const Eigen::PartialPivLU<Matrix6d> lu(v);
-  const Vector6d n = lu.solve(Vector6d::Ones());
-  const double norm = n.norm();
+  const Vector6d m = lu.solve(Vector6d::Ones());
+  const double norm = m.norm();
   if (!std::isfinite(norm) || !(norm > 0.0)) return false;
-  f->normal = n / norm;
-  f->offset = 1.0 / norm;
+  f->normal = m / norm;
+  const double offset_z = 1.0 / norm;
   // Accept only planes that really pass through the vertices (the solve of a
-  // near-singular V returns garbage rather than failing).
+  // near-singular matrix returns garbage rather than failing).
   const double scale = v.rowwise().norm().maxCoeff();
-  const double residual = (v * f->normal - Vector6d::Constant(f->offset)).cwiseAbs().maxCoeff();
-  return residual <= 1e-9 * scale;
+  const double residual =
+      (v * f->normal - Vector6d::Constant(offset_z)).cwiseAbs().maxCoeff();
+  if (!(residual <= 1e-9 * scale)) return false;
+  f->offset = offset_z + f->normal.dot(e.z);
+  return true;
 }
 
 }  // namespace epa_detail
 
-/// Depth of the origin in W, starting from g's 7-point simplex around the origin
-/// (the result of CalcContainment with q = 0 and kInside). Stops when
-/// (upper - lower) <= rel_tol * lower.
-inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const GjkScratch& g, double rel_tol,
-                              EpaScratch* e, int max_iterations = 4000) {
+/// Depth of the origin in W (W must contain the origin in its interior), starting
+/// from the 6-simplex of 7 affinely independent points of W `simplex` (it need not
+/// contain the origin: the first expansions then pull the polytope over it). Stops
+/// when (upper - lower) <= rel_tol * lower.
+inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 7>& simplex,
+                              double rel_tol, EpaScratch* e, int max_iterations = 4000) {
   EpaResult result;
   e->vertex_count = 7;
-  for (int i = 0; i < 7; ++i) e->vertices[static_cast<std::size_t>(i)] = g.y[static_cast<std::size_t>(i)];
+  e->z.setZero();
+  for (int i = 0; i < 7; ++i) {
+    e->vertices[static_cast<std::size_t>(i)] = simplex[static_cast<std::size_t>(i)];
+    e->z += simplex[static_cast<std::size_t>(i)] / 7.0;
+  }
   e->facet_count = 0;
   for (int omit = 0; omit < 7; ++omit) {
     EpaFacet& f = e->facets[static_cast<std::size_t>(e->facet_count)];
@@ -94,7 +106,7 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const GjkScratch& g, double
     for (int i = 0; i < 7; ++i) {
       if (i != omit) f.v[static_cast<std::size_t>(j++)] = static_cast<std::uint16_t>(i);
     }
-    if (!epa_detail::FitPlane(*e, &f)) return result;  // origin on the simplex
+    if (!epa_detail::FitPlane(*e, &f)) return result;  // flat simplex
     ++e->facet_count;
   }
   Vector6d s;
@@ -112,9 +124,10 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const GjkScratch& g, double
     const double d = cf.offset;
     const double h = CalcSupport(ws, cf.normal, &s);
     best_upper = std::min(best_upper, h);
-    result.lower = d;
+    // Until the polytope covers the origin its closest "facet" may lie behind it.
+    result.lower = std::max(d, 0.0);
     result.upper = best_upper;
-    if (best_upper - d <= rel_tol * d) {
+    if (d > 0.0 && best_upper - d <= rel_tol * d) {
       result.converged = true;
       return result;
     }
@@ -123,7 +136,7 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const GjkScratch& g, double
     e->vertices[static_cast<std::size_t>(new_index)] = s;
     ++e->vertex_count;
     // Facets that see s; the closest one does (h > d).
-    const double visible_tol = 1e-12 * h;
+    const double visible_tol = 1e-12 * std::abs(h);
     int ridge_count = 0;
     for (int i = 0; i < e->facet_count; ++i) {
       const EpaFacet& f = e->facets[static_cast<std::size_t>(i)];

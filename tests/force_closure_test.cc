@@ -1,0 +1,510 @@
+#include "grasp/force_closure.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <numbers>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "reference_lp.h"
+
+// Counts heap allocations so that tests can check the solver's hot paths make none.
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+// GCC cannot see that this malloc pairs with the free below.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace grasp {
+namespace {
+
+using testing::ReferenceForceClosure;
+
+constexpr double kPi = std::numbers::pi;
+
+Contact C(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double mu) {
+  return MakeContact(p, n, mu);
+}
+
+Grasp MakeGrasp(const std::vector<Contact>& contacts) { return Grasp(contacts); }
+
+// Contacts on a sphere of radius r at the given unit directions, normals to the centre.
+Grasp SphereGrasp(const std::vector<Eigen::Vector3d>& directions, double r, double mu) {
+  std::vector<Contact> contacts;
+  for (const Eigen::Vector3d& d : directions) {
+    contacts.push_back(C(r * d.normalized(), -d, mu));
+  }
+  return MakeGrasp(contacts);
+}
+
+std::vector<Eigen::Vector3d> TetrahedronDirections() {
+  return {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, -1, -1), Eigen::Vector3d(-1, 1, -1),
+          Eigen::Vector3d(-1, -1, 1)};
+}
+
+// Three contacts 120 degrees apart on the equator of a sphere, normals tilted
+// upwards (towards +z) by beta out of the equatorial plane.
+Grasp TiltedEquatorGrasp(double beta, double mu) {
+  std::vector<Contact> contacts;
+  for (int i = 0; i < 3; ++i) {
+    const double a = 2.0 * kPi * i / 3.0;
+    const Eigen::Vector3d radial(std::cos(a), std::sin(a), 0.0);
+    contacts.push_back(
+        C(0.04 * radial, -std::cos(beta) * radial + std::sin(beta) * Eigen::Vector3d::UnitZ(), mu));
+  }
+  return MakeGrasp(contacts);
+}
+
+// Random grasp: k contacts around a 5 cm object, normals roughly towards the centre
+// (spread controls how far they stray), mu in [mu_lo, mu_hi].
+Grasp RandomGrasp(std::mt19937_64& rng, int k, double spread, double mu_lo = 0.2,
+                  double mu_hi = 1.0) {
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<Contact> contacts;
+  for (int i = 0; i < k; ++i) {
+    Eigen::Vector3d d(gauss(rng), gauss(rng), gauss(rng));
+    d.normalize();
+    const double r = 0.05 * (0.5 + uni(rng));
+    Eigen::Vector3d noise(gauss(rng), gauss(rng), gauss(rng));
+    const Eigen::Vector3d n = -d + spread * noise;
+    const double mu = mu_lo + (mu_hi - mu_lo) * uni(rng);
+    contacts.push_back(C(r * d, n, mu));
+  }
+  return MakeGrasp(contacts);
+}
+
+Grasp Transformed(const Grasp& g, const Eigen::Isometry3d& x) {
+  std::vector<Contact> contacts;
+  for (const Contact& c : g.contacts()) {
+    contacts.push_back(C(x * c.p_OC, x.linear() * c.n_O, c.mu));
+  }
+  return MakeGrasp(contacts);
+}
+
+Grasp Scaled(const Grasp& g, double mu_scale) {
+  std::vector<Contact> contacts;
+  for (const Contact& c : g.contacts()) contacts.push_back(C(c.p_OC, c.n_O, c.mu * mu_scale));
+  return MakeGrasp(contacts);
+}
+
+bool Fc(const Grasp& g, int edges = 0) {
+  ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+  return solver.CalcForceClosure(g);
+}
+
+// ---------------------------------------------------------------- options
+
+TEST(ForceClosureOptionsTest, RejectsBadConeEdgesNamingFieldAndValue) {
+  for (int edges : {2, -1, 65}) {
+    try {
+      ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+      FAIL() << "cone_edges " << edges << " accepted";
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("cone_edges"), std::string::npos) << what;
+      EXPECT_NE(what.find(std::to_string(edges)), std::string::npos) << what;
+    }
+  }
+}
+
+TEST(ForceClosureOptionsTest, RejectsNonFiniteLength) {
+  for (double length : {std::nan(""), std::numeric_limits<double>::infinity()}) {
+    try {
+      ValidateForceClosureOptions(ForceClosureOptions{.characteristic_length = length});
+      FAIL() << "length " << length << " accepted";
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("characteristic_length"), std::string::npos) << what;
+      EXPECT_TRUE(what.find("nan") != std::string::npos || what.find("inf") != std::string::npos)
+          << what;
+    }
+  }
+}
+
+TEST(ForceClosureOptionsTest, AcceptsValidOptions) {
+  EXPECT_NO_THROW(ValidateForceClosureOptions({}));
+  EXPECT_NO_THROW(ValidateForceClosureOptions({.cone_edges = 3}));
+  EXPECT_NO_THROW(ValidateForceClosureOptions({.cone_edges = 64, .characteristic_length = 0.1}));
+  EXPECT_NO_THROW(ValidateForceClosureOptions({.characteristic_length = -1.0}));
+}
+
+// ---------------------------------------------------------------- hand-made cases
+
+// Normals through the centre make the normal forces balance among themselves and
+// friction supplies every torque, so the tetrahedron closes with ANY mu > 0 (the
+// LP reference agrees); what shrinks with mu is the quality.
+TEST(ForceClosureCasesTest, TetrahedronOnSphereClosesForAnyFriction) {
+  for (double mu : {0.01, 0.1, 0.5, 2.0}) {
+    const Grasp g = SphereGrasp(TetrahedronDirections(), 0.05, mu);
+    EXPECT_TRUE(Fc(g)) << mu;
+    EXPECT_TRUE(Fc(g, 8)) << mu;
+    EXPECT_TRUE(ReferenceForceClosure(g, 8).force_closure) << mu;
+  }
+  ForceClosureSolver solver;
+  const double eps_small = solver.CalcEpsilon(SphereGrasp(TetrahedronDirections(), 0.05, 0.05));
+  const double eps_large = solver.CalcEpsilon(SphereGrasp(TetrahedronDirections(), 0.05, 0.5));
+  EXPECT_GT(eps_small, 0.0);
+  EXPECT_GT(eps_large, 2.0 * eps_small);
+}
+
+// The same tetrahedron with every normal turned away from the centre by beta, all
+// about the same axis sense (a pinwheel): with mu < tan(beta) no cone contains the
+// centre direction, and the grasp opens for small enough friction.
+TEST(ForceClosureCasesTest, PinwheelTetrahedronNeedsFriction) {
+  const double beta = 0.5;
+  std::vector<Contact> contacts;
+  for (const Eigen::Vector3d& d0 : TetrahedronDirections()) {
+    const Eigen::Vector3d d = d0.normalized();
+    const Eigen::Vector3d tangent = Eigen::Vector3d::UnitZ().cross(d).normalized();
+    contacts.push_back(C(0.05 * d, -std::cos(beta) * d + std::sin(beta) * tangent, 0.05));
+  }
+  const Grasp g = MakeGrasp(contacts);
+  EXPECT_FALSE(Fc(g));
+  EXPECT_FALSE(ReferenceForceClosure(g, 16).force_closure);
+  EXPECT_TRUE(Fc(g.WithFriction(1.0)));
+  EXPECT_TRUE(ReferenceForceClosure(g.WithFriction(1.0), 16).force_closure);
+}
+
+TEST(ForceClosureCasesTest, TwoAntipodalContactsNeverCloseIn3d) {
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+  for (double mu : {0.3, 1.0, 10.0}) {
+    const Grasp g = MakeGrasp({C(0.05 * x, -x, mu), C(-0.05 * x, x, mu)});
+    EXPECT_FALSE(Fc(g)) << mu;
+    EXPECT_FALSE(Fc(g, 16)) << mu;
+    const testing::ReferenceVerdict ref = ReferenceForceClosure(g, 16);
+    EXPECT_EQ(ref.rank, 5);  // no torque about the contact line
+    EXPECT_FALSE(ref.force_closure);
+  }
+}
+
+TEST(ForceClosureCasesTest, CoplanarEquatorContactsCanClose) {
+  // Normals through the centre: closed for any friction.
+  for (double mu : {0.05, 0.5}) {
+    EXPECT_TRUE(Fc(TiltedEquatorGrasp(0.0, mu))) << mu;
+    EXPECT_TRUE(ReferenceForceClosure(TiltedEquatorGrasp(0.0, mu), 8).force_closure) << mu;
+  }
+  // Tilted by beta: all forces push up unless the cones reach the horizontal, so
+  // the grasp closes exactly when mu > tan(beta).
+  const double beta = 0.3;
+  EXPECT_FALSE(Fc(TiltedEquatorGrasp(beta, 0.99 * std::tan(beta))));
+  EXPECT_TRUE(Fc(TiltedEquatorGrasp(beta, 1.01 * std::tan(beta))));
+  EXPECT_FALSE(ReferenceForceClosure(TiltedEquatorGrasp(beta, 0.28), 16).force_closure);
+  EXPECT_TRUE(ReferenceForceClosure(TiltedEquatorGrasp(beta, 0.36), 16).force_closure);
+}
+
+TEST(ForceClosureCasesTest, FaceDownContactsCannotResistAPull) {
+  std::vector<Contact> contacts;
+  for (int i = 0; i < 4; ++i) {
+    const double a = 2.0 * kPi * i / 4.0;
+    contacts.push_back(C(Eigen::Vector3d(0.03 * std::cos(a), 0.03 * std::sin(a), 0.02),
+                         -Eigen::Vector3d::UnitZ(), 2.0));
+  }
+  const Grasp g = MakeGrasp(contacts);
+  EXPECT_FALSE(Fc(g));
+  EXPECT_FALSE(Fc(g, 32));
+  EXPECT_FALSE(ReferenceForceClosure(g, 8).force_closure);
+  ForceClosureSolver solver;
+  EXPECT_EQ(solver.CalcEpsilon(g), 0.0);
+  EXPECT_TRUE(std::isnan(solver.CalcMinFriction(g)));
+}
+
+TEST(ForceClosureCasesTest, TiltedEquatorMinFrictionIsTanBeta) {
+  constexpr double kRelTol = 1e-3;  // well above the search's 1e-4 and the margin
+  for (double beta : {0.2, 0.3, 0.6}) {
+    ForceClosureSolver solver;
+    const double min_mu = solver.CalcMinFriction(TiltedEquatorGrasp(beta, 1.0));
+    EXPECT_NEAR(min_mu, std::tan(beta), kRelTol * std::tan(beta)) << beta;
+  }
+}
+
+TEST(ForceClosureCasesTest, MinFrictionAtTheFloorWhenAnyFrictionCloses) {
+  ForceClosureSolver solver;
+  const double mu = 0.8;
+  EXPECT_DOUBLE_EQ(solver.CalcMinFriction(SphereGrasp(TetrahedronDirections(), 0.05, mu)),
+                   kMinFrictionFloor * mu);
+}
+
+// ---------------------------------------------------------------- properties
+
+struct Disagreements {
+  int total{0};
+  int unexplained{0};
+};
+
+// The linearised verdict must equal the LP reference's; a disagreement is allowed
+// only where a 0.1% change of friction flips the reference (the boundary).
+TEST(ForceClosurePropertyTest, LinearisedVerdictMatchesLpReference) {
+  constexpr double kBoundaryBand = 1e-3;  // relative change of mu
+  constexpr int kMaxBoundaryCases = 4;    // of 3000
+  std::mt19937_64 rng(20261213);
+  std::uniform_int_distribution<int> contacts(2, 8);
+  const std::vector<int> edge_counts = {3, 4, 8, 16};
+  int fc = 0, total = 0;
+  Disagreements d;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int k = trial % 3 == 0 ? contacts(rng) : 4;
+    const int edges = edge_counts[static_cast<std::size_t>(trial) % edge_counts.size()];
+    const Grasp g = RandomGrasp(rng, k, 0.6);
+    ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+    const bool ours = solver.CalcForceClosure(g);
+    const bool ref = ReferenceForceClosure(g, edges).force_closure;
+    ++total;
+    fc += ref ? 1 : 0;
+    if (ours != ref) {
+      ++d.total;
+      const bool lo = ReferenceForceClosure(Scaled(g, 1.0 - kBoundaryBand), edges).force_closure;
+      const bool hi = ReferenceForceClosure(Scaled(g, 1.0 + kBoundaryBand), edges).force_closure;
+      if (lo == hi) ++d.unexplained;
+    }
+  }
+  std::printf("linearised vs LP: %d grasps, %d force closure, %d boundary disagreements\n",
+              total, fc, d.total);
+  EXPECT_EQ(d.unexplained, 0);
+  EXPECT_LE(d.total, kMaxBoundaryCases);
+  // The sample must exercise both answers.
+  EXPECT_GT(fc, total / 10);
+  EXPECT_LT(fc, total * 9 / 10);
+}
+
+TEST(ForceClosurePropertyTest, ExactContainsLinearisedAndIsBracketedBy64Edges) {
+  constexpr int kEdges = 64;
+  constexpr int kMaxBoundaryCases = 3;  // of 2000
+  const double circumscribe = 1.0 / std::cos(kPi / kEdges);
+  std::mt19937_64 rng(7);
+  int violations_inner = 0, boundary_outer = 0, exact_yes = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const Grasp g = RandomGrasp(rng, 3 + trial % 4, 0.6);
+    const bool exact = Fc(g);
+    exact_yes += exact ? 1 : 0;
+    for (int edges : {4, 16, kEdges}) {
+      if (Fc(g, edges) && !exact) ++violations_inner;
+    }
+    // Pyramids with mu / cos(pi/N) contain the circular cones.
+    if (exact && !Fc(Scaled(g, circumscribe), kEdges)) ++boundary_outer;
+  }
+  std::printf("exact yes %d of 2000, outer-bracket boundary cases %d\n", exact_yes,
+              boundary_outer);
+  EXPECT_EQ(violations_inner, 0);
+  EXPECT_LE(boundary_outer, kMaxBoundaryCases);
+  EXPECT_GT(exact_yes, 200);
+}
+
+TEST(ForceClosurePropertyTest, InvariantUnderRigidMotionAndPermutation) {
+  constexpr int kMaxBoundaryCases = 3;  // of 1500 per model
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  int changed_exact = 0, changed_linear = 0, fc = 0;
+  for (int trial = 0; trial < 1500; ++trial) {
+    const Grasp g = RandomGrasp(rng, 3 + trial % 5, 0.6);
+    Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
+    x.linear() = Eigen::Quaterniond(uni(rng), uni(rng), uni(rng), uni(rng))
+                     .normalized()
+                     .toRotationMatrix();
+    x.translation() = Eigen::Vector3d(uni(rng), uni(rng), uni(rng)) * 0.02;
+    std::vector<Contact> permuted(g.contacts().begin(), g.contacts().end());
+    std::shuffle(permuted.begin(), permuted.end(), rng);
+    const Grasp p = MakeGrasp(permuted);
+    const bool base = Fc(g);
+    fc += base ? 1 : 0;
+    if (Fc(Transformed(p, x)) != base) ++changed_exact;
+    // Linearised pyramids turn with the tangent basis, so only translations and
+    // permutations leave them unchanged.
+    Eigen::Isometry3d shift = Eigen::Isometry3d::Identity();
+    shift.translation() = x.translation();
+    if (Fc(Transformed(p, shift), 8) != Fc(g, 8)) ++changed_linear;
+  }
+  std::printf("verdict changes: exact %d, linearised %d of 1500\n", changed_exact,
+              changed_linear);
+  EXPECT_LE(changed_exact, kMaxBoundaryCases);
+  EXPECT_LE(changed_linear, kMaxBoundaryCases);
+  EXPECT_GT(fc, 100);
+}
+
+TEST(ForceClosurePropertyTest, MonotoneInFriction) {
+  std::mt19937_64 rng(5);
+  int violations = 0, flips = 0;
+  const std::vector<double> scales = {0.1, 0.2, 0.4, 0.7, 1.0, 1.5, 2.5, 4.0};
+  for (int trial = 0; trial < 600; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.5, 0.1, 0.6);
+    for (int edges : {0, 8}) {
+      bool previous = false;
+      for (double s : scales) {
+        const bool now = Fc(Scaled(g, s), edges);
+        if (previous && !now) ++violations;
+        if (!previous && now) ++flips;
+        previous = now;
+      }
+    }
+  }
+  EXPECT_EQ(violations, 0);
+  EXPECT_GT(flips, 100);  // the scales do cross the boundary often
+}
+
+TEST(ForceClosurePropertyTest, FewUndecidedVerdicts) {
+  std::mt19937_64 rng(11);
+  for (int edges : {0, 32}) {
+    ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+    for (int trial = 0; trial < 3000; ++trial) solver.CalcForceClosure(RandomGrasp(rng, 4, 0.6));
+    std::printf("cone_edges %d: %lld undecided of %lld\n", edges,
+                static_cast<long long>(solver.stats().undecided),
+                static_cast<long long>(solver.stats().verdicts));
+    EXPECT_EQ(solver.stats().verdicts, 3000);
+    EXPECT_LE(solver.stats().undecided, 3) << edges;
+  }
+}
+
+// ---------------------------------------------------------------- epsilon
+
+TEST(ForceClosureEpsilonTest, MatchesQhullOnLinearisedCones) {
+  constexpr double kRelTol = 1e-5;  // the search stops at 1e-6; Qhull rounds too
+  std::mt19937_64 rng(3);
+  int compared = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    const int edges = 4 + trial % 3;
+    const Grasp g = RandomGrasp(rng, 3 + trial % 2, 0.4);
+    ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+    const GraspQuality q = solver.CalcQuality(g);
+    const double ref = testing::QhullEpsilon(
+        testing::EdgeWrenches(g, edges, testing::ReferenceLength(g)));
+    ASSERT_FALSE(std::isnan(ref));
+    if (!solver.CalcForceClosure(g)) {
+      EXPECT_EQ(q.epsilon, 0.0);
+      EXPECT_LT(ref, 1e-6);
+      continue;
+    }
+    ++compared;
+    EXPECT_NEAR(q.epsilon, ref, kRelTol * ref) << trial;
+    EXPECT_LE(q.epsilon, q.epsilon_upper);
+  }
+  EXPECT_GT(compared, 30);
+}
+
+TEST(ForceClosureEpsilonTest, ExactConesBracketedAndRotationInvariant) {
+  constexpr double kRelTol = 2.5e-3;  // two lower bounds within 1e-3 of the truth
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.4);
+    ForceClosureSolver exact;
+    const GraspQuality q = exact.CalcQuality(g);
+    if (q.epsilon == 0.0) continue;
+    ++compared;
+    EXPECT_LE(q.epsilon, q.epsilon_upper);
+    EXPECT_LE(q.epsilon_upper - q.epsilon, kEpsilonRelTolExact * q.epsilon * (1 + 1e-9));
+    // The inscribed 64-edge polytope lies inside the exact hull.
+    ForceClosureSolver linear(ForceClosureOptions{.cone_edges = 64});
+    EXPECT_LE(linear.CalcEpsilon(g), q.epsilon_upper * (1 + 1e-9));
+    EXPECT_GT(linear.CalcEpsilon(g), 0.95 * q.epsilon);
+    Eigen::Isometry3d x = Eigen::Isometry3d::Identity();
+    x.linear() = Eigen::Quaterniond(uni(rng), uni(rng), uni(rng), uni(rng))
+                     .normalized()
+                     .toRotationMatrix();
+    EXPECT_NEAR(exact.CalcEpsilon(Transformed(g, x)), q.epsilon, kRelTol * q.epsilon);
+  }
+  EXPECT_GT(compared, 30);
+}
+
+TEST(ForceClosureEpsilonTest, CharacteristicLengthScalesTorques) {
+  // A longer L shrinks torques; epsilon can only fall or stay.
+  const Grasp g = SphereGrasp(TetrahedronDirections(), 0.05, 0.5);
+  ForceClosureSolver auto_length;
+  ForceClosureSolver long_length(ForceClosureOptions{.characteristic_length = 0.5});
+  EXPECT_LT(long_length.CalcEpsilon(g), auto_length.CalcEpsilon(g));
+  EXPECT_GT(long_length.CalcEpsilon(g), 0.0);
+}
+
+// ---------------------------------------------------------------- min_mu
+
+TEST(ForceClosureMinFrictionTest, BracketsTheBoundary) {
+  std::mt19937_64 rng(23);
+  int checked = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const Grasp g = RandomGrasp(rng, 3 + trial % 3, 0.5);
+    for (int edges : {0, 16}) {
+      ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+      const double min_mu = solver.CalcMinFriction(g);
+      if (!solver.CalcForceClosure(g)) {
+        EXPECT_TRUE(std::isnan(min_mu));
+        continue;
+      }
+      ++checked;
+      double mu_max = 0.0;
+      for (const Contact& c : g.contacts()) mu_max = std::max(mu_max, c.mu);
+      EXPECT_LE(min_mu, mu_max);
+      EXPECT_TRUE(solver.CalcForceClosure(g.WithFriction(min_mu * (1 + 1e-3))));
+      if (min_mu > kMinFrictionFloor * mu_max) {
+        EXPECT_FALSE(solver.CalcForceClosure(g.WithFriction(min_mu * (1 - 1e-2))));
+      }
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST(ForceClosureMinFrictionTest, LinearisedNeedsMoreFrictionThanExact) {
+  std::mt19937_64 rng(29);
+  int checked = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.5);
+    ForceClosureSolver exact;
+    ForceClosureSolver linear(ForceClosureOptions{.cone_edges = 8});
+    const double mu_lin = linear.CalcMinFriction(g);
+    if (std::isnan(mu_lin)) continue;
+    ++checked;
+    const double mu_exact = exact.CalcMinFriction(g);
+    EXPECT_LE(mu_exact, mu_lin * (1 + 1e-3));
+    // The 8-edge pyramid with mu / cos(pi/8) contains the circular cone.
+    EXPECT_LE(mu_lin, mu_exact / std::cos(kPi / 8) * (1 + 1e-3));
+  }
+  EXPECT_GT(checked, 30);
+}
+
+// ---------------------------------------------------------------- allocation
+
+TEST(ForceClosureSolverTest, HotCallsDoNotAllocate) {
+  std::mt19937_64 rng(31);
+  std::vector<Grasp> grasps;
+  for (int i = 0; i < 50; ++i) grasps.push_back(RandomGrasp(rng, 4, 0.4));
+  for (int edges : {0, 32}) {
+    ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
+    int fc = 0;
+    const long before = g_allocations.load();
+    for (const Grasp& g : grasps) {
+      fc += solver.CalcForceClosure(g) ? 1 : 0;
+      solver.CalcQuality(g);
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0) << edges;
+    EXPECT_GT(fc, 0);
+  }
+}
+
+TEST(ForceClosureSolverTest, MovedSolverKeepsWorking) {
+  ForceClosureSolver a(ForceClosureOptions{.cone_edges = 8});
+  ForceClosureSolver b = std::move(a);
+  EXPECT_EQ(b.options().cone_edges, 8);
+  EXPECT_TRUE(b.CalcForceClosure(SphereGrasp(TetrahedronDirections(), 0.05, 0.5)));
+}
+
+}  // namespace
+}  // namespace grasp
