@@ -1,1 +1,19 @@
-# graspd daemon.
+# graspd daemon: graspd_service (the service as a library, for tests) and graspd.
+add_library(graspd_service STATIC
+  graspd_service.cc
+  model_paths.cc
+  reply_cache.h
+  service_config.cc
+  worker_pool.cc)
+target_include_directories(graspd_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(graspd_service PUBLIC grasp_client grasp_core nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(graspd_service PRIVATE GRASPD_VERSION="${PROJECT_VERSION}")
+
+add_executable(graspd graspd_main.cc)
+target_link_libraries(graspd PRIVATE graspd_service)
+
+include(GNUInstallDirs)
+install(TARGETS graspd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml
+              ${PROJECT_SOURCE_DIR}/deploy/cyclonedds-lan.example.xml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/graspd)

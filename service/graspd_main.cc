@@ -1,0 +1,94 @@
+// graspd: the grasp-planning service. See service_config.h for the options.
+#include <pthread.h>
+#include <signal.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <ctime>
+#include <exception>
+#include <iostream>
+#include <thread>
+
+#include "grasp/dds_entities.h"
+#include "graspd_service.h"
+#include "service_config.h"
+
+namespace {
+
+// SIGINT and SIGTERM are blocked in every thread and taken by one thread with
+// sigtimedwait, so the stop request runs in normal (not signal-handler) context.
+class SignalWatcher {
+ public:
+  SignalWatcher() {
+    sigemptyset(&set_);
+    sigaddset(&set_, SIGINT);
+    sigaddset(&set_, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &set_, nullptr);  // before any thread exists: inherited
+  }
+  ~SignalWatcher() {
+    done_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  template <typename OnStop>
+  void Start(OnStop on_stop) {
+    thread_ = std::thread([this, on_stop] {
+      int signals = 0;
+      const timespec poll{0, 100 * 1000 * 1000};
+      while (!done_) {
+        const int sig = sigtimedwait(&set_, nullptr, &poll);
+        if (sig != SIGINT && sig != SIGTERM) continue;
+        if (++signals == 1) {
+          std::cerr << "graspd: " << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ", shutting down\n";
+          on_stop();
+        } else {
+          std::cerr << "graspd: second signal, exiting at once\n";
+          std::_Exit(130);
+        }
+      }
+    });
+  }
+
+ private:
+  sigset_t set_{};
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using grasp::service::GraspdConfig;
+  GraspdConfig config;
+  try {
+    config = grasp::service::ParseGraspdArgs(std::vector<std::string>(argv + 1, argv + argc));
+  } catch (const std::exception& e) {
+    std::cerr << "graspd: " << e.what() << "\n" << grasp::service::GraspdUsage();
+    return 2;
+  }
+  if (config.help) {
+    std::cout << grasp::service::GraspdUsage();
+    return 0;
+  }
+  try {
+    // Before any thread or DDS entity: never run on Cyclone's multicast default.
+    const std::string uri = grasp::dds::EnsureDdsConfig();
+    std::cerr << "graspd: DDS configuration " << uri << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "graspd: " << e.what() << "\n";
+    return 1;
+  }
+  SignalWatcher signals;
+  try {
+    grasp::service::Service service(config.service);
+    grasp::service::LoadStartupObjects(config, service);
+    signals.Start([&service] { service.RequestStop(); });
+    service.Run();
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "graspd: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "graspd: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,691 @@
+#include "graspd_service.h"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <shared_mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+#include "graspd.h"
+#include "grasp/dds_entities.h"
+#include "grasp/graspd_topics.h"
+#include "grasp/wire_codec.h"
+#include "model_paths.h"
+#include "reply_cache.h"
+#include "worker_pool.h"
+
+#ifndef GRASPD_VERSION
+#define GRASPD_VERSION "0.0.0"
+#endif
+
+namespace grasp::service {
+
+void ValidateServiceOptions(const ServiceOptions& o) {
+  const auto fail = [](const std::string& field, const std::string& value, const char* rule) {
+    throw std::invalid_argument("service option " + field + " " + value + " " + rule);
+  };
+  if (o.domain_id < 0 || o.domain_id > 232) fail("domain", std::to_string(o.domain_id), "must be in 0..232");
+  if (o.threads < 0 || o.threads > 256) fail("threads", std::to_string(o.threads), "must be in 0..256");
+  if (o.queue_capacity < 0) fail("queue_capacity", std::to_string(o.queue_capacity), "must be >= 0");
+  const ServiceLimits& l = o.limits;
+  if (l.max_sets < 1) fail("limits.max_sets", std::to_string(l.max_sets), "must be >= 1");
+  if (!(l.max_time_budget_ms > 0) || !std::isfinite(l.max_time_budget_ms)) {
+    fail("limits.max_time_budget_ms", std::to_string(l.max_time_budget_ms), "must be finite and > 0");
+  }
+  if (!(l.max_deadline_ms > 0) || !std::isfinite(l.max_deadline_ms)) {
+    fail("limits.max_deadline_ms", std::to_string(l.max_deadline_ms), "must be finite and > 0");
+  }
+  if (!(l.default_deadline_ms > 0) || l.default_deadline_ms > l.max_deadline_ms) {
+    fail("limits.default_deadline_ms", std::to_string(l.default_deadline_ms), "must be in (0, max_deadline_ms]");
+  }
+  if (l.max_top_k < 1 || l.max_top_k > graspd_MAX_GRASPS) {
+    fail("limits.max_top_k", std::to_string(l.max_top_k), "must be in 1..64");
+  }
+  if (l.max_mesh_bytes < 0 || l.max_mesh_bytes > graspd_MAX_MESH_BYTES) {
+    fail("limits.max_mesh_bytes", std::to_string(l.max_mesh_bytes), "must be in 0..16777216");
+  }
+  if (l.max_objects < 1) fail("limits.max_objects", std::to_string(l.max_objects), "must be >= 1");
+  if (o.default_sample_count < 1 || o.default_sample_count > o.max_sample_count) {
+    fail("sample_count", std::to_string(o.default_sample_count), "must be in 1..max_sample_count");
+  }
+  if (o.reply_cache_per_client < 1) fail("reply_cache_per_client", std::to_string(o.reply_cache_per_client), "must be >= 1");
+  if (o.reply_cache_clients < 1) fail("reply_cache_clients", std::to_string(o.reply_cache_clients), "must be >= 1");
+}
+
+namespace internal {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+double MsBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+std::string Format(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
+
+void Log(const std::string& line) { std::cerr << "graspd: " << line << std::endl; }
+
+int ResolveThreads(int threads) {
+  if (threads > 0) return threads;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+template <typename Reply>
+Reply MakeError(ReplyStatus status, std::string message) {
+  Reply reply;
+  reply.status = status;
+  reply.message = std::move(message);
+  return reply;
+}
+
+bool IsPrimitiveSpec(const std::string& spec) {
+  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 || spec.rfind("box:", 0) == 0;
+}
+
+// One reply waiting to be sent.
+struct Outgoing {
+  Id16 client{};
+  std::uint64_t request_id{0};
+  std::shared_ptr<const PlanReply> plan;      // one of plan and object is set
+  std::shared_ptr<const ObjectReply> object;
+  Clock::time_point since{};
+};
+
+}  // namespace
+
+class ServiceImpl {
+ public:
+  explicit ServiceImpl(const ServiceOptions& options)
+      : options_(Validated(options)),
+        started_(Clock::now()),
+        participant_(static_cast<dds_domainid_t>(options.domain_id)),
+        plan_request_topic_(participant_, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST,
+                            dds::RequestReplyQos()),
+        plan_reply_topic_(participant_, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, dds::RequestReplyQos()),
+        object_request_topic_(participant_, &graspd_ObjectRequest_desc, graspd_TOPIC_OBJECT_REQUEST,
+                              dds::RequestReplyQos()),
+        object_reply_topic_(participant_, &graspd_ObjectReply_desc, graspd_TOPIC_OBJECT_REPLY,
+                            dds::RequestReplyQos()),
+        catalogue_topic_(participant_, &graspd_ObjectInfo_desc, graspd_TOPIC_CATALOGUE, dds::CatalogueQos()),
+        status_topic_(participant_, &graspd_ServiceStatus_desc, graspd_TOPIC_STATUS, dds::StatusReaderQos()),
+        plan_reader_(participant_, plan_request_topic_, dds::RequestReplyQos()),
+        plan_writer_(participant_, plan_reply_topic_, RepliesWriterQos()),
+        object_reader_(participant_, object_request_topic_, dds::RequestReplyQos()),
+        object_writer_(participant_, object_reply_topic_, RepliesWriterQos()),
+        catalogue_writer_(participant_, catalogue_topic_,
+                          dds::CatalogueQos().AutomaticLiveliness(dds::kServiceLease)),
+        status_writer_(participant_, status_topic_, dds::StatusWriterQos()),
+        stop_(participant_),
+        plan_ready_(plan_reader_),
+        object_ready_(object_reader_),
+        waitset_(participant_),
+        plan_cache_(options.reply_cache_per_client, options.reply_cache_clients),
+        object_cache_(options.reply_cache_per_client, options.reply_cache_clients),
+        pool_(ResolveThreads(options.threads),
+              options.queue_capacity > 0 ? options.queue_capacity : 4 * ResolveThreads(options.threads)) {
+    waitset_.Attach(stop_, 0);
+    waitset_.Attach(plan_ready_, 1);
+    waitset_.Attach(object_ready_, 2);
+    if (!options_.model_root.empty()) {
+      std::error_code ec;
+      canonical_root_ = fs::canonical(options_.model_root, ec);
+      if (ec || !fs::is_directory(canonical_root_)) {
+        throw std::invalid_argument("model root '" + options_.model_root.string() + "' is not a directory");
+      }
+    }
+    replier_ = std::thread([this] { SendReplies(); });
+  }
+
+  ~ServiceImpl() {
+    pool_.Shutdown();
+    StopReplier();
+  }
+
+  int threads() const { return pool_.threads(); }
+
+  void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model, const std::string& source) {
+    if (!model) throw std::invalid_argument("object '" + name + "': no model");
+    if (name.empty()) throw std::invalid_argument("name: an object needs a non-empty name");
+    if (name.size() > static_cast<std::size_t>(graspd_MAX_NAME_LENGTH)) {
+      throw std::invalid_argument("name '" + name.substr(0, 32) + "...' is " + std::to_string(name.size()) +
+                                  " characters long, more than the limit of 128");
+    }
+    ObjectInfo info;
+    info.object_id = ObjectIdOf(name);
+    info.report = model->report();
+    info.report.name = name;
+    if (!source.empty()) info.report.source = source;
+    info.sample_count = static_cast<int>(model->samples().size());
+    {
+      std::unique_lock<std::shared_mutex> lock(catalogue_mutex_);
+      if (catalogue_.count(name) == 0 && static_cast<int>(catalogue_.size()) >= options_.limits.max_objects) {
+        throw std::invalid_argument("name '" + name + "': the catalogue is full (limits.max_objects = " +
+                                    std::to_string(options_.limits.max_objects) + ")");
+      }
+      const wire::ObjectInfoEncoder encoder(info);
+      // Written under the lock so that DDS sees catalogue changes in map order.
+      catalogue_writer_.Write(encoder.sample());
+      catalogue_[name] = Entry{std::move(model), info};
+    }
+    Log("loaded '" + name + "' (" + info.report.kind + ", " + std::to_string(info.sample_count) + " samples)");
+    PublishStatus();
+  }
+
+  void RequestStop() { stop_.Set(true); }
+
+  void Run() {
+    const auto period = std::chrono::duration_cast<Clock::duration>(options_.status_period);
+    PublishStatus();
+    Clock::time_point next_status = Clock::now() + period;
+    Log("serving on DDS domain " + std::to_string(options_.domain_id) + " with " + std::to_string(pool_.threads()) +
+        " workers");
+    while (!stop_.triggered()) {
+      waitset_.Wait(std::max(Clock::duration::zero(), next_status - Clock::now()));
+      DrainRequests();
+      if (Clock::now() >= next_status) {
+        PublishStatus();
+        next_status = Clock::now() + period;
+      }
+    }
+    Log("stopping");
+    shutting_down_ = true;
+    PublishStatus();
+    DrainRequests();    // answered SHUTTING_DOWN
+    pool_.Shutdown();   // queued: SHUTTING_DOWN; running: finish and answer
+    DrainRequests();
+    StopReplier();      // flushes every reply
+    PublishStatus();
+    Log("stopped after " + std::to_string(served_.load()) + " served, " + std::to_string(errors_.load()) +
+        " errors");
+  }
+
+ private:
+  struct Entry {
+    std::shared_ptr<const ObjectModel> model;
+    ObjectInfo info;
+  };
+
+  static const ServiceOptions& Validated(const ServiceOptions& options) {
+    ValidateServiceOptions(options);
+    return options;
+  }
+
+  // Replies are KEEP_ALL too; liveliness lets clients notice a dead service on
+  // the writers they wait on.
+  static dds::Qos RepliesWriterQos() { return dds::RequestReplyQos().AutomaticLiveliness(dds::kServiceLease); }
+
+  // ---- intake (Run()'s thread) ---------------------------------------------------
+
+  void DrainRequests() {
+    for (;;) {
+      const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take(16);
+      if (samples.empty()) break;
+      for (int i = 0; i < samples.size(); ++i) {
+        if (samples.info(i).valid_data) TakePlanRequest(samples[i]);
+      }
+    }
+    for (;;) {
+      const dds::LoanedSamples<graspd_ObjectRequest> samples = object_reader_.Take(16);
+      if (samples.empty()) break;
+      for (int i = 0; i < samples.size(); ++i) {
+        if (samples.info(i).valid_data) TakeObjectRequest(samples[i]);
+      }
+    }
+  }
+
+  void TakePlanRequest(const graspd_PlanRequest& sample) {
+    const Id16 client = wire::ToId16(sample.client_id);
+    const std::uint64_t id = sample.request_id;
+    std::shared_ptr<const PlanReply> cached;
+    switch (plan_cache_.Begin(client, id, &cached)) {
+      case ReplyCache<PlanReply>::State::kDone:
+        Push(Outgoing{client, id, cached, nullptr, Clock::now()});  // a retry: same reply again
+        return;
+      case ReplyCache<PlanReply>::State::kInProgress:
+        return;  // a retry of a request being served: its reply is on the way
+      case ReplyCache<PlanReply>::State::kNew:
+        break;
+    }
+    const Clock::time_point received = Clock::now();
+    if (shutting_down_) {
+      FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      return;
+    }
+    try {
+      PlanCall call = wire::DecodePlanRequest(sample);
+      const double deadline_ms = CheckPlanLimits(call);
+      std::shared_ptr<const ObjectModel> model = FindObject(call.object);
+      if (!model) {
+        FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kUnknownObject,
+                                                    "object '" + call.object + "' is not in the catalogue"));
+        return;
+      }
+      ValidatePlanRequest(*model, call.request);
+      const Clock::time_point deadline =
+          received + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
+      WorkerPool::Job job;
+      job.run = [this, client, id, call, model, received, deadline] {
+        RunPlan(client, id, call, *model, received, deadline);
+      };
+      job.reject = [this, client, id] {
+        FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      };
+      if (!pool_.TrySubmit(std::move(job))) {
+        FinishPlan(client, id,
+                   MakeError<PlanReply>(ReplyStatus::kBusy, "the queue is full (" + std::to_string(pool_.capacity()) +
+                                                                " requests); retry later"));
+      }
+    } catch (const std::invalid_argument& e) {
+      FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what()));
+    } catch (const std::exception& e) {
+      FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kInternalError, e.what()));
+    }
+  }
+
+  // Checks the request against the service's limits; returns the deadline in ms.
+  double CheckPlanLimits(const PlanCall& call) const {
+    const ServiceLimits& l = options_.limits;
+    const PlanRequest& r = call.request;
+    if (r.max_sets > l.max_sets) {
+      throw std::invalid_argument("max_sets " + std::to_string(r.max_sets) + " exceeds the service's limit of " +
+                                  std::to_string(l.max_sets));
+    }
+    if (std::isnan(r.time_budget_ms) || r.time_budget_ms > l.max_time_budget_ms) {
+      throw std::invalid_argument("time_budget_ms " + Format(r.time_budget_ms) + " exceeds the service's limit of " +
+                                  Format(l.max_time_budget_ms));
+    }
+    if (r.top_k > l.max_top_k) {
+      throw std::invalid_argument("top_k " + std::to_string(r.top_k) + " exceeds the service's limit of " +
+                                  std::to_string(l.max_top_k));
+    }
+    if (std::isnan(call.deadline_ms) || call.deadline_ms > l.max_deadline_ms) {
+      throw std::invalid_argument("deadline_ms " + Format(call.deadline_ms) + " exceeds the service's limit of " +
+                                  Format(l.max_deadline_ms));
+    }
+    if (r.fingers.size() > static_cast<std::size_t>(graspd_MAX_FINGERS)) {
+      throw std::invalid_argument("fingers: " + std::to_string(r.fingers.size()) + " fingers, more than 5");
+    }
+    return call.deadline_ms > 0 ? call.deadline_ms : l.default_deadline_ms;
+  }
+
+  void TakeObjectRequest(const graspd_ObjectRequest& sample) {
+    const Id16 client = wire::ToId16(sample.client_id);
+    const std::uint64_t id = sample.request_id;
+    std::shared_ptr<const ObjectReply> cached;
+    switch (object_cache_.Begin(client, id, &cached)) {
+      case ReplyCache<ObjectReply>::State::kDone:
+        Push(Outgoing{client, id, nullptr, cached, Clock::now()});
+        return;
+      case ReplyCache<ObjectReply>::State::kInProgress:
+        return;
+      case ReplyCache<ObjectReply>::State::kNew:
+        break;
+    }
+    if (shutting_down_) {
+      FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      return;
+    }
+    try {
+      ObjectCall call = wire::DecodeObjectRequest(sample);
+      CheckObjectCall(call);
+      WorkerPool::Job job;
+      job.run = [this, client, id, call] { RunObject(client, id, call); };
+      job.reject = [this, client, id] {
+        FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      };
+      if (!pool_.TrySubmit(std::move(job))) {
+        FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kBusy, "the queue is full; retry later"));
+      }
+    } catch (const std::invalid_argument& e) {
+      FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what()));
+    } catch (const std::exception& e) {
+      FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what()));
+    }
+  }
+
+  void CheckObjectCall(const ObjectCall& call) const {
+    if (call.name.empty()) throw std::invalid_argument("name: empty object name");
+    if (call.operation == ObjectCall::Operation::kUnload) return;
+    if (call.sample_count < 0 || call.sample_count > options_.max_sample_count) {
+      throw std::invalid_argument("sample_count " + std::to_string(call.sample_count) + " is not in 0.." +
+                                  std::to_string(options_.max_sample_count));
+    }
+    switch (call.operation) {
+      case ObjectCall::Operation::kLoadMesh: {
+        if (static_cast<std::int64_t>(call.mesh_bytes.size()) > options_.limits.max_mesh_bytes) {
+          throw std::invalid_argument("mesh_bytes: " + std::to_string(call.mesh_bytes.size()) +
+                                      " octets exceed the service's limit of " +
+                                      std::to_string(options_.limits.max_mesh_bytes));
+        }
+        if (call.mesh_bytes.empty()) throw std::invalid_argument("mesh_bytes: empty mesh");
+        const bool hint_ok = !call.format_hint.empty() && call.format_hint.size() <= 8 &&
+                             std::all_of(call.format_hint.begin(), call.format_hint.end(),
+                                         [](unsigned char c) { return std::isalnum(c) != 0; });
+        if (!hint_ok) {
+          throw std::invalid_argument("format_hint '" + call.format_hint +
+                                      "' is not a file extension such as 'stl' or 'obj'");
+        }
+        break;
+      }
+      case ObjectCall::Operation::kLoadPrimitive:
+        if (!IsPrimitiveSpec(call.source)) {
+          throw std::invalid_argument("source '" + call.source +
+                                      "' is not a primitive spec (sphere:radius=R, cylinder:radius=R,height=H, "
+                                      "box:x=X,y=Y,z=Z)");
+        }
+        break;
+      case ObjectCall::Operation::kLoadFile:
+        if (canonical_root_.empty()) {
+          throw std::invalid_argument("source '" + call.source +
+                                      "': loading files is disabled (the service has no model root)");
+        }
+        break;
+      case ObjectCall::Operation::kUnload:
+        break;
+    }
+  }
+
+  // ---- workers -------------------------------------------------------------------
+
+  void RunPlan(const Id16& client, std::uint64_t id, const PlanCall& call, const ObjectModel& model,
+               Clock::time_point received, Clock::time_point deadline) {
+    PlanReply reply;
+    const Clock::time_point start = Clock::now();
+    reply.queue_ms = MsBetween(received, start);
+    if (start >= deadline) {
+      reply.status = ReplyStatus::kDeadlineExceeded;
+      reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " passed after " +
+                      Format(reply.queue_ms) + " ms in the queue";
+    } else {
+      try {
+        PlanRequest request = call.request;
+        // The planner's own budget is cut to what is left of the deadline.
+        const double remaining_ms = MsBetween(start, deadline);
+        request.time_budget_ms =
+            request.time_budget_ms > 0 ? std::min(request.time_budget_ms, remaining_ms) : remaining_ms;
+        request.threads = 1;  // parallelism is across requests
+        reply.result = Plan(model, request);
+        reply.status = ReplyStatus::kOk;
+      } catch (const std::invalid_argument& e) {
+        reply = MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what());
+      } catch (const std::exception& e) {
+        reply = MakeError<PlanReply>(ReplyStatus::kInternalError, std::string("planning failed: ") + e.what());
+      }
+      reply.queue_ms = MsBetween(received, start);
+    }
+    reply.service_ms = MsBetween(received, Clock::now());
+    FinishPlan(client, id, std::move(reply));
+  }
+
+  void RunObject(const Id16& client, std::uint64_t id, const ObjectCall& call) {
+    ObjectReply reply;
+    try {
+      SamplingOptions sampling;
+      sampling.count = call.sample_count > 0 ? call.sample_count : options_.default_sample_count;
+      sampling.seed = call.sample_seed != 0 ? call.sample_seed : 1;
+      std::shared_ptr<const ObjectModel> model;
+      std::string source;
+      switch (call.operation) {
+        case ObjectCall::Operation::kUnload:
+          reply = Unload(call.name);
+          FinishObject(client, id, std::move(reply));
+          return;
+        case ObjectCall::Operation::kLoadFile: {
+          const fs::path path = ResolveUnderRoot(canonical_root_, call.source);
+          model = ObjectModel::LoadMesh(path.string(), call.unit, sampling, call.name);
+          source = fs::relative(path, canonical_root_).string();
+          break;
+        }
+        case ObjectCall::Operation::kLoadMesh:
+          model = ObjectModel::LoadMeshFromMemory(call.mesh_bytes, call.format_hint, call.unit, sampling, call.name);
+          source = "inline:" + call.format_hint;
+          break;
+        case ObjectCall::Operation::kLoadPrimitive:
+          model = ObjectModel::FromSpec(call.source, sampling, call.name);
+          source = call.source;
+          break;
+      }
+      AddObject(call.name, model, source);
+      reply.status = ReplyStatus::kOk;
+      std::shared_lock<std::shared_mutex> lock(catalogue_mutex_);
+      const auto it = catalogue_.find(call.name);
+      if (it != catalogue_.end()) reply.object = it->second.info;
+    } catch (const dds::DdsError& e) {
+      reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
+    } catch (const std::invalid_argument& e) {
+      reply = MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what());
+    } catch (const std::runtime_error& e) {
+      // An unreadable or unsupported mesh is the request's fault.
+      reply = MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what());
+    } catch (const std::exception& e) {
+      reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
+    }
+    FinishObject(client, id, std::move(reply));
+  }
+
+  ObjectReply Unload(const std::string& name) {
+    ObjectReply reply;
+    {
+      std::unique_lock<std::shared_mutex> lock(catalogue_mutex_);
+      const auto it = catalogue_.find(name);
+      if (it == catalogue_.end()) {
+        return MakeError<ObjectReply>(ReplyStatus::kUnknownObject, "object '" + name + "' is not in the catalogue");
+      }
+      graspd_ObjectInfo key{};
+      wire::FromId16(it->second.info.object_id, key.object_id);
+      catalogue_writer_.DisposeAndUnregister(key);
+      reply.object.object_id = it->second.info.object_id;
+      reply.object.report.name = name;
+      catalogue_.erase(it);
+    }
+    reply.status = ReplyStatus::kOk;
+    Log("unloaded '" + name + "'");
+    PublishStatus();
+    return reply;
+  }
+
+  std::shared_ptr<const ObjectModel> FindObject(const std::string& name) const {
+    std::shared_lock<std::shared_mutex> lock(catalogue_mutex_);
+    const auto it = catalogue_.find(name);
+    return it == catalogue_.end() ? nullptr : it->second.model;
+  }
+
+  // ---- replies -------------------------------------------------------------------
+
+  void Count(ReplyStatus status) {
+    if (status == ReplyStatus::kOk) {
+      ++served_;
+    } else {
+      ++errors_;
+      if (status == ReplyStatus::kBusy) ++busy_;
+    }
+  }
+
+  void FinishPlan(const Id16& client, std::uint64_t id, PlanReply reply) {
+    Count(reply.status);
+    auto shared = std::make_shared<const PlanReply>(std::move(reply));
+    if (shared->status == ReplyStatus::kBusy) {
+      plan_cache_.Forget(client, id);  // a retry after BUSY is tried afresh
+    } else {
+      plan_cache_.Finish(client, id, shared);
+    }
+    Push(Outgoing{client, id, std::move(shared), nullptr, Clock::now()});
+  }
+
+  void FinishObject(const Id16& client, std::uint64_t id, ObjectReply reply) {
+    Count(reply.status);
+    auto shared = std::make_shared<const ObjectReply>(std::move(reply));
+    if (shared->status == ReplyStatus::kBusy) {
+      object_cache_.Forget(client, id);
+    } else {
+      object_cache_.Finish(client, id, shared);
+    }
+    Push(Outgoing{client, id, nullptr, std::move(shared), Clock::now()});
+  }
+
+  void Push(Outgoing outgoing) {
+    {
+      std::lock_guard<std::mutex> lock(outbox_mutex_);
+      outbox_.push_back(std::move(outgoing));
+    }
+    outbox_ready_.notify_one();
+  }
+
+  static bool Contains(const std::vector<dds::Guid>& guids, const Id16& id) {
+    return std::find(guids.begin(), guids.end(), id) != guids.end();
+  }
+
+  // The reply thread: sends each reply once the client's reply reader matched
+  // (a volatile reliable writer does not deliver to readers it has not matched
+  // yet), or after reply_match_timeout regardless.
+  void SendReplies() {
+    std::deque<Outgoing> waiting;
+    for (;;) {
+      bool stopping = false;
+      {
+        std::unique_lock<std::mutex> lock(outbox_mutex_);
+        if (waiting.empty()) {
+          outbox_ready_.wait(lock, [this] { return replier_stop_ || !outbox_.empty(); });
+        } else {
+          outbox_ready_.wait_for(lock, std::chrono::milliseconds(5));
+        }
+        for (Outgoing& o : outbox_) waiting.push_back(std::move(o));
+        outbox_.clear();
+        stopping = replier_stop_;
+      }
+      if (waiting.empty()) {
+        if (stopping) return;
+        continue;
+      }
+      std::vector<dds::Guid> plan_matched, object_matched;
+      try {
+        plan_matched = dds::MatchedReaderParticipants(plan_writer_.handle());
+        object_matched = dds::MatchedReaderParticipants(object_writer_.handle());
+      } catch (const dds::DdsError& e) {
+        Log(std::string("matching query failed: ") + e.what());
+      }
+      const Clock::time_point now = Clock::now();
+      std::deque<Outgoing> still;
+      for (Outgoing& o : waiting) {
+        const bool matched = o.plan ? Contains(plan_matched, o.client) : Contains(object_matched, o.client);
+        if (!matched && now - o.since < options_.reply_match_timeout) {
+          still.push_back(std::move(o));
+          continue;
+        }
+        try {
+          if (o.plan) {
+            const wire::PlanReplyEncoder encoder(o.client, o.request_id, *o.plan);
+            plan_writer_.Write(encoder.sample());
+          } else {
+            const wire::ObjectReplyEncoder encoder(o.client, o.request_id, *o.object);
+            object_writer_.Write(encoder.sample());
+          }
+        } catch (const std::exception& e) {
+          Log("reply " + std::to_string(o.request_id) + " to " + dds::ToHex(o.client) + " not sent: " + e.what());
+        }
+      }
+      waiting.swap(still);
+    }
+  }
+
+  void StopReplier() {
+    {
+      std::lock_guard<std::mutex> lock(outbox_mutex_);
+      replier_stop_ = true;
+    }
+    outbox_ready_.notify_one();
+    if (replier_.joinable()) replier_.join();
+  }
+
+  // ---- status --------------------------------------------------------------------
+
+  void PublishStatus() {
+    ServiceInfo info;
+    info.service_id = participant_.guid();
+    info.version = GRASPD_VERSION;
+    info.shutting_down = shutting_down_;
+    {
+      std::shared_lock<std::shared_mutex> lock(catalogue_mutex_);
+      info.objects = static_cast<int>(catalogue_.size());
+    }
+    info.workers = pool_.threads();
+    info.queue_depth = pool_.queue_depth();
+    info.queue_capacity = pool_.capacity();
+    info.in_flight = pool_.in_flight();
+    info.requests_served = served_;
+    info.errors = errors_;
+    info.busy_rejections = busy_;
+    info.uptime_s = MsBetween(started_, Clock::now()) / 1000.0;
+    info.lease_ms = static_cast<double>(dds::kServiceLease.count());
+    info.limits = options_.limits;
+    const graspd_ServiceStatus sample = wire::EncodeServiceStatus(info);
+    try {
+      std::lock_guard<std::mutex> lock(status_mutex_);
+      status_writer_.Write(sample);
+    } catch (const dds::DdsError& e) {
+      Log(std::string("status not published: ") + e.what());
+    }
+  }
+
+  const ServiceOptions options_;
+  const Clock::time_point started_;
+  fs::path canonical_root_;
+  dds::Participant participant_;
+  dds::Topic plan_request_topic_, plan_reply_topic_, object_request_topic_, object_reply_topic_, catalogue_topic_,
+      status_topic_;
+  dds::Reader<graspd_PlanRequest> plan_reader_;
+  dds::Writer<graspd_PlanReply> plan_writer_;
+  dds::Reader<graspd_ObjectRequest> object_reader_;
+  dds::Writer<graspd_ObjectReply> object_writer_;
+  dds::Writer<graspd_ObjectInfo> catalogue_writer_;
+  dds::Writer<graspd_ServiceStatus> status_writer_;
+  dds::GuardCondition stop_;
+  dds::ReadCondition plan_ready_, object_ready_;
+  dds::WaitSet waitset_;
+
+  mutable std::shared_mutex catalogue_mutex_;
+  std::map<std::string, Entry> catalogue_;
+  std::mutex status_mutex_;
+
+  ReplyCache<PlanReply> plan_cache_;
+  ReplyCache<ObjectReply> object_cache_;
+  std::atomic<bool> shutting_down_{false};
+  std::atomic<std::uint64_t> served_{0}, errors_{0}, busy_{0};
+
+  std::mutex outbox_mutex_;
+  std::condition_variable outbox_ready_;
+  std::deque<Outgoing> outbox_;
+  bool replier_stop_{false};
+  std::thread replier_;
+
+  // Last: destroyed first, so no worker runs while the rest is torn down.
+  WorkerPool pool_;
+};
+
+}  // namespace internal
+
+Service::Service(const ServiceOptions& options) : impl_(std::make_unique<internal::ServiceImpl>(options)) {}
+Service::~Service() = default;
+
+void Service::AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model,
+                        const std::string& source) {
+  impl_->AddObject(name, std::move(model), source);
+}
+
+void Service::Run() { impl_->Run(); }
+void Service::RequestStop() { impl_->RequestStop(); }
+int Service::threads() const { return impl_->threads(); }
+
+}  // namespace grasp::service

@@ -1,0 +1,75 @@
+#pragma once
+// graspd: serves grasp planning over DDS (see idl/graspd.idl for the topics).
+//
+// Threads: Run()'s thread takes requests from DDS, checks them and queues them on
+// a WorkerPool; workers load objects and plan; one reply thread sends replies,
+// each once the requesting client's reply reader has matched (or after
+// reply_match_timeout), so that a new client's first reply is not lost.
+// Every request is answered exactly once per (client id, request id): exceptions
+// are caught once per request at this boundary and mapped to a status.
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "grasp/object_model.h"
+#include "grasp/service_types.h"
+
+namespace grasp::service {
+
+struct ServiceOptions {
+  int domain_id{0};
+  int threads{0};         ///< planner workers; 0: the machine's hardware threads
+  int queue_capacity{0};  ///< requests waiting for a worker; 0: 4 per worker
+  ServiceLimits limits;
+  std::filesystem::path model_root;  ///< files may be loaded from below it only; empty: none
+  int default_sample_count{20000};   ///< surface samples of loaded objects
+  int max_sample_count{200000};
+  int reply_cache_per_client{64};
+  int reply_cache_clients{1024};
+  std::chrono::milliseconds reply_match_timeout{1000};
+  std::chrono::milliseconds status_period{1000};
+};
+
+/// Validates options. @throws std::invalid_argument naming the field and value.
+void ValidateServiceOptions(const ServiceOptions& options);
+
+namespace internal {
+class ServiceImpl;
+}  // namespace internal
+
+class Service {
+ public:
+  /// Creates the DDS entities and the workers.
+  /// @throws std::invalid_argument (options), grasp::dds::DdsError.
+  explicit Service(const ServiceOptions& options);
+  ~Service();
+  Service(const Service&) = delete;
+  Service& operator=(const Service&) = delete;
+
+  /// Adds (or replaces) an object and publishes it in the catalogue. `source`, if
+  /// not empty, overrides the report's source in the catalogue (e.g. a path
+  /// relative to the model root). @throws std::invalid_argument when the name is
+  /// empty or over 128 characters, or the catalogue is full.
+  void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model,
+                 const std::string& source = "");
+
+  /// Serves until RequestStop(), then shuts down: requests still queued are
+  /// answered SHUTTING_DOWN, running ones finish and are answered, later ones are
+  /// answered SHUTTING_DOWN, and the replies are flushed.
+  void Run();
+
+  /// Makes Run() return; thread-safe (not async-signal-safe: call it from a
+  /// thread that waits for signals).
+  void RequestStop();
+
+  /// Number of worker threads in use.
+  int threads() const;
+
+ private:
+  std::unique_ptr<internal::ServiceImpl> impl_;
+};
+
+}  // namespace grasp::service

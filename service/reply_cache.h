@@ -1,0 +1,92 @@
+#pragma once
+// Recent replies per client, so that a retried request id gets the same reply
+// without being executed twice. Bounded: at most `per_client` finished replies per
+// client (oldest dropped first) and `max_clients` clients (least recently seen
+// dropped first). Thread-safe.
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <unordered_map>
+
+#include "grasp/service_types.h"
+
+namespace grasp::service {
+
+template <typename Reply>
+class ReplyCache {
+ public:
+  enum class State { kNew, kInProgress, kDone };
+
+  ReplyCache(int per_client, int max_clients) : per_client_(per_client), max_clients_(max_clients) {}
+
+  /// Looks (client, id) up. A new id is recorded as in progress; a finished one
+  /// returns its reply in `*cached`.
+  State Begin(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply>* cached) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ClientEntries& entries = Touch(client);
+    const auto it = entries.replies.find(id);
+    if (it != entries.replies.end()) {
+      if (!it->second) return State::kInProgress;
+      *cached = it->second;
+      return State::kDone;
+    }
+    entries.replies.emplace(id, nullptr);
+    return State::kNew;
+  }
+
+  /// Records the reply of an id begun with Begin().
+  void Finish(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply> reply) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ClientEntries& entries = Touch(client);
+    entries.replies[id] = std::move(reply);
+    entries.done.push_back(id);
+    while (static_cast<int>(entries.done.size()) > per_client_) {
+      entries.replies.erase(entries.done.front());
+      entries.done.pop_front();
+    }
+  }
+
+  /// Forgets an id (its reply is not to be repeated, e.g. BUSY).
+  void Forget(const Id16& client, std::uint64_t id) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = clients_.find(client);
+    if (it != clients_.end()) it->second.replies.erase(id);
+  }
+
+  int clients() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return static_cast<int>(clients_.size());
+  }
+
+ private:
+  struct ClientEntries {
+    std::unordered_map<std::uint64_t, std::shared_ptr<const Reply>> replies;  // null: in progress
+    std::deque<std::uint64_t> done;  // finished ids, oldest first
+    std::uint64_t last_seen{0};
+  };
+
+  ClientEntries& Touch(const Id16& client) {
+    ClientEntries& entries = clients_[client];
+    entries.last_seen = ++clock_;
+    if (static_cast<int>(clients_.size()) > max_clients_) {
+      auto oldest = clients_.end();
+      for (auto it = clients_.begin(); it != clients_.end(); ++it) {
+        if (it->first == client) continue;
+        if (oldest == clients_.end() || it->second.last_seen < oldest->second.last_seen) oldest = it;
+      }
+      if (oldest != clients_.end()) clients_.erase(oldest);
+    }
+    return clients_[client];
+  }
+
+  const int per_client_;
+  const int max_clients_;
+  mutable std::mutex mutex_;
+  std::map<Id16, ClientEntries> clients_;
+  std::uint64_t clock_{0};
+};
+
+}  // namespace grasp::service

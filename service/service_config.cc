@@ -1,0 +1,206 @@
+#include "service_config.h"
+
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "model_paths.h"
+
+namespace grasp::service {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+int ParseInt(const std::string& text, const std::string& option) {
+  try {
+    std::size_t used = 0;
+    const long value = std::stol(text, &used);
+    if (used != text.size()) throw std::invalid_argument(text);
+    if (value < -1000000 || value > 1000000) throw std::out_of_range(text);
+    return static_cast<int>(value);
+  } catch (const std::logic_error&) {
+    throw std::invalid_argument(option + ": '" + text + "' is not an integer");
+  }
+}
+
+bool IsPrimitive(const std::string& spec) {
+  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 || spec.rfind("box:", 0) == 0;
+}
+
+// A relative mesh path in a spec is taken from `base`.
+std::string ResolveSpec(const std::string& spec, const fs::path& base) {
+  if (IsPrimitive(spec) || spec.empty() || base.empty() || fs::path(spec).is_absolute()) return spec;
+  return (base / spec).string();
+}
+
+template <typename T>
+T Get(const json& object, const char* key, const std::string& where) {
+  try {
+    return object.at(key).get<T>();
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(where + "." + key + ": " + e.what());
+  }
+}
+
+void CheckKeys(const json& object, const std::vector<std::string>& allowed, const std::string& where) {
+  if (!object.is_object()) throw std::invalid_argument(where + " must be a JSON object");
+  for (auto it = object.begin(); it != object.end(); ++it) {
+    if (std::find(allowed.begin(), allowed.end(), it.key()) == allowed.end()) {
+      throw std::invalid_argument(where + ": unknown key '" + it.key() + "'");
+    }
+  }
+}
+
+}  // namespace
+
+const char* GraspdUsage() {
+  return "usage: graspd [--config FILE] [--models DIR] [--object NAME=SPEC]... [--domain ID] [--threads N]\n"
+         "  --config FILE       JSON configuration: objects, limits, model root (see the README)\n"
+         "  --models DIR        load every mesh file in DIR (name = file stem); DIR becomes the\n"
+         "                      model root for load requests unless the configuration sets one\n"
+         "  --object NAME=SPEC  load an object: PATH[:scale=mm|cm|m], sphere:radius=R,\n"
+         "                      cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
+         "  --domain ID         DDS domain id (default 0)\n"
+         "  --threads N         planner workers (default: one per hardware thread)\n"
+         "DDS: CYCLONEDDS_URI if set, else the project's loopback configuration.\n"
+         "SIGINT or SIGTERM stops the service cleanly.\n";
+}
+
+void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig& config) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw std::invalid_argument(std::string("config: malformed JSON: ") + e.what());
+  }
+  CheckKeys(doc,
+            {"domain", "threads", "queue_capacity", "model_root", "load_model_root", "models_unit", "sample_count",
+             "objects", "limits"},
+            "config");
+  ServiceOptions& s = config.service;
+  if (doc.contains("domain")) s.domain_id = Get<int>(doc, "domain", "config");
+  if (doc.contains("threads")) s.threads = Get<int>(doc, "threads", "config");
+  if (doc.contains("queue_capacity")) s.queue_capacity = Get<int>(doc, "queue_capacity", "config");
+  if (doc.contains("sample_count")) s.default_sample_count = Get<int>(doc, "sample_count", "config");
+  if (doc.contains("models_unit")) {
+    config.models_unit = ParseLengthUnit(Get<std::string>(doc, "models_unit", "config"));
+  }
+  if (doc.contains("model_root")) {
+    const fs::path root(Get<std::string>(doc, "model_root", "config"));
+    s.model_root = root.is_absolute() ? root : base / root;
+  }
+  if (doc.contains("load_model_root") && Get<bool>(doc, "load_model_root", "config")) {
+    if (s.model_root.empty()) throw std::invalid_argument("config.load_model_root: no model_root given");
+    config.model_folders.push_back(s.model_root);
+  }
+  if (doc.contains("objects")) {
+    const json& objects = doc.at("objects");
+    if (!objects.is_array()) throw std::invalid_argument("config.objects must be an array");
+    for (std::size_t i = 0; i < objects.size(); ++i) {
+      const std::string where = "config.objects[" + std::to_string(i) + "]";
+      CheckKeys(objects[i], {"name", "spec"}, where);
+      const auto name = Get<std::string>(objects[i], "name", where);
+      const auto spec = Get<std::string>(objects[i], "spec", where);
+      if (name.empty()) throw std::invalid_argument(where + ".name is empty");
+      config.objects.push_back({name, ResolveSpec(spec, s.model_root.empty() ? base : s.model_root)});
+    }
+  }
+  if (doc.contains("limits")) {
+    const json& l = doc.at("limits");
+    CheckKeys(l,
+              {"max_sets", "max_time_budget_ms", "default_deadline_ms", "max_deadline_ms", "max_top_k",
+               "max_mesh_bytes", "max_objects"},
+              "config.limits");
+    ServiceLimits& lim = s.limits;
+    const std::string w = "config.limits";
+    if (l.contains("max_sets")) lim.max_sets = Get<std::int64_t>(l, "max_sets", w);
+    if (l.contains("max_time_budget_ms")) lim.max_time_budget_ms = Get<double>(l, "max_time_budget_ms", w);
+    if (l.contains("default_deadline_ms")) lim.default_deadline_ms = Get<double>(l, "default_deadline_ms", w);
+    if (l.contains("max_deadline_ms")) lim.max_deadline_ms = Get<double>(l, "max_deadline_ms", w);
+    if (l.contains("max_top_k")) lim.max_top_k = Get<int>(l, "max_top_k", w);
+    if (l.contains("max_mesh_bytes")) lim.max_mesh_bytes = Get<std::int64_t>(l, "max_mesh_bytes", w);
+    if (l.contains("max_objects")) lim.max_objects = Get<int>(l, "max_objects", w);
+  }
+}
+
+GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
+  GraspdConfig config;
+  // The file first, so that the command line overrides it wherever it appears.
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    if (args[i] != "--config") continue;
+    if (i + 1 >= args.size()) throw std::invalid_argument("--config needs a FILE");
+    const fs::path file(args[i + 1]);
+    std::ifstream in(file);
+    if (!in) throw std::invalid_argument("--config: cannot read '" + file.string() + "'");
+    std::stringstream text;
+    text << in.rdbuf();
+    ApplyConfigJson(text.str(), fs::absolute(file).parent_path(), config);
+  }
+  const bool root_from_config = !config.service.model_root.empty();
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& arg = args[i];
+    const auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw std::invalid_argument(arg + " needs a value");
+      return args[++i];
+    };
+    if (arg == "--help" || arg == "-h") {
+      config.help = true;
+    } else if (arg == "--config") {
+      ++i;  // read above
+    } else if (arg == "--models") {
+      const fs::path dir(value());
+      config.model_folders.push_back(dir);
+      if (!root_from_config && config.service.model_root.empty()) config.service.model_root = dir;
+    } else if (arg == "--object") {
+      const std::string& v = value();
+      const std::size_t eq = v.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == v.size()) {
+        throw std::invalid_argument("--object '" + v + "' is not NAME=SPEC");
+      }
+      config.objects.push_back({v.substr(0, eq), v.substr(eq + 1)});
+    } else if (arg == "--domain") {
+      config.service.domain_id = ParseInt(value(), "--domain");
+    } else if (arg == "--threads") {
+      config.service.threads = ParseInt(value(), "--threads");
+      if (config.service.threads < 1) throw std::invalid_argument("--threads " + args[i] + " must be >= 1");
+    } else {
+      throw std::invalid_argument("unknown option '" + arg + "'");
+    }
+  }
+  ValidateServiceOptions(config.service);
+  return config;
+}
+
+void LoadStartupObjects(const GraspdConfig& config, Service& service) {
+  SamplingOptions sampling;
+  sampling.count = config.service.default_sample_count;
+  const fs::path root = config.service.model_root;
+  for (const fs::path& folder : config.model_folders) {
+    for (const fs::path& file : ListMeshFiles(folder)) {
+      const std::string name = file.stem().string();
+      try {
+        std::error_code ec;
+        const fs::path relative = root.empty() ? file : fs::relative(file, root, ec);
+        service.AddObject(name, ObjectModel::LoadMesh(file.string(), config.models_unit, sampling, name),
+                          ec || relative.empty() ? file.string() : relative.string());
+      } catch (const std::exception& e) {
+        std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";
+      }
+    }
+  }
+  for (const StartupObject& object : config.objects) {
+    try {
+      service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name), object.spec);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("object '" + object.name + "': " + e.what());
+    } catch (const std::runtime_error& e) {
+      throw std::runtime_error("object '" + object.name + "': " + e.what());
+    }
+  }
+}
+
+}  // namespace grasp::service
