@@ -1,0 +1,557 @@
+#include "grasp/planner.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <map>
+#include <new>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "grasp/force_closure.h"
+#include "grasp/object_model.h"
+
+// Counts heap allocations so that a test can show that the per-set loop does
+// not allocate (the count must not grow with the number of sets).
+namespace {
+std::atomic<long long> g_allocations{0};
+}  // namespace
+
+// GCC pairs the replaced operator delete with its own view of operator new and
+// warns that free() meets a "new" pointer; both are malloc/free here.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace grasp {
+namespace {
+
+using Eigen::Vector3d;
+
+constexpr double kPi = 3.14159265358979323846;
+// Samples lie on the surface up to rounding.
+constexpr double kSurfaceTol = 1e-9;
+// Region membership is re-checked independently with this slack (metres/radians).
+constexpr double kRegionTol = 1e-9;
+// The planner's epsilon must equal a fresh solver's on the same contacts.
+constexpr double kEpsilonTol = 1e-9;
+// min_mu is a bisection result; it must not exceed the request's mu by more.
+constexpr double kFrictionTol = 1e-9;
+constexpr double kFrameTol = 1e-12;
+
+std::shared_ptr<const ObjectModel> Sphere(int samples = 4000, std::uint64_t seed = 7) {
+  return ObjectModel::MakeSphere(0.5, SamplingOptions{samples, seed});
+}
+
+PlanRequest FourAnywhere(double mu = 0.5, std::int64_t sets = 3000) {
+  PlanRequest request;
+  request.fingers = MakeUnconstrainedFingers(4);
+  request.mu = mu;
+  request.max_sets = sets;
+  request.top_k = 10;
+  request.seed = 42;
+  return request;
+}
+
+// Independent restatement of a region (not RegionContains).
+bool InRegion(const FingerRegion& region, const Vector3d& p_P, const Vector3d& n_P) {
+  if (region.shape == FingerRegion::Shape::kBox) {
+    for (int i = 0; i < 3; ++i) {
+      if (p_P[i] < region.box_min_P[i] - kRegionTol || p_P[i] > region.box_max_P[i] + kRegionTol) {
+        return false;
+      }
+    }
+  } else if (region.shape == FingerRegion::Shape::kSphere) {
+    if ((p_P - region.center_P).norm() > region.radius + kRegionTol) return false;
+  }
+  if (region.has_approach) {
+    const double cosine = n_P.dot(region.approach_P.normalized());
+    const double angle = std::acos(std::clamp(cosine, -1.0, 1.0));
+    if (angle > region.approach_angle + 1e-7) return false;
+  }
+  return true;
+}
+
+// Every property a returned grasp must have, checked against independent code.
+void ExpectValidGrasps(const ObjectModel& object, const PlanRequest& request,
+                       const PlanResult& result) {
+  ASSERT_LE(result.grasps.size(), static_cast<std::size_t>(request.top_k));
+  const ObjectReport& report = object.report();
+  ForceClosureOptions options = request.exact;
+  if (!(options.characteristic_length > 0.0)) options.characteristic_length = report.characteristic_length;
+  ForceClosureSolver solver(options);
+  const Eigen::Matrix3d R_PO = request.X_PO.linear();
+  for (std::size_t g = 0; g < result.grasps.size(); ++g) {
+    const PlannedGrasp& planned = result.grasps[g];
+    SCOPED_TRACE("grasp rank " + std::to_string(planned.rank));
+    EXPECT_EQ(planned.rank, static_cast<int>(g) + 1);
+    ASSERT_EQ(planned.contacts.size(), request.fingers.size());
+    std::vector<Contact> contacts;
+    for (std::size_t f = 0; f < planned.contacts.size(); ++f) {
+      const PlannedContact& c = planned.contacts[f];
+      EXPECT_EQ(c.finger, request.fingers[f].finger);
+      EXPECT_LT(object.CalcDistanceToSurface(c.p_OC), kSurfaceTol);
+      EXPECT_NEAR(c.n_O.norm(), 1.0, kFrameTol);
+      EXPECT_LT((c.p_PC - (R_PO * c.p_OC + request.X_PO.translation())).norm(), kFrameTol);
+      EXPECT_LT((c.n_P - R_PO * c.n_O).norm(), kFrameTol);
+      EXPECT_TRUE(InRegion(request.fingers[f], c.p_PC, c.n_P)) << "finger " << c.finger;
+      ASSERT_GE(c.sample, 0);
+      ASSERT_LT(static_cast<std::size_t>(c.sample), object.samples().size());
+      EXPECT_EQ(c.triangle, object.samples()[static_cast<std::size_t>(c.sample)].triangle);
+      contacts.push_back(MakeContact(c.p_OC - report.p_OCentroid, c.n_O, request.mu));
+    }
+    const Grasp grasp(contacts);
+    EXPECT_TRUE(solver.CalcForceClosure(grasp));
+    EXPECT_GT(planned.epsilon, 0.0);
+    EXPECT_NEAR(planned.epsilon, solver.CalcEpsilon(grasp), kEpsilonTol);
+    EXPECT_GT(planned.min_mu, 0.0);
+    EXPECT_LE(planned.min_mu, request.mu + kFrictionTol);
+    if (g > 0) {
+      // Ranked by epsilon (ties, within 1e-9, broken by min_mu).
+      EXPECT_LE(planned.epsilon, result.grasps[g - 1].epsilon + 1e-9);
+    }
+    if (request.method == Method::kGeometric) {
+      EXPECT_TRUE(planned.geometric);
+    }
+  }
+}
+
+template <typename Fn>
+void ExpectInvalid(Fn&& fn, const std::string& needle) {
+  try {
+    fn();
+    ADD_FAILURE() << "no exception; expected one mentioning '" << needle << "'";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
+        << "message: " << e.what() << "\nexpected to contain: " << needle;
+  }
+}
+
+// A closed icosphere of radius r as OBJ text, outward winding (the loader
+// orients triangles itself).
+std::string IcosphereObj(double r, int subdivisions) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  std::vector<Vector3d> v = {{-1, t, 0}, {1, t, 0},  {-1, -t, 0}, {1, -t, 0},
+                             {0, -1, t}, {0, 1, t},  {0, -1, -t}, {0, 1, -t},
+                             {t, 0, -1}, {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (Vector3d& p : v) p.normalize();
+  for (int s = 0; s < subdivisions; ++s) {
+    std::map<std::pair<int, int>, int> midpoint;
+    auto mid = [&](int a, int b) {
+      const std::pair<int, int> key(std::min(a, b), std::max(a, b));
+      const auto it = midpoint.find(key);
+      if (it != midpoint.end()) return it->second;
+      v.push_back((v[static_cast<std::size_t>(a)] + v[static_cast<std::size_t>(b)]).normalized());
+      const int index = static_cast<int>(v.size()) - 1;
+      midpoint.emplace(key, index);
+      return index;
+    };
+    std::vector<Eigen::Vector3i> next;
+    for (const Eigen::Vector3i& tri : f) {
+      const int a = mid(tri[0], tri[1]), b = mid(tri[1], tri[2]), c = mid(tri[2], tri[0]);
+      next.push_back({tri[0], a, c});
+      next.push_back({tri[1], b, a});
+      next.push_back({tri[2], c, b});
+      next.push_back({a, b, c});
+    }
+    f = next;
+  }
+  std::ostringstream out;
+  out.precision(17);
+  for (const Vector3d& p : v) out << "v " << r * p.x() << " " << r * p.y() << " " << r * p.z() << "\n";
+  for (const Eigen::Vector3i& tri : f) out << "f " << tri[0] + 1 << " " << tri[1] + 1 << " " << tri[2] + 1 << "\n";
+  return out.str();
+}
+
+// ---------------------------------------------------------------------------
+
+TEST(PlannerTest, SphereGraspsAreForceClosureOnTheSurface) {
+  const auto sphere = Sphere();
+  const PlanRequest request = FourAnywhere();
+  const PlanResult result = Plan(*sphere, request);
+  ASSERT_EQ(result.grasps.size(), 10u);
+  ExpectValidGrasps(*sphere, request, result);
+  const PlanStats& s = result.stats;
+  EXPECT_EQ(s.sets, request.max_sets);
+  EXPECT_EQ(s.force_closure, s.geometric + s.exact);
+  EXPECT_GT(s.geometric, 0);
+  EXPECT_GT(s.cheap_rejected, 0);
+  EXPECT_LE(s.cheap_rejected + s.force_closure, s.sets);
+  EXPECT_LE(s.unique, s.force_closure);
+  EXPECT_GE(s.total_ms, s.classify_ms);
+}
+
+TEST(PlannerTest, PoseAndRegionsAreRespected) {
+  const auto sphere = Sphere();
+  PlanRequest request = FourAnywhere(0.6, 3000);
+  // Object moved and turned in the planning frame.
+  request.X_PO = Eigen::Translation3d(0.1, -0.2, 0.3) *
+                 Eigen::AngleAxisd(0.7, Vector3d(1, 2, 3).normalized());
+  const Vector3d c_P = request.X_PO.translation();
+  // Thumb on top (box), index in a sphere at the bottom, middle with an approach
+  // cone from +x (its inward normal points along -x), ring anywhere on the bottom half.
+  request.fingers[0].shape = FingerRegion::Shape::kBox;
+  request.fingers[0].box_min_P = c_P + Vector3d(-0.3, -0.3, 0.3);
+  request.fingers[0].box_max_P = c_P + Vector3d(0.3, 0.3, 0.6);
+  request.fingers[1].shape = FingerRegion::Shape::kSphere;
+  request.fingers[1].center_P = c_P + Vector3d(0.2, 0.0, -0.45);
+  request.fingers[1].radius = 0.3;
+  request.fingers[2].has_approach = true;
+  request.fingers[2].approach_P = Vector3d(-2, 0, 0);  // any length
+  request.fingers[2].approach_angle = 60.0 * kPi / 180.0;
+  request.fingers[3].shape = FingerRegion::Shape::kBox;
+  request.fingers[3].box_min_P = c_P + Vector3d(-1, -1, -1);
+  request.fingers[3].box_max_P = c_P + Vector3d(1, 1, 0);
+  const PlanResult result = Plan(*sphere, request);
+  ASSERT_FALSE(result.grasps.empty());
+  ExpectValidGrasps(*sphere, request, result);
+}
+
+TEST(PlannerTest, SameSeedSameGraspsAcrossThreadCounts) {
+  const auto sphere = Sphere();
+  PlanRequest request = FourAnywhere(0.5, 2000);
+  request.top_k = 20;
+  std::vector<PlanResult> results;
+  for (const int threads : {1, 2, 4, 1}) {
+    request.threads = threads;
+    results.push_back(Plan(*sphere, request));
+  }
+  const PlanResult& reference = results[0];
+  ASSERT_FALSE(reference.grasps.empty());
+  for (std::size_t r = 1; r < results.size(); ++r) {
+    SCOPED_TRACE("run " + std::to_string(r));
+    const PlanResult& other = results[r];
+    EXPECT_EQ(other.stats.sets, reference.stats.sets);
+    EXPECT_EQ(other.stats.cheap_rejected, reference.stats.cheap_rejected);
+    EXPECT_EQ(other.stats.geometric, reference.stats.geometric);
+    EXPECT_EQ(other.stats.exact, reference.stats.exact);
+    EXPECT_EQ(other.stats.unique, reference.stats.unique);
+    ASSERT_EQ(other.grasps.size(), reference.grasps.size());
+    for (std::size_t g = 0; g < reference.grasps.size(); ++g) {
+      EXPECT_EQ(other.grasps[g].set, reference.grasps[g].set);
+      EXPECT_EQ(other.grasps[g].epsilon, reference.grasps[g].epsilon);
+      EXPECT_EQ(other.grasps[g].min_mu, reference.grasps[g].min_mu);
+      for (std::size_t f = 0; f < reference.grasps[g].contacts.size(); ++f) {
+        EXPECT_EQ(other.grasps[g].contacts[f].sample, reference.grasps[g].contacts[f].sample);
+      }
+    }
+  }
+  // A different seed draws different sets.
+  request.seed = 43;
+  request.threads = 2;
+  const PlanResult other_seed = Plan(*sphere, request);
+  ASSERT_FALSE(other_seed.grasps.empty());
+  EXPECT_NE(other_seed.grasps[0].contacts[0].sample, reference.grasps[0].contacts[0].sample);
+}
+
+TEST(PlannerTest, EmptyRegionNamesTheFinger) {
+  const auto sphere = Sphere();
+  PlanRequest request = FourAnywhere();
+  request.fingers[1].shape = FingerRegion::Shape::kSphere;
+  request.fingers[1].center_P = Vector3d(5, 5, 5);
+  request.fingers[1].radius = 0.1;
+  ExpectInvalid([&] { Plan(*sphere, request); }, "finger 'index' region contains no surface sample");
+  ExpectInvalid([&] { ValidatePlanRequest(*sphere, request); }, "finger 'index'");
+  // A region that contains points but no normal within the approach cone is empty too.
+  request = FourAnywhere();
+  request.fingers[2].has_approach = true;
+  request.fingers[2].approach_P = Vector3d(0, 0, 1);
+  request.fingers[2].approach_angle = 0.0;
+  ExpectInvalid([&] { Plan(*sphere, request); }, "finger 'middle' region contains no surface sample");
+}
+
+TEST(PlannerTest, BadRequestsNameTheField) {
+  const auto sphere = Sphere(500);
+  const auto plan = [&](const PlanRequest& request) { return [&, request] { Plan(*sphere, request); }; };
+  PlanRequest r = FourAnywhere();
+  r.mu = std::numeric_limits<double>::quiet_NaN();
+  ExpectInvalid(plan(r), "mu nan");
+  r.mu = -1;
+  ExpectInvalid(plan(r), "mu -1");
+  r = FourAnywhere();
+  r.fingers.resize(1);
+  ExpectInvalid(plan(r), "fingers: 1 given");
+  r.fingers = MakeUnconstrainedFingers(5);
+  r.fingers.push_back(FingerRegion{});
+  r.fingers.back().finger = "sixth";
+  ExpectInvalid(plan(r), "fingers: 6 given");
+  r = FourAnywhere();
+  // A rotation matrix from a quaternion that is not unit is not orthonormal.
+  r.X_PO.linear() = Eigen::Quaterniond(1.0, 0.2, 0.0, 0.0).toRotationMatrix();
+  ExpectInvalid(plan(r), "X_PO rotation");
+  r = FourAnywhere();
+  r.max_sets = 0;
+  ExpectInvalid(plan(r), "max_sets 0");
+  r = FourAnywhere();
+  r.top_k = 0;
+  ExpectInvalid(plan(r), "top_k 0");
+  r = FourAnywhere();
+  r.threads = 0;
+  ExpectInvalid(plan(r), "threads 0");
+  r = FourAnywhere();
+  r.time_budget_ms = std::numeric_limits<double>::quiet_NaN();
+  ExpectInvalid(plan(r), "time_budget_ms");
+  r = FourAnywhere();
+  r.fingers[2].finger = "index";
+  ExpectInvalid(plan(r), "finger 2 'index': name is also used by finger 1");
+  r = FourAnywhere();
+  r.fingers[3].shape = FingerRegion::Shape::kSphere;
+  r.fingers[3].radius = -0.5;
+  ExpectInvalid(plan(r), "finger 3 'ring': sphere radius -0.5");
+  r = FourAnywhere();
+  r.fingers[0].shape = FingerRegion::Shape::kBox;
+  r.fingers[0].box_min_P = Vector3d(1, 0, 0);
+  ExpectInvalid(plan(r), "finger 0 'thumb': box min");
+  r = FourAnywhere();
+  r.fingers[1].has_approach = true;
+  r.fingers[1].approach_P = Vector3d::Zero();
+  ExpectInvalid(plan(r), "finger 1 'index': approach direction");
+  r = FourAnywhere();
+  r.fingers.resize(3);
+  r.method = Method::kGeometric;
+  ExpectInvalid(plan(r), "method geometric needs 4 or 5 fingers");
+  r = FourAnywhere();
+  r.exact.cone_edges = 2;
+  EXPECT_THROW(Plan(*sphere, r), std::invalid_argument);
+  ExpectInvalid([] { MakeUnconstrainedFingers(6); }, "fingers: 6 requested");
+  ExpectInvalid([] { ParseMethod("fast"); }, "method 'fast'");
+  EXPECT_EQ(ParseMethod("geometric"), Method::kGeometric);
+  EXPECT_EQ(std::string(MethodName(ParseMethod("exact"))), "exact");
+}
+
+// The paper's sphere case: radius 50 cm, mu 0.4, the thumb's contact fixed (a
+// small cap) and the three other fingers on the opposite half.
+TEST(PlannerTest, PaperSphereCaseFindsGrasps) {
+  const auto sphere = ObjectModel::MakeSphere(0.5, SamplingOptions{20000, 3});
+  PlanRequest request = FourAnywhere(0.4, 10000);
+  request.fingers[0].shape = FingerRegion::Shape::kSphere;
+  request.fingers[0].center_P = Vector3d(0, 0, 0.5);
+  request.fingers[0].radius = 0.05;
+  for (int f = 1; f < 4; ++f) {
+    request.fingers[static_cast<std::size_t>(f)].shape = FingerRegion::Shape::kBox;
+    request.fingers[static_cast<std::size_t>(f)].box_min_P = Vector3d(-1, -1, -1);
+    request.fingers[static_cast<std::size_t>(f)].box_max_P = Vector3d(1, 1, 0);
+  }
+  for (const Method method : {Method::kExact, Method::kGeometric}) {
+    SCOPED_TRACE(MethodName(method));
+    request.method = method;
+    const PlanResult result = Plan(*sphere, request);
+    ASSERT_EQ(result.grasps.size(), 10u);
+    ExpectValidGrasps(*sphere, request, result);
+    EXPECT_EQ(result.stats.sets, 10000);
+    EXPECT_GT(result.stats.antipodal, 0);
+    EXPECT_GT(result.stats.geometric, 0);
+    if (method == Method::kGeometric) {
+      EXPECT_EQ(result.stats.cheap_rejected, 0);
+      EXPECT_EQ(result.stats.exact, 0);
+      EXPECT_LE(result.stats.geometric, result.stats.antipodal);
+    }
+  }
+}
+
+// The paper's cylinder: diameter 60 cm, height 1 m, mu 0.6, fingers anywhere.
+TEST(PlannerTest, PaperCylinderCaseFindsGrasps) {
+  const auto cylinder = ObjectModel::MakeCylinder(0.3, 1.0, SamplingOptions{20000, 5});
+  const PlanRequest request = FourAnywhere(0.6, 10000);
+  const PlanResult result = Plan(*cylinder, request);
+  ASSERT_EQ(result.grasps.size(), 10u);
+  ExpectValidGrasps(*cylinder, request, result);
+  EXPECT_GT(result.stats.exact, 0);  // the exact test finds what the paper's misses
+}
+
+// Analytic and meshed spheres of the same radius: both find force-closure
+// grasps with the same mu, with similar quality. The best epsilon of a random
+// search is an extreme order statistic, so the mean over the top 10 is
+// compared; facets (1280 triangles, normals off by up to ~4 deg) and sampling
+// move it by a few per cent; kSimilarity allows 15%.
+TEST(PlannerTest, AnalyticAndMeshedSpheresAgree) {
+  constexpr double kSimilarity = 0.15;
+  const auto analytic = Sphere(20000, 11);
+  const auto meshed = ObjectModel::LoadMeshFromMemory(IcosphereObj(0.5, 3), "obj",
+                                                      LengthUnit::kMetre, SamplingOptions{20000, 11});
+  ASSERT_EQ(meshed->report().triangles, 1280);
+  const PlanRequest request = FourAnywhere(0.5, 5000);
+  const PlanResult a = Plan(*analytic, request);
+  const PlanResult m = Plan(*meshed, request);
+  ASSERT_EQ(a.grasps.size(), 10u);
+  ASSERT_EQ(m.grasps.size(), 10u);
+  ExpectValidGrasps(*analytic, request, a);
+  ExpectValidGrasps(*meshed, request, m);
+  double mean_a = 0, mean_m = 0;
+  for (int g = 0; g < 10; ++g) {
+    mean_a += a.grasps[static_cast<std::size_t>(g)].epsilon / 10;
+    mean_m += m.grasps[static_cast<std::size_t>(g)].epsilon / 10;
+  }
+  EXPECT_NEAR(mean_m / mean_a, 1.0, kSimilarity) << "analytic " << mean_a << " meshed " << mean_m;
+  // And the fraction of force-closure sets is alike too.
+  const double fa = static_cast<double>(a.stats.force_closure) / static_cast<double>(a.stats.sets);
+  const double fm = static_cast<double>(m.stats.force_closure) / static_cast<double>(m.stats.sets);
+  EXPECT_NEAR(fm / fa, 1.0, kSimilarity) << "analytic " << fa << " meshed " << fm;
+}
+
+TEST(PlannerTest, FiveFingersUseTheExactTest) {
+  const auto sphere = Sphere();
+  PlanRequest request = FourAnywhere(0.5, 2000);
+  request.fingers = MakeUnconstrainedFingers(5);
+  const PlanResult result = Plan(*sphere, request);
+  ASSERT_EQ(result.grasps.size(), 10u);
+  ExpectValidGrasps(*sphere, request, result);
+  EXPECT_EQ(result.grasps[0].contacts[4].finger, "little");
+  EXPECT_GT(result.stats.geometric, 0);  // some four-finger subset accepted
+  request.method = Method::kGeometric;
+  const PlanResult geometric = Plan(*sphere, request);
+  ExpectValidGrasps(*sphere, request, geometric);
+  EXPECT_EQ(geometric.stats.force_closure, geometric.stats.geometric);
+}
+
+TEST(PlannerTest, TwoAndThreeFingers) {
+  const auto sphere = Sphere();
+  PlanRequest request = FourAnywhere(0.5, 1000);
+  request.fingers = MakeUnconstrainedFingers(2);
+  // Two point contacts cannot resist torque about the line joining them.
+  PlanResult result = Plan(*sphere, request);
+  EXPECT_TRUE(result.grasps.empty());
+  EXPECT_EQ(result.stats.cheap_rejected, 1000);
+  // Three contacts with enough friction can close a sphere.
+  request.fingers = MakeUnconstrainedFingers(3);
+  request.mu = 1.0;
+  request.max_sets = 5000;
+  result = Plan(*sphere, request);
+  ASSERT_FALSE(result.grasps.empty());
+  ExpectValidGrasps(*sphere, request, result);
+  EXPECT_EQ(result.stats.geometric, 0);  // the paper's test is for four contacts
+}
+
+TEST(PlannerTest, NearDuplicatesAreMerged) {
+  // Few samples and many sets: the same contacts are drawn again and again.
+  const auto sphere = Sphere(60);
+  PlanRequest request = FourAnywhere(0.5, 4000);
+  request.top_k = 1000;
+  const PlanResult result = Plan(*sphere, request);
+  ASSERT_FALSE(result.grasps.empty());
+  EXPECT_LT(result.stats.unique, result.stats.force_closure);
+  EXPECT_EQ(result.grasps.size(), static_cast<std::size_t>(std::min<std::int64_t>(result.stats.unique, 1000)));
+  const double tolerance = kDuplicateFraction * sphere->report().characteristic_length;
+  for (std::size_t a = 0; a < result.grasps.size(); ++a) {
+    for (std::size_t b = a + 1; b < result.grasps.size(); ++b) {
+      bool close = true;
+      for (std::size_t f = 0; f < 4; ++f) {
+        close = close && (result.grasps[a].contacts[f].p_OC - result.grasps[b].contacts[f].p_OC).norm() <= tolerance;
+      }
+      EXPECT_FALSE(close) << "ranks " << a + 1 << " and " << b + 1;
+    }
+  }
+}
+
+TEST(PlannerTest, TimeBudgetStopsTheSearch) {
+  const auto sphere = Sphere(500);
+  PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);  // never reached
+  request.time_budget_ms = 20.0;
+  request.threads = 2;
+  const PlanResult result = Plan(*sphere, request);
+  EXPECT_LT(result.stats.sets, request.max_sets);
+  ExpectValidGrasps(*sphere, request, result);
+}
+
+TEST(PlannerTest, AllocationsDoNotGrowWithSets) {
+  const auto sphere = Sphere(2000);
+  PlanRequest request = FourAnywhere(0.5, 1000);
+  const auto count = [&](std::int64_t sets) {
+    request.max_sets = sets;
+    const long long before = g_allocations.load();
+    const PlanResult result = Plan(*sphere, request);
+    EXPECT_EQ(result.stats.sets, sets);
+    return g_allocations.load() - before;
+  };
+  count(500);  // warm-up of lazily allocated state
+  const long long small = count(500);
+  const long long large = count(5000);
+  // 4,500 more sets (thousands of them force closure): only the growth of the
+  // result vectors (logarithmic) may add allocations.
+  EXPECT_LT(large - small, 200) << "small " << small << " large " << large;
+}
+
+// Property test of the cheap rejection against the exact test: it must never
+// reject a force-closure grasp, and it must reject something.
+TEST(PlannerTest, CheapRejectionIsNecessary) {
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::uniform_real_distribution<double> friction(0.1, 1.2);
+  const auto random_unit = [&] {
+    Vector3d v;
+    do {
+      v = Vector3d(uniform(rng), uniform(rng), uniform(rng));
+    } while (v.norm() < 1e-3 || v.norm() > 1.0);
+    return Vector3d(v.normalized());
+  };
+  ForceClosureSolver solver;
+  int rejected = 0, closure = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int n = 2 + trial % 4;  // 2..5 contacts
+    std::vector<Contact> contacts;
+    for (int i = 0; i < n; ++i) {
+      // Points on a unit sphere, normals scattered around the inward normal.
+      const Vector3d p = random_unit();
+      const Vector3d normal = -p + 0.6 * random_unit();
+      contacts.push_back(MakeContact(p, normal, friction(rng)));
+    }
+    const Grasp grasp(contacts);
+    const bool cheap = internal::IsCheaplyNotForceClosure(grasp);
+    const bool exact = solver.CalcForceClosure(grasp);
+    rejected += cheap ? 1 : 0;
+    closure += exact ? 1 : 0;
+    EXPECT_FALSE(cheap && exact) << "trial " << trial << " rejected a force-closure grasp";
+  }
+  EXPECT_GT(rejected, 300);
+  EXPECT_GT(closure, 100);
+  // All four normals along +z: no force can push along -z.
+  std::vector<Contact> same;
+  for (const Vector3d& p : {Vector3d(1, 0, 0), Vector3d(0, 1, 0), Vector3d(-1, 0, 0), Vector3d(0, -1, 0)}) {
+    same.push_back(MakeContact(p, Vector3d(0, 0, 1), 0.5));
+  }
+  EXPECT_TRUE(internal::IsCheaplyNotForceClosure(Grasp(same)));
+}
+
+TEST(PlannerTest, RegionContainsMatchesItsDefinition) {
+  FingerRegion box;
+  box.shape = FingerRegion::Shape::kBox;
+  box.box_min_P = Vector3d(0, 0, 0);
+  box.box_max_P = Vector3d(1, 1, 1);
+  EXPECT_TRUE(RegionContains(box, Vector3d(1, 0.5, 0), Vector3d::UnitX()));  // closed
+  EXPECT_FALSE(RegionContains(box, Vector3d(1.001, 0.5, 0.5), Vector3d::UnitX()));
+  FingerRegion ball;
+  ball.shape = FingerRegion::Shape::kSphere;
+  ball.center_P = Vector3d(0, 0, 1);
+  ball.radius = 0.5;
+  EXPECT_TRUE(RegionContains(ball, Vector3d(0, 0.3, 1.3), Vector3d::UnitX()));
+  EXPECT_FALSE(RegionContains(ball, Vector3d(0, 0.4, 1.4), Vector3d::UnitX()));
+  ball.has_approach = true;
+  ball.approach_P = Vector3d(0, 0, -3);
+  ball.approach_angle = 30.0 * kPi / 180.0;
+  const Vector3d inside = Eigen::AngleAxisd(29.0 * kPi / 180.0, Vector3d::UnitX()) * Vector3d(0, 0, -1);
+  const Vector3d outside = Eigen::AngleAxisd(31.0 * kPi / 180.0, Vector3d::UnitX()) * Vector3d(0, 0, -1);
+  EXPECT_TRUE(RegionContains(ball, Vector3d(0, 0, 1), inside));
+  EXPECT_FALSE(RegionContains(ball, Vector3d(0, 0, 1), outside));
+}
+
+}  // namespace
+}  // namespace grasp
