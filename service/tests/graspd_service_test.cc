@@ -1,0 +1,469 @@
+// graspd and grasp::Client in one process, over DDS on loopback, each test on its
+// own domain id.
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "graspd.h"
+#include "graspd_service.h"
+#include "grasp/client.h"
+#include "grasp/dds_entities.h"
+#include "grasp/graspd_topics.h"
+#include "grasp/wire_codec.h"
+
+namespace grasp::service {
+namespace {
+
+using std::chrono::milliseconds;
+constexpr milliseconds kCallTimeout{20000};
+constexpr double kTol = 1e-12;
+
+// Domain ids are claimed with the same lock files as the multi-process tests, so
+// concurrent test processes never share a domain.
+int ClaimDomain() {
+  static int next = 20 + static_cast<int>(getpid() % 211);
+  for (int attempt = 0; attempt < 211; ++attempt) {
+    const int domain = 20 + (next - 20 + attempt) % 211;
+    const std::string path = "/tmp/graspd-test-domain-" + std::to_string(domain) + ".lock";
+    const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+    if (fd < 0) continue;
+    if (flock(fd, LOCK_EX | LOCK_NB) == 0) {
+      next = domain + 1;
+      return domain;  // held until the process exits
+    }
+    close(fd);
+  }
+  throw std::runtime_error("no free test domain");
+}
+
+PlanCall SphereCall(std::int64_t max_sets = 300) {
+  PlanCall call;
+  call.object = "ball";
+  for (const char* name : {"thumb", "index", "middle", "ring"}) {
+    FingerRegion region;
+    region.finger = name;
+    call.request.fingers.push_back(region);
+  }
+  call.request.mu = 0.5;
+  call.request.max_sets = max_sets;
+  call.request.top_k = 3;
+  call.request.seed = 11;
+  return call;
+}
+
+class GraspdServiceTest : public ::testing::Test {
+ protected:
+  void StartService(ServiceOptions options = {}) {
+    options.domain_id = domain_;
+    if (options.threads == 0) options.threads = 2;
+    options.status_period = milliseconds(100);
+    options.default_sample_count = 2000;
+    service_ = std::make_unique<Service>(options);
+    SamplingOptions sampling;
+    sampling.count = 2000;
+    ball_ = ObjectModel::MakeSphere(0.05, sampling, "ball");
+    service_->AddObject("ball", ball_);
+    service_->AddObject("crate", ObjectModel::MakeBox(Eigen::Vector3d(0.1, 0.2, 0.3), sampling, "crate"));
+    runner_ = std::thread([this] { service_->Run(); });
+  }
+  void StopService() {
+    if (!service_) return;
+    service_->RequestStop();
+    runner_.join();
+    service_.reset();
+  }
+  void TearDown() override { StopService(); }
+  Client& client() {
+    if (!client_) {
+      ClientOptions options;
+      options.domain_id = domain_;
+      client_ = std::make_unique<Client>(options);
+    }
+    return *client_;
+  }
+
+  const int domain_ = ClaimDomain();
+  std::shared_ptr<const ObjectModel> ball_;
+  std::unique_ptr<Service> service_;
+  std::thread runner_;
+  std::unique_ptr<Client> client_;
+};
+
+// A client speaking the wire types directly, as a foreign implementation would.
+class RawClient {
+ public:
+  explicit RawClient(int domain)
+      : participant_(domain),
+        request_topic_(participant_, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST, dds::RequestReplyQos()),
+        reply_topic_(participant_, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, dds::RequestReplyQos()),
+        writer_(participant_, request_topic_, dds::RequestReplyQos()),
+        reader_(participant_, reply_topic_, dds::RequestReplyQos()) {
+    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+    while ((writer_.MatchedReaders() == 0 || reader_.MatchedWriters() == 0) &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+  }
+  Id16 id() const { return participant_.guid(); }
+  void Send(const graspd_PlanRequest& sample) const { writer_.Write(sample); }
+  // The next reply to `request_id`, or a reply with status kInternalError and
+  // message "timeout".
+  PlanReply Receive(std::uint64_t request_id) {
+    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const dds::LoanedSamples<graspd_PlanReply> samples = reader_.Take(16);
+      for (int i = 0; i < samples.size(); ++i) {
+        if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == id()) {
+          received_.push_back({samples[i].request_id, wire::DecodePlanReply(samples[i])});
+        }
+      }
+      for (auto it = received_.begin(); it != received_.end(); ++it) {
+        if (it->first == request_id) {
+          PlanReply reply = it->second;
+          received_.erase(it);
+          return reply;
+        }
+      }
+      std::this_thread::sleep_for(milliseconds(5));
+    }
+    PlanReply timeout;
+    timeout.message = "timeout";
+    return timeout;
+  }
+
+ private:
+  dds::Participant participant_;
+  dds::Topic request_topic_, reply_topic_;
+  dds::Writer<graspd_PlanRequest> writer_;
+  dds::Reader<graspd_PlanReply> reader_;
+  std::vector<std::pair<std::uint64_t, PlanReply>> received_;
+};
+
+TEST_F(GraspdServiceTest, LateJoinerSeesCatalogueAndStatus) {
+  StartService();
+  std::this_thread::sleep_for(milliseconds(200));  // the client joins late
+  const std::vector<ObjectInfo> objects = client().Objects(milliseconds(5000));
+  ASSERT_EQ(objects.size(), 2u);
+  EXPECT_EQ(objects[0].report.name, "ball");
+  EXPECT_EQ(objects[0].object_id, ObjectIdOf("ball"));
+  EXPECT_EQ(objects[0].report.kind, "sphere");
+  EXPECT_EQ(objects[0].sample_count, 2000);
+  EXPECT_EQ(objects[1].report.name, "crate");
+  const std::vector<ServiceInfo> services = client().Services(milliseconds(5000));
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(services[0].objects, 2);
+  EXPECT_EQ(services[0].workers, 2);
+  EXPECT_FALSE(services[0].shutting_down);
+  EXPECT_FALSE(services[0].version.empty());
+  EXPECT_EQ(services[0].lease_ms, 2000.0);
+  EXPECT_TRUE(client().ServiceAlive());
+}
+
+TEST_F(GraspdServiceTest, PlanMatchesTheInProcessPlanner) {
+  StartService();
+  const PlanCall call = SphereCall();
+  const PlanReply reply = client().Plan(call, kCallTimeout);
+  ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  // Independent reference: the core planner run here on the same object and seed.
+  PlanRequest local = call.request;
+  local.threads = 1;
+  const PlanResult expected = Plan(*ball_, local);
+  ASSERT_FALSE(expected.grasps.empty());
+  ASSERT_EQ(reply.result.grasps.size(), expected.grasps.size());
+  for (std::size_t g = 0; g < expected.grasps.size(); ++g) {
+    EXPECT_EQ(reply.result.grasps[g].rank, expected.grasps[g].rank);
+    EXPECT_NEAR(reply.result.grasps[g].epsilon, expected.grasps[g].epsilon, kTol);
+    ASSERT_EQ(reply.result.grasps[g].contacts.size(), 4u);
+    for (std::size_t c = 0; c < 4; ++c) {
+      EXPECT_TRUE(reply.result.grasps[g].contacts[c].p_OC.isApprox(expected.grasps[g].contacts[c].p_OC, kTol));
+    }
+  }
+  EXPECT_EQ(reply.result.stats.sets, expected.stats.sets);
+  EXPECT_GE(reply.service_ms, reply.queue_ms);
+}
+
+TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
+  ServiceOptions options;
+  options.limits.max_sets = 1000;
+  options.limits.max_time_budget_ms = 500;
+  options.limits.max_top_k = 5;
+  StartService(options);
+  const auto expect = [&](PlanCall call, ReplyStatus status, const std::string& text) {
+    const PlanReply reply = client().Plan(call, kCallTimeout);
+    EXPECT_EQ(reply.status, status) << ToString(reply.status) << ": " << reply.message;
+    EXPECT_NE(reply.message.find(text), std::string::npos) << reply.message;
+    EXPECT_TRUE(reply.result.grasps.empty());
+  };
+  PlanCall call = SphereCall();
+  call.object = "anvil";
+  expect(call, ReplyStatus::kUnknownObject, "object 'anvil' is not in the catalogue");
+  call = SphereCall();
+  call.request.mu = std::numeric_limits<double>::quiet_NaN();
+  expect(call, ReplyStatus::kBadRequest, "mu");
+  call = SphereCall();
+  call.request.mu = -0.2;
+  expect(call, ReplyStatus::kBadRequest, "mu");
+  call = SphereCall();
+  call.request.max_sets = 5000;
+  expect(call, ReplyStatus::kBadRequest, "max_sets 5000 exceeds the service's limit of 1000");
+  call = SphereCall();
+  call.request.time_budget_ms = 900;
+  expect(call, ReplyStatus::kBadRequest, "time_budget_ms 900 exceeds the service's limit of 500");
+  call = SphereCall();
+  call.request.top_k = 6;
+  expect(call, ReplyStatus::kBadRequest, "top_k 6 exceeds the service's limit of 5");
+  call = SphereCall();
+  call.deadline_ms = 1e9;
+  expect(call, ReplyStatus::kBadRequest, "deadline_ms");
+  call = SphereCall();
+  call.request.fingers.resize(1);
+  expect(call, ReplyStatus::kBadRequest, "finger");
+  call = SphereCall();  // a region far from the object holds no sample
+  call.request.fingers[2].shape = FingerRegion::Shape::kSphere;
+  call.request.fingers[2].center_P = Eigen::Vector3d(5, 5, 5);
+  call.request.fingers[2].radius = 0.01;
+  expect(call, ReplyStatus::kBadRequest, "finger 'middle' region contains no surface sample");
+  call = SphereCall();
+  call.request.fingers[1].shape = FingerRegion::Shape::kBox;
+  call.request.fingers[1].box_min_P = Eigen::Vector3d(1, 1, 1);
+  call.request.fingers[1].box_max_P = Eigen::Vector3d(0, 0, 0);
+  expect(call, ReplyStatus::kBadRequest, "box min");
+
+  // A non-unit quaternion can only come from a foreign client: send it raw.
+  RawClient raw(domain_);
+  const wire::PlanRequestEncoder encoder(raw.id(), 1, SphereCall());
+  graspd_PlanRequest sample = encoder.sample();
+  sample.X_PO.qw = 0.9;
+  raw.Send(sample);
+  const PlanReply reply = raw.Receive(1);
+  EXPECT_EQ(reply.status, ReplyStatus::kBadRequest) << reply.message;
+  EXPECT_NE(reply.message.find("X_PO quaternion"), std::string::npos) << reply.message;
+
+  const PlanReply good = client().Plan(SphereCall(), kCallTimeout);
+  EXPECT_EQ(good.status, ReplyStatus::kOk) << good.message;
+  EXPECT_FALSE(good.result.grasps.empty());
+}
+
+TEST_F(GraspdServiceTest, RetriedRequestIdGetsTheSameReplyWithoutPlanningAgain) {
+  StartService();
+  RawClient raw(domain_);
+  const wire::PlanRequestEncoder encoder(raw.id(), 42, SphereCall());
+  raw.Send(encoder.sample());
+  const PlanReply first = raw.Receive(42);
+  ASSERT_EQ(first.status, ReplyStatus::kOk) << first.message;
+  raw.Send(encoder.sample());  // the retry
+  const PlanReply second = raw.Receive(42);
+  ASSERT_EQ(second.status, ReplyStatus::kOk) << second.message;
+  EXPECT_EQ(second.service_ms, first.service_ms);  // the cached reply, not a new plan
+  ASSERT_EQ(second.result.grasps.size(), first.result.grasps.size());
+  for (std::size_t g = 0; g < first.result.grasps.size(); ++g) {
+    EXPECT_EQ(second.result.grasps[g].epsilon, first.result.grasps[g].epsilon);
+  }
+  // The service counted one request served.
+  std::this_thread::sleep_for(milliseconds(300));  // a status period or two
+  const std::vector<ServiceInfo> services = client().Services(milliseconds(5000));
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(services[0].requests_served, 1u);
+  // A different id from the same client is planned anew.
+  const wire::PlanRequestEncoder other(raw.id(), 43, SphereCall());
+  raw.Send(other.sample());
+  const PlanReply third = raw.Receive(43);
+  EXPECT_EQ(third.status, ReplyStatus::kOk);
+  EXPECT_NE(third.service_ms, first.service_ms);
+}
+
+TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
+  ServiceOptions options;
+  options.threads = 1;
+  options.queue_capacity = 1;
+  StartService(options);
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 400;  // keeps the single worker busy
+  std::vector<std::future<PlanReply>> replies;
+  for (int i = 0; i < 5; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  int ok = 0, busy = 0;
+  for (auto& f : replies) {
+    const PlanReply reply = f.get();
+    if (reply.status == ReplyStatus::kOk) ++ok;
+    if (reply.status == ReplyStatus::kBusy) {
+      ++busy;
+      EXPECT_NE(reply.message.find("queue is full"), std::string::npos) << reply.message;
+    }
+  }
+  EXPECT_GE(ok, 1);
+  EXPECT_GE(busy, 1);
+  EXPECT_EQ(ok + busy, 5);
+}
+
+TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
+  ServiceOptions options;
+  options.threads = 1;
+  StartService(options);
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 500;
+  std::future<PlanReply> first = client().PlanAsync(slow, kCallTimeout);
+  std::this_thread::sleep_for(milliseconds(100));  // let it start
+  PlanCall hurried = SphereCall();
+  hurried.deadline_ms = 50;
+  const PlanReply late = client().Plan(hurried, kCallTimeout);
+  EXPECT_EQ(late.status, ReplyStatus::kDeadlineExceeded) << late.message;
+  EXPECT_NE(late.message.find("in the queue"), std::string::npos) << late.message;
+  EXPECT_EQ(first.get().status, ReplyStatus::kOk);
+}
+
+TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
+  ServiceOptions options;
+  options.threads = 1;
+  options.queue_capacity = 8;
+  StartService(options);
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 300;
+  std::vector<std::future<PlanReply>> replies;
+  for (int i = 0; i < 4; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  std::this_thread::sleep_for(milliseconds(150));
+  StopService();  // returns only after every reply is sent
+  int ok = 0, shutting_down = 0;
+  for (auto& f : replies) {
+    ASSERT_EQ(f.wait_for(kCallTimeout), std::future_status::ready);
+    const PlanReply reply = f.get();
+    if (reply.status == ReplyStatus::kOk) ++ok;
+    if (reply.status == ReplyStatus::kShuttingDown) ++shutting_down;
+  }
+  EXPECT_GE(ok, 1);
+  EXPECT_GE(shutting_down, 1);
+  EXPECT_EQ(ok + shutting_down, 4);
+}
+
+TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
+  const std::filesystem::path root =
+      std::filesystem::temp_directory_path() / ("graspd_root_" + std::to_string(getpid()));
+  std::filesystem::create_directories(root);
+  ServiceOptions options;
+  options.model_root = root;
+  StartService(options);
+  const ObjectReply loaded = client().LoadPrimitive("can", "cylinder:radius=0.03,height=0.1", kCallTimeout);
+  ASSERT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
+  EXPECT_EQ(loaded.object.report.kind, "cylinder");
+  EXPECT_EQ(loaded.object.object_id, ObjectIdOf("can"));
+  EXPECT_EQ(client().Objects(milliseconds(5000)).size(), 3u);
+  EXPECT_EQ(client().Plan([] {
+                     PlanCall c = SphereCall();
+                     c.object = "can";
+                     return c;
+                   }(),
+                   kCallTimeout)
+                .status,
+            ReplyStatus::kOk);
+
+  const ObjectReply refused = client().LoadPrimitive("evil", "/etc/passwd", kCallTimeout);
+  EXPECT_EQ(refused.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(refused.message.find("not a primitive spec"), std::string::npos) << refused.message;
+
+  ObjectCall file;
+  file.operation = ObjectCall::Operation::kLoadFile;
+  file.name = "escape";
+  file.source = "../../etc/passwd";
+  const ObjectReply outside = client().Object(file, kCallTimeout);
+  EXPECT_EQ(outside.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(outside.message.find("outside the model root"), std::string::npos) << outside.message;
+
+  // An ASCII STL tetrahedron, uploaded inline.
+  ObjectCall mesh;
+  mesh.operation = ObjectCall::Operation::kLoadMesh;
+  mesh.name = "tetra";
+  mesh.format_hint = "stl";
+  mesh.sample_count = 500;
+  mesh.mesh_bytes =
+      "solid t\n"
+      "facet normal 0 0 -1\nouter loop\nvertex 0 0 0\nvertex 0 0.1 0\nvertex 0.1 0 0\nendloop\nendfacet\n"
+      "facet normal 0 -1 0\nouter loop\nvertex 0 0 0\nvertex 0.1 0 0\nvertex 0 0 0.1\nendloop\nendfacet\n"
+      "facet normal -1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 0.1\nvertex 0 0.1 0\nendloop\nendfacet\n"
+      "facet normal 1 1 1\nouter loop\nvertex 0.1 0 0\nvertex 0 0.1 0\nvertex 0 0 0.1\nendloop\nendfacet\n"
+      "endsolid t\n";
+  const ObjectReply uploaded = client().Object(mesh, kCallTimeout);
+  ASSERT_EQ(uploaded.status, ReplyStatus::kOk) << uploaded.message;
+  EXPECT_EQ(uploaded.object.report.triangles, 4);
+  EXPECT_EQ(uploaded.object.report.source, "inline:stl");
+  EXPECT_EQ(uploaded.object.sample_count, 500);
+
+  // A file under the root loads, named as asked, with a source relative to the root.
+  {
+    std::ofstream out(root / "tetra.stl");
+    out << mesh.mesh_bytes;
+  }
+  file.name = "tetra_file";
+  file.source = "tetra.stl";
+  const ObjectReply from_file = client().Object(file, kCallTimeout);
+  ASSERT_EQ(from_file.status, ReplyStatus::kOk) << from_file.message;
+  EXPECT_EQ(from_file.object.report.source, "tetra.stl");
+
+  const ObjectReply unloaded = client().Unload("can", kCallTimeout);
+  EXPECT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
+  const ObjectReply again = client().Unload("can", kCallTimeout);
+  EXPECT_EQ(again.status, ReplyStatus::kUnknownObject);
+  std::vector<std::string> names;
+  for (const ObjectInfo& o : client().Objects(milliseconds(5000))) names.push_back(o.report.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"ball", "crate", "tetra", "tetra_file"}));
+  // A late joiner does not see the unloaded object either.
+  ClientOptions late_options;
+  late_options.domain_id = domain_;
+  Client late(late_options);
+  EXPECT_EQ(late.Objects(milliseconds(5000)).size(), 4u);
+  std::filesystem::remove_all(root);
+}
+
+TEST(GraspClient, TimesOutWithoutAService) {
+  ClientOptions options;
+  options.domain_id = ClaimDomain();
+  Client client(options);
+  EXPECT_FALSE(client.WaitForService(milliseconds(200)));
+  try {
+    client.Plan(SphereCall(), milliseconds(300));
+    FAIL() << "no timeout";
+  } catch (const TimeoutError& e) {
+    EXPECT_NE(std::string(e.what()).find("no graspd matched on DDS domain " + std::to_string(options.domain_id)),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_TRUE(client.Objects(milliseconds(100)).empty());
+  EXPECT_FALSE(client.ServiceAlive());
+}
+
+TEST(GraspClient, NoticesADeadService) {
+  ServiceOptions options;
+  options.domain_id = ClaimDomain();
+  options.threads = 1;
+  ClientOptions client_options;
+  client_options.domain_id = options.domain_id;
+  Client client(client_options);
+  {
+    Service service(options);
+    std::thread runner([&] { service.Run(); });
+    ASSERT_TRUE(client.WaitForService(kCallTimeout));
+    ASSERT_EQ(client.Services(milliseconds(5000)).size(), 1u);
+    EXPECT_TRUE(client.ServiceAlive());
+    service.RequestStop();
+    runner.join();
+  }
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (client.ServiceAlive() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  EXPECT_FALSE(client.ServiceAlive());
+  EXPECT_TRUE(client.Services(milliseconds(100)).empty());
+}
+
+}  // namespace
+}  // namespace grasp::service

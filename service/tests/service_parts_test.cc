@@ -1,0 +1,209 @@
+// graspd's parts without DDS: model-root sandbox, reply cache, worker pool,
+// configuration.
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "model_paths.h"
+#include "reply_cache.h"
+#include "service_config.h"
+#include "worker_pool.h"
+
+namespace grasp::service {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string ErrorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+class ModelRoot : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    base_ = fs::temp_directory_path() / ("graspd_paths_" + std::to_string(::getpid()));
+    fs::remove_all(base_);
+    fs::create_directories(base_ / "models" / "sub");
+    fs::create_directories(base_ / "models-evil");
+    std::ofstream(base_ / "models" / "sub" / "part.stl") << "solid x\n";
+    std::ofstream(base_ / "models-evil" / "x.stl") << "solid x\n";
+    std::ofstream(base_ / "secret.stl") << "solid x\n";
+    fs::create_symlink(base_ / "secret.stl", base_ / "models" / "link.stl");
+    fs::create_directory_symlink(base_, base_ / "models" / "up");
+  }
+  void TearDown() override { fs::remove_all(base_); }
+  fs::path root() const { return base_ / "models"; }
+  fs::path base_;
+};
+
+TEST_F(ModelRoot, AcceptsFilesInsideTheRoot) {
+  EXPECT_EQ(ResolveUnderRoot(root(), "sub/part.stl"), fs::canonical(root() / "sub" / "part.stl"));
+  EXPECT_EQ(ResolveUnderRoot(root(), (root() / "sub" / "part.stl").string()),
+            fs::canonical(root() / "sub" / "part.stl"));
+  EXPECT_EQ(ResolveUnderRoot(root(), "sub/../sub/part.stl"), fs::canonical(root() / "sub" / "part.stl"));
+}
+
+TEST_F(ModelRoot, RefusesPathsLeavingTheRoot) {
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "../secret.stl"); }).find("outside the model root"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "link.stl"); }).find("outside the model root"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "up/secret.stl"); }).find("outside the model root"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), (base_ / "models-evil" / "x.stl").string()); })
+                .find("outside the model root"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "/etc/passwd"); }).find("'/etc/passwd' is outside"),
+            std::string::npos);
+}
+
+TEST_F(ModelRoot, RefusesMissingFilesDirectoriesAndNoRoot) {
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "nope.stl"); }).find("no such file"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "sub"); }).find("not a regular file"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot("", "sub/part.stl"); }).find("no model root"), std::string::npos);
+}
+
+TEST_F(ModelRoot, ListsMeshFilesOnly) {
+  std::ofstream(root() / "notes.txt") << "x";
+  std::ofstream(root() / "BIG.OBJ") << "x";
+  const std::vector<fs::path> files = ListMeshFiles(root());
+  std::vector<std::string> names;
+  for (const fs::path& f : files) names.push_back(f.filename().string());
+  EXPECT_EQ(names, (std::vector<std::string>{"BIG.OBJ", "link.stl"}));
+}
+
+TEST(ReplyCacheTest, NewThenInProgressThenDone) {
+  ReplyCache<std::string> cache(2, 4);
+  const Id16 a{1};
+  std::shared_ptr<const std::string> cached;
+  EXPECT_EQ(cache.Begin(a, 1, &cached), ReplyCache<std::string>::State::kNew);
+  EXPECT_EQ(cache.Begin(a, 1, &cached), ReplyCache<std::string>::State::kInProgress);
+  cache.Finish(a, 1, std::make_shared<const std::string>("one"));
+  ASSERT_EQ(cache.Begin(a, 1, &cached), ReplyCache<std::string>::State::kDone);
+  EXPECT_EQ(*cached, "one");
+  // Another client's id 1 is a different request.
+  EXPECT_EQ(cache.Begin(Id16{2}, 1, &cached), ReplyCache<std::string>::State::kNew);
+}
+
+TEST(ReplyCacheTest, BoundedPerClientAndInClients) {
+  ReplyCache<int> cache(2, 3);
+  const Id16 a{1};
+  std::shared_ptr<const int> cached;
+  for (std::uint64_t id = 1; id <= 3; ++id) {
+    ASSERT_EQ(cache.Begin(a, id, &cached), ReplyCache<int>::State::kNew);
+    cache.Finish(a, id, std::make_shared<const int>(static_cast<int>(id)));
+  }
+  EXPECT_EQ(cache.Begin(a, 1, &cached), ReplyCache<int>::State::kNew);  // oldest dropped
+  EXPECT_EQ(cache.Begin(a, 3, &cached), ReplyCache<int>::State::kDone);
+  for (std::uint8_t c = 2; c <= 5; ++c) cache.Begin(Id16{c}, 1, &cached);
+  EXPECT_EQ(cache.clients(), 3);
+}
+
+TEST(ReplyCacheTest, ForgetLetsAnIdRunAgain) {
+  ReplyCache<int> cache(4, 4);
+  std::shared_ptr<const int> cached;
+  ASSERT_EQ(cache.Begin(Id16{1}, 7, &cached), ReplyCache<int>::State::kNew);
+  cache.Forget(Id16{1}, 7);
+  EXPECT_EQ(cache.Begin(Id16{1}, 7, &cached), ReplyCache<int>::State::kNew);
+}
+
+TEST(WorkerPoolTest, FullQueueRefusesAtOnceAndShutdownRejectsQueued) {
+  WorkerPool pool(1, 2);
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  std::atomic<int> ran{0}, rejected{0};
+  std::promise<void> started;
+  ASSERT_TRUE(pool.TrySubmit({[&] {
+                                started.set_value();
+                                released.wait();
+                                ++ran;
+                              },
+                              [&] { ++rejected; }}));
+  started.get_future().wait();  // the worker is busy now
+  EXPECT_TRUE(pool.TrySubmit({[&] { ++ran; }, [&] { ++rejected; }}));
+  EXPECT_TRUE(pool.TrySubmit({[&] { ++ran; }, [&] { ++rejected; }}));
+  EXPECT_FALSE(pool.TrySubmit({[&] { ++ran; }, [&] { ++rejected; }}));
+  EXPECT_EQ(pool.queue_depth(), 2);
+  EXPECT_EQ(pool.in_flight(), 1);
+  std::thread stopper([&] { pool.Shutdown(); });
+  // Shutdown rejects the two queued jobs, then waits for the running one.
+  while (rejected.load() < 2) std::this_thread::yield();
+  release.set_value();
+  stopper.join();
+  EXPECT_EQ(ran.load(), 1);
+  EXPECT_EQ(rejected.load(), 2);
+  EXPECT_FALSE(pool.TrySubmit({[&] { ++ran; }, nullptr}));
+}
+
+TEST(WorkerPoolTest, RefusesBadSizes) {
+  EXPECT_NE(ErrorOf([] { WorkerPool(0, 1); }).find("worker threads 0"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { WorkerPool(1, 0); }).find("queue capacity 0"), std::string::npos);
+}
+
+TEST(GraspdConfigTest, CommandLine) {
+  const GraspdConfig config = ParseGraspdArgs(
+      {"--domain", "12", "--threads", "3", "--object", "ball=sphere:radius=0.05", "--object", "b=box:x=1,y=1,z=1"});
+  EXPECT_EQ(config.service.domain_id, 12);
+  EXPECT_EQ(config.service.threads, 3);
+  ASSERT_EQ(config.objects.size(), 2u);
+  EXPECT_EQ(config.objects[0].name, "ball");
+  EXPECT_EQ(config.objects[0].spec, "sphere:radius=0.05");
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--object", "ball"}); }).find("'ball' is not NAME=SPEC"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--threads", "x"}); }).find("--threads: 'x' is not an integer"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--domain", "999"}); }).find("domain 999"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--bogus"}); }).find("unknown option '--bogus'"), std::string::npos);
+}
+
+TEST(GraspdConfigTest, JsonFileResolvesRelativePathsAndLimits) {
+  GraspdConfig config;
+  ApplyConfigJson(R"({"model_root": "models", "objects": [{"name": "mug", "spec": "mug.stl:scale=mm"},
+                      {"name": "ball", "spec": "sphere:radius=0.04"}],
+                      "limits": {"max_sets": 500, "max_top_k": 8}, "threads": 2})",
+                  "/etc/graspd", config);
+  EXPECT_EQ(config.service.model_root, fs::path("/etc/graspd/models"));
+  ASSERT_EQ(config.objects.size(), 2u);
+  EXPECT_EQ(config.objects[0].spec, "/etc/graspd/models/mug.stl:scale=mm");
+  EXPECT_EQ(config.objects[1].spec, "sphere:radius=0.04");
+  EXPECT_EQ(config.service.limits.max_sets, 500);
+  EXPECT_EQ(config.service.limits.max_top_k, 8);
+  EXPECT_EQ(config.service.threads, 2);
+}
+
+TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
+  GraspdConfig config;
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"limit": {}})", "/", config); }).find("unknown key 'limit'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"limits": {"max_sets": "many"}})", "/", config); })
+                .find("config.limits.max_sets"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson("{", "/", config); }).find("malformed JSON"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"objects": [{"name": "", "spec": "x"}]})", "/", config); })
+                .find("config.objects[0].name is empty"),
+            std::string::npos);
+}
+
+TEST(GraspdConfigTest, LimitsAreValidated) {
+  ServiceOptions options;
+  options.limits.max_top_k = 65;
+  EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(options); }).find("limits.max_top_k 65"), std::string::npos);
+  options = ServiceOptions{};
+  options.limits.default_deadline_ms = options.limits.max_deadline_ms * 2;
+  EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(options); }).find("limits.default_deadline_ms"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace grasp::service
