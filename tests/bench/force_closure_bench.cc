@@ -10,6 +10,7 @@
 // usage: bench_force_closure [--sets N] [--repeat R] [--seed S]
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <libqhull_r/qhull_ra.h>
 
 #include "grasp/contact.h"
@@ -234,7 +236,14 @@ void RunSetup(const char* title, const std::vector<Grasp>& sets, int repeat, dou
       for (const Grasp& g : closed) sum_eps += solver.CalcEpsilon(g);
       const Clock::time_point t1 = Clock::now();
       double sum_mu = 0;
-      for (const Grasp& g : closed) sum_mu += solver.CalcMinFriction(g);
+      long finite_mu = 0;  // sets closed by exact cones may not close with 32 edges
+      for (const Grasp& g : closed) {
+        const double mu = solver.CalcMinFriction(g);
+        if (std::isfinite(mu)) {
+          sum_mu += mu;
+          ++finite_mu;
+        }
+      }
       const Clock::time_point t2 = Clock::now();
       std::printf("\nquality (%s cones) over %zu force-closure sets: epsilon %.0f ns/grasp (mean %.4f), "
                   "min_mu %.0f ns/grasp (mean %.4f)\n",
@@ -242,7 +251,7 @@ void RunSetup(const char* title, const std::vector<Grasp>& sets, int repeat, dou
                   std::chrono::duration<double, std::nano>(t1 - t0).count() / closed.size(),
                   sum_eps / closed.size(),
                   std::chrono::duration<double, std::nano>(t2 - t1).count() / closed.size(),
-                  sum_mu / closed.size());
+                  finite_mu > 0 ? sum_mu / finite_mu : 0.0);
     }
   }
 }
