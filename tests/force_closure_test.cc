@@ -287,6 +287,31 @@ TEST(ForceClosurePropertyTest, LinearisedVerdictMatchesLpReference) {
   EXPECT_LT(fc, total * 9 / 10);
 }
 
+// Contacts on a cylinder's side have horizontal normals, so the horizontal cone
+// edges' wrenches and the centroid all lie in the hyperplane f_z = 0: the
+// containment iteration then lands on flat simplices and must escape them.
+TEST(ForceClosurePropertyTest, StructuredCylinderGraspsMatchLpReference) {
+  std::mt19937_64 rng(41);
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  int fc = 0, disagreements = 0;
+  for (int trial = 0; trial < 1500; ++trial) {
+    std::vector<Contact> contacts;
+    for (int i = 0; i < 4; ++i) {
+      const double a = 2.0 * kPi * uni(rng);
+      const double z = uni(rng) - 0.5;
+      contacts.push_back(C(Eigen::Vector3d(0.3 * std::cos(a), 0.3 * std::sin(a), z),
+                           Eigen::Vector3d(-std::cos(a), -std::sin(a), 0.0), 0.6));
+    }
+    const Grasp g = MakeGrasp(contacts);
+    const int edges = trial % 2 == 0 ? 8 : 4;
+    const bool ref = ReferenceForceClosure(g, edges).force_closure;
+    fc += ref ? 1 : 0;
+    if (Fc(g, edges) != ref) ++disagreements;
+  }
+  EXPECT_EQ(disagreements, 0);
+  EXPECT_GT(fc, 300);
+}
+
 TEST(ForceClosurePropertyTest, ExactContainsLinearisedAndIsBracketedBy64Edges) {
   constexpr int kEdges = 64;
   constexpr int kMaxBoundaryCases = 3;  // of 2000

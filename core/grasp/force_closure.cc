@@ -30,16 +30,60 @@ using internal::Vector6d;
 // A centroid this close to the origin (primitive wrenches have norm ~1) is the
 // origin: it is interior whenever W is full-dimensional.
 constexpr double kCentroidAtOrigin = 1e-12;
+// Escapes from flat simplices (see ContainWithEscape): step relative to |q| and
+// nesting depth.
+constexpr double kEscapeStep = 0.1;
+constexpr int kMaxEscapes = 2;
+
+// Runs the containment test of q = -kVerdictMargin * c (c the primitive centroid)
+// on an already built wrench space; on kInside s->gjk holds a simplex around q.
+// The iteration starts from the vertex of W furthest towards q, not from c: c lies
+// on the line through q and the origin, and the origin lies in many hyperplanes
+// spanned by primitive wrenches (two contacts' wrench subspaces share a line), so
+// with c in the corral q too often falls on a 5-simplex and the iteration stalls.
+Containment ContainWithEscape(internal::ForceClosureScratch* s, const Vector6d& q,
+                              const Vector6d& c, int depth) {
+  Vector6d start;
+  internal::CalcSupport(s->ws, q - c, &start);
+  const Containment result =
+      internal::CalcContainment(s->ws, q, start, kMaxVerdictIterations, &s->gjk);
+  if (result != Containment::kUndecided || !s->gjk.has_escape || depth >= kMaxEscapes) {
+    return result;
+  }
+  // q fell into the relative interior of a flat simplex. q is inside W if the two
+  // points q +- delta * escape are (convexity); if one is not, q is within delta
+  // of the boundary and "no" is within the margin's meaning.
+  const Vector6d escape = s->gjk.escape;
+  const double delta = kEscapeStep * q.norm();
+  for (const double sign : {1.0, -1.0}) {
+    const Containment side = ContainWithEscape(s, q + sign * delta * escape, c, depth + 1);
+    if (side != Containment::kInside) return side;
+  }
+  return Containment::kInside;
+}
+
+Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q) {
+  const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
+  Vector6d start;
+  if (c.norm() <= kCentroidAtOrigin) {
+    // Any point near the origin serves the epsilon search's start.
+    internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
+    *q = -kVerdictMargin * start;
+  } else {
+    *q = -kVerdictMargin * c;
+  }
+  return ContainWithEscape(s, *q, c, 0);
+}
 
 // The verdict on an already built wrench space.
 bool DecideForceClosure(internal::ForceClosureScratch* s) {
   ++s->stats.verdicts;
   if (!(internal::CalcRankRatio(s->ws) > kRankTolerance)) return false;
   const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
+  // The origin is the centroid, interior since W is full-dimensional.
   if (c.norm() <= kCentroidAtOrigin) return true;
-  const Vector6d q = -kVerdictMargin * c;
-  const Containment result =
-      internal::CalcContainment(s->ws, q, c, kMaxVerdictIterations, &s->gjk);
+  Vector6d q;
+  const Containment result = ContainNearOrigin(s, &q);
   if (result == Containment::kUndecided) ++s->stats.undecided;
   return result == Containment::kInside;
 }
@@ -136,20 +180,12 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper) 
   if (!CalcForceClosure(grasp)) return 0.0;
   ++s->stats.epsilons;
   // The expanding polytope starts from a 6-simplex of points of W around a point
-  // near the origin. Not the origin itself: the contacts' wrench subspaces make
-  // many 6-point sets span hyperplanes through the origin, so a simplex found for
-  // the origin often has it on a facet. The verdict's simplex around
-  // q = -margin * c serves (rerun here; the centroid shortcut skipped it).
-  const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
-  Vector6d start = c;
-  Vector6d q = -kVerdictMargin * c;
-  if (c.norm() <= kCentroidAtOrigin) {
-    internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
-    q = -kVerdictMargin * start;
-  }
-  const Containment found =
-      internal::CalcContainment(s->ws, q, start, kMaxVerdictIterations, &s->gjk);
-  if (found != Containment::kInside) {
+  // near the origin. Not the origin itself: many 6-point sets of primitive
+  // wrenches span hyperplanes through the origin, so a simplex found for the
+  // origin often has it on a facet. The verdict's simplex serves (rerun here: the
+  // centroid shortcut may have skipped it).
+  Vector6d q;
+  if (ContainNearOrigin(s, &q) != Containment::kInside) {
     ++s->stats.epsilon_capped;
     return 0.0;
   }

@@ -25,6 +25,12 @@ struct GjkScratch {
   std::array<double, kMaxPoints> alpha;   // affine minimiser's weights
   int size{0};
   int iterations{0};  // major iterations of the last call
+  // Set on kUndecided when q lies (numerically) in the relative interior of the
+  // corral's lower-dimensional simplex, so that Wolfe's iteration has no direction
+  // to follow: a unit vector orthogonal to the corral's span. Moving q slightly
+  // along +-escape leaves the structured hyperplane of primitive wrenches it fell in.
+  bool has_escape{false};
+  Vector6d escape{Vector6d::Zero()};
   // Modified Gram-Schmidt factors of the differences y_j - y_0.
   std::array<Vector6d, kMaxPoints - 1> q_cols;
   double r[kMaxPoints - 1][kMaxPoints - 1];
@@ -84,6 +90,37 @@ inline bool SolveAffineMinNorm(GjkScratch* g, Vector6d* z) {
   return true;
 }
 
+// A unit vector orthogonal to the span of the corral (whose affine hull contains
+// the shifted q = 0): the basis vector with the largest component off the span.
+inline bool FindEscape(GjkScratch* g) {
+  std::array<Vector6d, GjkScratch::kMaxPoints> basis;
+  int rank = 0;
+  double scale = 0.0;
+  for (int i = 0; i < g->size; ++i) scale = std::max(scale, g->y[static_cast<std::size_t>(i)].norm());
+  for (int i = 0; i < g->size; ++i) {
+    Vector6d v = g->y[static_cast<std::size_t>(i)];
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int j = 0; j < rank; ++j) v -= basis[static_cast<std::size_t>(j)].dot(v) * basis[static_cast<std::size_t>(j)];
+    }
+    const double norm = v.norm();
+    if (norm > 1e-9 * scale) basis[static_cast<std::size_t>(rank++)] = v / norm;
+  }
+  if (rank >= 6) return false;
+  double best = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    Vector6d v = Vector6d::Unit(k);
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int j = 0; j < rank; ++j) v -= basis[static_cast<std::size_t>(j)].dot(v) * basis[static_cast<std::size_t>(j)];
+    }
+    const double norm = v.norm();
+    if (norm > best) {
+      best = norm;
+      g->escape = v / norm;
+    }
+  }
+  return best > 0.0;
+}
+
 inline void RemovePoint(GjkScratch* g, int i) {
   const int last = g->size - 1;
   const std::size_t ii = static_cast<std::size_t>(i);
@@ -103,6 +140,7 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
                                    const Vector6d& start, int max_iterations,
                                    GjkScratch* g) {
   g->size = 1;
+  g->has_escape = false;
   g->y[0] = start - q;
   g->lambda[0] = 1.0;
   Vector6d x = g->y[0];
@@ -118,6 +156,9 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
     // No progress possible: x is (numerically) the closest point yet x.y_new <= 0,
     // so q is within rounding of W's boundary.
     if (xx - xy <= 1e-15 * (xx + y_new.squaredNorm()) || xx == 0.0) {
+      if (g->size < GjkScratch::kMaxPoints && xx <= 1e-24 * y_new.squaredNorm()) {
+        g->has_escape = gjk_detail::FindEscape(g);
+      }
       return Containment::kUndecided;
     }
     if (g->size == GjkScratch::kMaxPoints) return Containment::kUndecided;  // not reached
