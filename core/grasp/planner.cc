@@ -33,6 +33,12 @@ constexpr int kMaxThreads = 1024;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
+// Work items covering max_sets sets (written so that max_sets near INT64_MAX,
+// "no budget of sets", does not overflow).
+std::int64_t ChunkCount(std::int64_t max_sets) {
+  return max_sets / kChunkSets + (max_sets % kChunkSets != 0 ? 1 : 0);
+}
+
 double MsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
@@ -283,7 +289,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver, std::atomic
       break;
     }
     const std::int64_t chunk = next_chunk->fetch_add(1, std::memory_order_relaxed);
-    if (chunk >= (request.max_sets + kChunkSets - 1) / kChunkSets) break;
+    if (chunk >= ChunkCount(request.max_sets)) break;
     const std::int64_t begin = chunk * kChunkSets;
     const std::int64_t end = std::min(begin + kChunkSets, request.max_sets);
     for (std::int64_t s = begin; s < end; ++s) {
@@ -498,7 +504,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   if (!(solver_options.characteristic_length > 0.0)) {
     solver_options.characteristic_length = report.characteristic_length;
   }
-  const std::int64_t chunks = (request.max_sets + kChunkSets - 1) / kChunkSets;
+  const std::int64_t chunks = ChunkCount(request.max_sets);
   const int threads = static_cast<int>(std::min<std::int64_t>(request.threads, chunks));
   std::vector<ForceClosureSolver> solvers;
   solvers.reserve(static_cast<std::size_t>(threads));

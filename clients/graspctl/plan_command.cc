@@ -1,0 +1,236 @@
+// graspctl plan: the closure search. With --local it runs in-process on an object
+// given by SPEC (a mesh file or a primitive); without it the request goes to graspd
+// (RunPlanOnline, dds_commands.cc).
+//
+// Output: a table (rank, epsilon, min_mu, paper's verdict, contacts in the
+// planning frame) and the per-stage statistics; with --json one object
+// {"object": {...}, "grasps": [...], "stats": {...}, "request": {...}} (see
+// grasp/workspace_json.h for the fields). Exit 0 also when no grasp is found.
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <limits>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "commands.h"
+#include "grasp/object_model.h"
+#include "grasp/planner.h"
+#include "grasp/workspace_json.h"
+
+namespace graspctl {
+namespace {
+
+constexpr const char* kPlanLocalHelp =
+    "usage: graspctl plan --local --object SPEC --mu X [--scale mm|cm|m] [--candidates N]\n"
+    "                     [--time-ms T] [--top K] [--seed S] [--method geometric|exact]\n"
+    "                     [--workspace FILE.json] [--fingers N] [--threads N] [--cone-edges N]\n"
+    "                     [--samples N] [--sample-seed S] [--json]\n"
+    "  SPEC            PATH[:scale=mm|cm|m] (any format assimp reads), sphere:radius=R,\n"
+    "                  cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
+    "  --scale U       unit of the mesh file (same as :scale=U)\n"
+    "  --mu X          friction coefficient (required)\n"
+    "  --candidates N  contact sets drawn (default 10000; unlimited when only --time-ms)\n"
+    "  --time-ms T     wall-time budget of the search (results then depend on speed)\n"
+    "  --top K         grasps reported (default 10)\n"
+    "  --seed S        same seed, same grasps, whatever --threads (default 1)\n"
+    "  --method M      geometric: the paper's test alone (4-5 fingers); exact (default):\n"
+    "                  cheap rejections, the paper's test, then the exact test\n"
+    "  --workspace F   object pose and finger regions (see README); default: object frame =\n"
+    "                  planning frame, --fingers fingers (default 4) anywhere on the surface\n"
+    "  --threads N     worker threads (default: all cores)\n"
+    "  --cone-edges N  0 exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
+    "  --samples N     surface samples of the object (default 20000), --sample-seed S their seed\n";
+
+constexpr std::int64_t kDefaultSets = 10000;
+// "Unlimited" sets when only a time budget is given.
+constexpr std::int64_t kUnlimitedSets = std::numeric_limits<std::int64_t>::max() / 2;
+
+bool HasFlag(Args args, const char* flag) {
+  for (const std::string& a : args) {
+    if (a == flag) return true;
+  }
+  return false;
+}
+
+std::string ReadFile(const std::string& path, const char* what) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) throw std::invalid_argument(std::string("cannot open ") + what + " '" + path + "'");
+  return std::string(std::istreambuf_iterator<char>(file), {});
+}
+
+std::int64_t PositiveInt(const ArgParser& parser, const char* name, std::int64_t fallback,
+                         std::int64_t max = std::numeric_limits<std::int32_t>::max()) {
+  const std::optional<std::int64_t> value = parser.Int(name);
+  if (!value) return fallback;
+  if (*value < 1 || *value > max) {
+    throw UsageError{"option --" + std::string(name) + " must be in 1.." + std::to_string(max) +
+                     ", got " + std::to_string(*value)};
+  }
+  return *value;
+}
+
+bool IsPrimitiveSpec(const std::string& spec) {
+  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 ||
+         spec.rfind("box:", 0) == 0;
+}
+
+std::string FormatPoint(const Eigen::Vector3d& v) {
+  char buffer[96];
+  std::snprintf(buffer, sizeof(buffer), "[%9.5f, %9.5f, %9.5f]", v.x(), v.y(), v.z());
+  return buffer;
+}
+
+void PrintTable(const grasp::ObjectReport& report, const grasp::PlanRequest& request,
+                const grasp::PlanResult& result) {
+  std::printf("object %s (%s", report.name.c_str(), report.kind.c_str());
+  if (report.kind == "mesh") std::printf(", %lld triangles", static_cast<long long>(report.triangles));
+  std::printf("): centroid %s m, L %.5g m\n", FormatPoint(report.p_OCentroid).c_str(),
+              report.characteristic_length);
+  for (const std::string& warning : report.warnings) std::printf("warning: %s\n", warning.c_str());
+  std::printf("mu %.4g, %zu fingers, method %s, seed %llu, threads %d\n", request.mu,
+              request.fingers.size(), grasp::MethodName(request.method),
+              static_cast<unsigned long long>(request.seed), request.threads);
+  if (result.grasps.empty()) {
+    std::printf("no force-closure grasp found\n");
+  } else {
+    std::printf("%4s  %-10s %-10s %-5s  %-8s %-33s %s\n", "rank", "epsilon", "min_mu", "paper",
+                "finger", "point (planning frame, m)", "inward normal");
+  }
+  for (const grasp::PlannedGrasp& g : result.grasps) {
+    for (std::size_t c = 0; c < g.contacts.size(); ++c) {
+      const grasp::PlannedContact& contact = g.contacts[c];
+      if (c == 0) {
+        std::printf("%4d  %-10.6f %-10.4g %-5s  ", g.rank, g.epsilon, g.min_mu,
+                    g.geometric ? "yes" : "no");
+      } else {
+        std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
+      }
+      std::printf("%-8s %-33s %s\n", contact.finger.c_str(), FormatPoint(contact.p_PC).c_str(),
+                  FormatPoint(contact.n_P).c_str());
+    }
+  }
+  const grasp::PlanStats& s = result.stats;
+  std::printf(
+      "sets %lld: cheap-rejected %lld, coplanar %lld, antipodal %lld, geometric yes %lld, exact yes "
+      "%lld, force closure %lld, unique %lld\n",
+      static_cast<long long>(s.sets), static_cast<long long>(s.cheap_rejected),
+      static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),
+      static_cast<long long>(s.geometric), static_cast<long long>(s.exact),
+      static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
+  std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f\n", s.sample_ms,
+              s.classify_ms, s.rank_ms, s.total_ms);
+}
+
+int RunPlanLocal(Args args) {
+  const ArgParser parser(args,
+                         {"object", "scale", "mu", "candidates", "time-ms", "top", "seed", "method",
+                          "workspace", "fingers", "threads", "cone-edges", "samples", "sample-seed"},
+                         {"local", "json"});
+  std::optional<std::string> spec = parser.String("object");
+  if (!spec || spec->empty()) throw UsageError{"option --object SPEC is required"};
+  const std::optional<double> mu = parser.Double("mu");
+  if (!mu) throw UsageError{"option --mu X is required"};
+  if (const std::optional<std::string> scale = parser.String("scale")) {
+    if (IsPrimitiveSpec(*spec)) {
+      throw UsageError{"option --scale applies to mesh files; primitive dimensions are metres"};
+    }
+    if (spec->find(":scale=") != std::string::npos) {
+      throw UsageError{"give the mesh unit once: --object " + *spec + " already has :scale="};
+    }
+    grasp::ParseLengthUnit(*scale);  // names a bad unit before any file is read
+    *spec += ":scale=" + *scale;
+  }
+
+  grasp::PlanRequest request;
+  request.mu = *mu;
+  const bool has_sets = parser.Has("candidates");
+  request.max_sets = PositiveInt(parser, "candidates", kDefaultSets, kUnlimitedSets);
+  if (const std::optional<double> time_ms = parser.Double("time-ms")) {
+    if (!(*time_ms > 0.0)) {
+      throw UsageError{"option --time-ms must be > 0, got " + std::to_string(*time_ms)};
+    }
+    request.time_budget_ms = *time_ms;
+    if (!has_sets) request.max_sets = kUnlimitedSets;
+  }
+  request.top_k = static_cast<int>(PositiveInt(parser, "top", request.top_k));
+  if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
+    if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
+    request.seed = static_cast<std::uint64_t>(*seed);
+  }
+  if (const std::optional<std::string> method = parser.String("method")) {
+    request.method = grasp::ParseMethod(*method);
+  }
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  request.threads = static_cast<int>(PositiveInt(parser, "threads", cores, 1024));
+  if (const std::optional<std::int64_t> edges = parser.Int("cone-edges")) {
+    if (*edges < 0 || *edges > grasp::kMaxConeEdges) {
+      throw UsageError{"option --cone-edges must be 0 or in 3.." +
+                       std::to_string(grasp::kMaxConeEdges) + ", got " + std::to_string(*edges)};
+    }
+    request.exact.cone_edges = static_cast<int>(*edges);
+  }
+  if (const std::optional<std::string> path = parser.String("workspace")) {
+    if (parser.Has("fingers")) {
+      throw UsageError{"options --workspace and --fingers exclude each other (the workspace lists "
+                       "the fingers)"};
+    }
+    const grasp::Workspace workspace =
+        grasp::ParseWorkspaceText(ReadFile(*path, "workspace file"), *path);
+    request.X_PO = workspace.X_PO;
+    request.fingers = workspace.fingers;
+  } else {
+    request.fingers = grasp::MakeUnconstrainedFingers(
+        static_cast<int>(PositiveInt(parser, "fingers", 4, grasp::kMaxFingers)));
+  }
+  grasp::SamplingOptions sampling;
+  sampling.count = static_cast<int>(PositiveInt(parser, "samples", sampling.count));
+  if (const std::optional<std::int64_t> seed = parser.Int("sample-seed")) {
+    if (*seed < 0) throw UsageError{"option --sample-seed must be >= 0, got " + std::to_string(*seed)};
+    sampling.seed = static_cast<std::uint64_t>(*seed);
+  }
+
+  const std::shared_ptr<const grasp::ObjectModel> object = grasp::ObjectModel::FromSpec(*spec, sampling);
+  const grasp::PlanResult result = grasp::Plan(*object, request);
+
+  if (parser.Has("json")) {
+    nlohmann::json out = grasp::PlanResultToJson(result, object->report());
+    out["request"] = {{"mu", request.mu},
+                      {"fingers", request.fingers.size()},
+                      {"method", grasp::MethodName(request.method)},
+                      {"seed", request.seed},
+                      {"max_sets", request.max_sets},
+                      {"time_budget_ms", request.time_budget_ms},
+                      {"top_k", request.top_k},
+                      {"threads", request.threads},
+                      {"cone_edges", request.exact.cone_edges},
+                      {"samples", sampling.count}};
+    std::cout << out.dump(2) << "\n";
+  } else {
+    PrintTable(object->report(), request, result);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int RunPlan(Args args) {
+  if (!HasFlag(args, "--local")) {
+    if (HasFlag(args, "--help") || HasFlag(args, "-h")) std::cout << kPlanLocalHelp << "\n";
+    return RunPlanOnline(args);
+  }
+  if (HasFlag(args, "--help") || HasFlag(args, "-h")) {
+    std::cout << kPlanLocalHelp;
+    return 0;
+  }
+  return RunPlanLocal(args);
+}
+
+}  // namespace graspctl
