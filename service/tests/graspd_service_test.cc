@@ -82,6 +82,17 @@ class GraspdServiceTest : public ::testing::Test {
     service_.reset();
   }
   void TearDown() override { StopService(); }
+  // Waits until the service's status shows a request being planned (the status is
+  // republished every 100 ms), so tests do not depend on how fast requests travel.
+  void WaitForInFlight() {
+    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const std::vector<ServiceInfo> services = client().Services(milliseconds(1000));
+      if (!services.empty() && services[0].in_flight > 0) return;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    FAIL() << "no request started";
+  }
   Client& client() {
     if (!client_) {
       ClientOptions options;
@@ -288,9 +299,12 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   PlanCall slow = SphereCall(1000000);
-  slow.request.time_budget_ms = 400;  // keeps the single worker busy
+  slow.request.time_budget_ms = 1500;  // keeps the single worker busy
   std::vector<std::future<PlanReply>> replies;
-  for (int i = 0; i < 5; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  WaitForInFlight();
+  slow.request.time_budget_ms = 100;
+  for (int i = 0; i < 4; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
   int ok = 0, busy = 0;
   for (auto& f : replies) {
     const PlanReply reply = f.get();
@@ -300,9 +314,10 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
       EXPECT_NE(reply.message.find("queue is full"), std::string::npos) << reply.message;
     }
   }
-  EXPECT_GE(ok, 1);
-  EXPECT_GE(busy, 1);
-  EXPECT_EQ(ok + busy, 5);
+  // The running request and the one queued are served; the queue of one was full
+  // for the other three.
+  EXPECT_EQ(ok, 2);
+  EXPECT_EQ(busy, 3);
 }
 
 TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
@@ -311,9 +326,9 @@ TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   PlanCall slow = SphereCall(1000000);
-  slow.request.time_budget_ms = 500;
+  slow.request.time_budget_ms = 1500;
   std::future<PlanReply> first = client().PlanAsync(slow, kCallTimeout);
-  std::this_thread::sleep_for(milliseconds(100));  // let it start
+  WaitForInFlight();
   PlanCall hurried = SphereCall();
   hurried.deadline_ms = 50;
   const PlanReply late = client().Plan(hurried, kCallTimeout);
@@ -329,10 +344,12 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   PlanCall slow = SphereCall(1000000);
-  slow.request.time_budget_ms = 300;
+  slow.request.time_budget_ms = 1000;
   std::vector<std::future<PlanReply>> replies;
-  for (int i = 0; i < 4; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
-  std::this_thread::sleep_for(milliseconds(150));
+  replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  WaitForInFlight();
+  for (int i = 0; i < 3; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  std::this_thread::sleep_for(milliseconds(100));  // queued (or not yet arrived: answered SHUTTING_DOWN too)
   StopService();  // returns only after every reply is sent
   int ok = 0, shutting_down = 0;
   for (auto& f : replies) {
