@@ -1,0 +1,323 @@
+// The workspace/plan JSON layer (in-process) and `graspctl plan --local` (the
+// built binary, found next to this test: BUILD/tests/.. -> BUILD/bin/graspctl, or
+// through the GRASPCTL environment variable).
+#include "grasp/workspace_json.h"
+
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "grasp/planner.h"
+
+namespace grasp {
+namespace {
+
+using Eigen::Vector3d;
+using nlohmann::json;
+
+constexpr double kTol = 1e-12;
+// The CLI prints JSON numbers with full precision; frames agree to rounding.
+constexpr double kFrameTol = 1e-9;
+
+template <typename Fn>
+void ExpectInvalid(Fn&& fn, const std::string& needle) {
+  try {
+    fn();
+    ADD_FAILURE() << "no exception; expected one mentioning '" << needle << "'";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
+        << "message: " << e.what() << "\nexpected to contain: " << needle;
+  }
+}
+
+constexpr const char* kExample = R"({
+  "pose": {"position": [0.1, 0.2, 0.3], "orientation": [0.7071067811865476, 0, 0, 0.7071067811865476]},
+  "fingers": [
+    {"name": "thumb", "box": {"min": [-1, -1, 0.4], "max": [1, 1, 1]},
+     "approach": {"direction": [0, 0, -2], "angle_deg": 60}},
+    {"name": "index", "sphere": {"center": [0.1, 0.2, -0.2], "radius": 0.35}},
+    {"name": "middle"},
+    {"name": "ring"}
+  ]
+})";
+
+TEST(WorkspaceJsonTest, ParsesTheDocumentedExample) {
+  const Workspace w = ParseWorkspaceText(kExample);
+  EXPECT_LT((w.X_PO.translation() - Vector3d(0.1, 0.2, 0.3)).norm(), kTol);
+  // 90 degrees about z.
+  EXPECT_LT((w.X_PO.linear() * Vector3d::UnitX() - Vector3d::UnitY()).norm(), kTol);
+  ASSERT_EQ(w.fingers.size(), 4u);
+  EXPECT_EQ(w.fingers[0].finger, "thumb");
+  EXPECT_EQ(w.fingers[0].shape, FingerRegion::Shape::kBox);
+  EXPECT_LT((w.fingers[0].box_min_P - Vector3d(-1, -1, 0.4)).norm(), kTol);
+  EXPECT_TRUE(w.fingers[0].has_approach);
+  EXPECT_LT((w.fingers[0].approach_P - Vector3d(0, 0, -1)).norm(), kTol);
+  EXPECT_NEAR(w.fingers[0].approach_angle, std::numbers::pi / 3, kTol);
+  EXPECT_EQ(w.fingers[1].shape, FingerRegion::Shape::kSphere);
+  EXPECT_NEAR(w.fingers[1].radius, 0.35, kTol);
+  EXPECT_EQ(w.fingers[2].shape, FingerRegion::Shape::kAnywhere);
+  EXPECT_FALSE(w.fingers[2].has_approach);
+}
+
+TEST(WorkspaceJsonTest, DefaultsAndRoundTrip) {
+  const Workspace empty = ParseWorkspaceText("{}");
+  EXPECT_TRUE(empty.X_PO.isApprox(Eigen::Isometry3d::Identity()));
+  ASSERT_EQ(empty.fingers.size(), 4u);
+  EXPECT_EQ(empty.fingers[3].finger, "ring");
+  const Workspace w = ParseWorkspaceText(kExample);
+  const Workspace back = ParseWorkspace(WorkspaceToJson(w));
+  EXPECT_TRUE(back.X_PO.isApprox(w.X_PO, kTol));
+  ASSERT_EQ(back.fingers.size(), w.fingers.size());
+  for (std::size_t i = 0; i < w.fingers.size(); ++i) {
+    EXPECT_EQ(back.fingers[i].finger, w.fingers[i].finger);
+    EXPECT_EQ(back.fingers[i].shape, w.fingers[i].shape);
+    EXPECT_EQ(back.fingers[i].has_approach, w.fingers[i].has_approach);
+    EXPECT_NEAR(back.fingers[i].approach_angle, w.fingers[i].approach_angle, kTol);
+    EXPECT_LT((back.fingers[i].center_P - w.fingers[i].center_P).norm(), kTol);
+    EXPECT_NEAR(back.fingers[i].radius, w.fingers[i].radius, kTol);
+  }
+}
+
+TEST(WorkspaceJsonTest, ErrorsNameTheFingerAndTheField) {
+  const auto parse = [](const std::string& text) { return [text] { ParseWorkspaceText(text); }; };
+  ExpectInvalid(parse(R"({"pose": {"orientation": [1, 0.01, 0, 0]}})"), "pose.orientation");
+  ExpectInvalid(parse(R"({"pose": {"orientation": [1, 0.01, 0, 0]}})"), "unit quaternion");
+  // Off by less than 1e-6 is accepted (and normalised).
+  EXPECT_NO_THROW(ParseWorkspaceText(R"({"pose": {"orientation": [1.0000005, 0, 0, 0]}})"));
+  ExpectInvalid(parse(R"({"pose": {"position": [0, 0]}})"), "pose.position must be an array of 3");
+  ExpectInvalid(parse(R"({"pose": {"positon": [0, 0, 0]}})"), "unknown key 'positon'");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}]})"), "fingers has 1 entries");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "a"}, {"name": "b"}, {"name": "c"}, {"name": "d"},
+                                       {"name": "e"}, {"name": "f"}]})"),
+                "fingers has 6 entries");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"},
+                        {"name": "index", "sphere": {"center": [0, 0, 0], "radius": -0.1}}]})"),
+                "fingers[1] 'index': sphere.radius -0.1");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb", "box": {"min": [0, 2, 0], "max": [1, 1, 1]}},
+                        {"name": "index"}]})"),
+                "fingers[0] 'thumb': box.min[1] 2 exceeds box.max[1] 1");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb", "box": {"min": [0, 0, 0]}}, {"name": "index"}]})"),
+                "fingers[0] 'thumb': box.max is missing");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}, {"name": "index",
+                        "approach": {"direction": [0, 0, 1], "angle_deg": 200}}]})"),
+                "fingers[1] 'index': approach.angle_deg 200");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}, {"name": "index",
+                        "approach": {"direction": [0, 0, 0], "angle_deg": 20}}]})"),
+                "fingers[1] 'index': approach.direction");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}, {"name": "index", "sphere": {"center": [0, 0, 0],
+                        "radius": 1}, "box": {"min": [0, 0, 0], "max": [1, 1, 1]}}]})"),
+                "fingers[1] 'index': has both box and sphere");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}, {"name": "thumb"}]})"),
+                "fingers[1] 'thumb': name is also used by fingers[0]");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}, {"radius": 1}]})"), "fingers[1]: name is missing");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}, {"name": "index", "sphere": {"center": [0, "x", 0],
+                        "radius": 1}}]})"),
+                "fingers[1] 'index': sphere.center[1] must be a number");
+  ExpectInvalid(parse("{\"fingers\": ["), "is not valid JSON");
+}
+
+TEST(WorkspaceJsonTest, PlanResultJsonHasTheDocumentedFields) {
+  const auto sphere = ObjectModel::MakeSphere(0.5, SamplingOptions{2000, 3});
+  PlanRequest request;
+  request.fingers = MakeUnconstrainedFingers(4);
+  request.max_sets = 300;
+  request.top_k = 2;
+  const PlanResult result = Plan(*sphere, request);
+  ASSERT_EQ(result.grasps.size(), 2u);
+  const json out = PlanResultToJson(result, sphere->report());
+  EXPECT_EQ(out.at("object").at("kind"), "sphere");
+  EXPECT_NEAR(out.at("object").at("characteristic_length").get<double>(), 0.5, 1e-9);
+  ASSERT_EQ(out.at("grasps").size(), 2u);
+  const json& g = out.at("grasps")[0];
+  EXPECT_EQ(g.at("rank"), 1);
+  EXPECT_EQ(g.at("epsilon").get<double>(), result.grasps[0].epsilon);
+  EXPECT_EQ(g.at("min_mu").get<double>(), result.grasps[0].min_mu);
+  ASSERT_EQ(g.at("contacts").size(), 4u);
+  for (const char* key : {"finger", "point", "normal", "point_planning", "normal_planning", "triangle"}) {
+    EXPECT_TRUE(g.at("contacts")[0].contains(key)) << key;
+  }
+  EXPECT_EQ(g.at("contacts")[0].at("finger"), "thumb");
+  for (const char* key : {"sets", "coplanar", "antipodal", "geometric", "exact", "sample_ms", "classify_ms",
+                          "rank_ms", "total_ms"}) {
+    EXPECT_TRUE(out.at("stats").contains(key)) << key;
+  }
+  EXPECT_EQ(out.at("stats").at("sets"), 300);
+  PlannedGrasp nan_mu = result.grasps[0];
+  nan_mu.min_mu = std::nan("");
+  EXPECT_TRUE(PlannedGraspToJson(nan_mu).at("min_mu").is_null());
+}
+
+// ---------------------------------------------------------------------------
+// The binary.
+
+std::filesystem::path Graspctl() {
+  if (const char* env = std::getenv("GRASPCTL")) return env;
+  std::error_code error;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
+  return self.parent_path().parent_path() / "bin" / "graspctl";
+}
+
+struct CommandRun {
+  int status{-1};
+  std::string out, err;
+};
+
+std::string Slurp(const std::filesystem::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(file), {});
+}
+
+CommandRun RunGraspctl(const std::string& arguments) {
+  const std::filesystem::path binary = Graspctl();
+  CommandRun run;
+  if (!std::filesystem::exists(binary)) {
+    ADD_FAILURE() << "graspctl not found at " << binary << " (build the graspctl target or set GRASPCTL)";
+    return run;
+  }
+  const std::filesystem::path dir = testing::TempDir();
+  const std::filesystem::path out = dir / "graspctl.out", err = dir / "graspctl.err";
+  const std::string command = "'" + binary.string() + "' " + arguments + " >'" + out.string() + "' 2>'" +
+                              err.string() + "'";
+  const int raw = std::system(command.c_str());
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  run.out = Slurp(out);
+  run.err = Slurp(err);
+  return run;
+}
+
+std::filesystem::path WriteTemp(const std::string& name, const std::string& text) {
+  const std::filesystem::path path = std::filesystem::path(testing::TempDir()) / name;
+  std::ofstream(path, std::ios::binary) << text;
+  return path;
+}
+
+Vector3d ToVector(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
+
+TEST(PlanCommandTest, LocalJsonOnASphere) {
+  const CommandRun run = RunGraspctl(
+      "plan --local --object sphere:radius=0.5 --mu 0.5 --candidates 400 --top 3 --seed 5 --threads 1 "
+      "--samples 3000 --json");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const json out = json::parse(run.out);
+  EXPECT_EQ(out.at("object").at("kind"), "sphere");
+  EXPECT_EQ(out.at("stats").at("sets"), 400);
+  ASSERT_EQ(out.at("grasps").size(), 3u);
+  double previous = 1e9;
+  for (const json& g : out.at("grasps")) {
+    EXPECT_LE(g.at("epsilon").get<double>(), previous);
+    previous = g.at("epsilon").get<double>();
+    ASSERT_EQ(g.at("contacts").size(), 4u);
+    for (const json& c : g.at("contacts")) EXPECT_NEAR(ToVector(c.at("point")).norm(), 0.5, kFrameTol);
+  }
+  // Same seed on two threads: the same grasps.
+  const CommandRun two = RunGraspctl(
+      "plan --local --object sphere:radius=0.5 --mu 0.5 --candidates 400 --top 3 --seed 5 --threads 2 "
+      "--samples 3000 --json");
+  ASSERT_EQ(two.status, 0) << two.err;
+  const json out2 = json::parse(two.out);
+  for (std::size_t g = 0; g < 3; ++g) {
+    EXPECT_EQ(out2.at("grasps")[g].at("set"), out.at("grasps")[g].at("set"));
+    EXPECT_EQ(out2.at("grasps")[g].at("epsilon"), out.at("grasps")[g].at("epsilon"));
+  }
+}
+
+TEST(PlanCommandTest, WorkspaceMovesTheObjectAndConstrainsFingers) {
+  const std::filesystem::path ws = WriteTemp("workspace.json", kExample);
+  const CommandRun run = RunGraspctl("plan --local --object cylinder:radius=0.3,height=1.0 --mu 0.6 --candidates 2000 "
+                              "--top 5 --samples 4000 --json --workspace '" + ws.string() + "'");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const json out = json::parse(run.out);
+  const Workspace w = ParseWorkspaceText(kExample);
+  ASSERT_FALSE(out.at("grasps").empty());
+  for (const json& g : out.at("grasps")) {
+    const json& contacts = g.at("contacts");
+    ASSERT_EQ(contacts.size(), 4u);
+    for (std::size_t f = 0; f < 4; ++f) {
+      const Vector3d p_O = ToVector(contacts[f].at("point")), p_P = ToVector(contacts[f].at("point_planning"));
+      const Vector3d n_O = ToVector(contacts[f].at("normal")), n_P = ToVector(contacts[f].at("normal_planning"));
+      EXPECT_LT((w.X_PO * p_O - p_P).norm(), kFrameTol);
+      EXPECT_LT((w.X_PO.linear() * n_O - n_P).norm(), kFrameTol);
+      EXPECT_EQ(contacts[f].at("finger"), w.fingers[f].finger);
+    }
+    const Vector3d thumb_P = ToVector(contacts[0].at("point_planning"));
+    EXPECT_GE(thumb_P.z(), 0.4 - kFrameTol);
+    EXPECT_GE(ToVector(contacts[0].at("normal_planning")).dot(Vector3d(0, 0, -1)), 0.5 - kFrameTol);
+    EXPECT_LE((ToVector(contacts[1].at("point_planning")) - Vector3d(0.1, 0.2, -0.2)).norm(), 0.35 + kFrameTol);
+  }
+}
+
+TEST(PlanCommandTest, MeshFileWithScaleAndTextOutput) {
+  // A closed octahedron, 400 mm from the centre to each vertex.
+  const std::filesystem::path mesh = WriteTemp(
+      "octahedron.obj",
+      "v 400 0 0\nv -400 0 0\nv 0 400 0\nv 0 -400 0\nv 0 0 400\nv 0 0 -400\n"
+      "f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n");
+  const CommandRun run = RunGraspctl("plan --local --object '" + mesh.string() +
+                              ":scale=mm' --mu 0.8 --candidates 500 --top 2 --samples 3000 --json");
+  ASSERT_EQ(run.status, 0) << run.err;
+  const json out = json::parse(run.out);
+  EXPECT_EQ(out.at("object").at("kind"), "mesh");
+  EXPECT_EQ(out.at("object").at("triangles"), 8);
+  EXPECT_NEAR(out.at("object").at("characteristic_length").get<double>(), 0.4, 1e-9);
+  for (const json& g : out.at("grasps")) {
+    for (const json& c : g.at("contacts")) EXPECT_GE(c.at("triangle").get<int>(), 0);
+  }
+  // --scale is the same as :scale=, and the table names the stages.
+  const CommandRun text = RunGraspctl("plan --local --object '" + mesh.string() +
+                               "' --scale mm --mu 0.8 --candidates 500 --top 2 --samples 3000");
+  ASSERT_EQ(text.status, 0) << text.err;
+  EXPECT_NE(text.out.find("rank"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("sets 500: cheap-rejected"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("L 0.4 m"), std::string::npos) << text.out;
+}
+
+TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
+  const std::filesystem::path bad_quaternion =
+      WriteTemp("bad_quaternion.json", R"({"pose": {"orientation": [1, 0.1, 0, 0]}})");
+  const std::filesystem::path far_region = WriteTemp(
+      "far_region.json",
+      R"({"fingers": [{"name": "thumb"}, {"name": "index", "sphere": {"center": [9, 9, 9], "radius": 0.1}}]})");
+  const struct {
+    std::string arguments, needle;
+  } cases[] = {
+      {"plan --local --object sphere:radius=0.5", "--mu"},
+      {"plan --local --mu 0.5", "--object"},
+      {"plan --local --object sphere:radius=0.5 --mu -1", "mu -1"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --method fast", "method 'fast'"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --candidates 0", "--candidates"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --scale mm", "--scale"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --bogus", "unknown option --bogus"},
+      {"plan --local --object sphere:radius=-2 --mu 0.5", "radius"},
+      {"plan --local --object /nonexistent/mesh.stl --mu 0.5", "/nonexistent/mesh.stl"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --workspace '" + bad_quaternion.string() + "'",
+       "pose.orientation"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --workspace '" + far_region.string() + "'",
+       "finger 'index' region contains no surface sample"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --workspace /nonexistent.json", "/nonexistent.json"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.arguments);
+    const CommandRun run = RunGraspctl(c.arguments);
+    // A missing mesh file is an operation failure (1) for assimp, bad input otherwise.
+    EXPECT_TRUE(run.status == 2 || (run.status == 1 && c.needle == "/nonexistent/mesh.stl")) << run.status;
+    EXPECT_NE(run.err.find(c.needle), std::string::npos) << run.err;
+  }
+  const CommandRun help = RunGraspctl("plan --local --help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("--workspace"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace grasp
