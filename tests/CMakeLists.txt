@@ -10,3 +10,4 @@ foreach(test_source ${GRASP_UNIT_TESTS})
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "GRASPD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+add_subdirectory(integration)

@@ -1,0 +1,205 @@
+// graspctl's online verbs against a real graspd: output, --json and exit codes
+// (0 done, 1 refused by the service or no reply, 2 bad usage).
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "harness.h"
+
+namespace grasp::testing {
+namespace {
+
+using nlohmann::json;
+using std::chrono::seconds;
+
+constexpr std::chrono::milliseconds kStartTimeout = seconds(30);
+
+bool Contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+json ParseJson(const CommandResult& r) {
+  try {
+    return json::parse(r.out);
+  } catch (const json::exception& e) {
+    ADD_FAILURE() << "not JSON (" << e.what() << "): " << r.out << "\nstderr: " << r.err;
+    return json::object();
+  }
+}
+
+class GraspctlTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    UseProjectDdsConfig();
+    domain_ = ClaimTestDomain();
+  }
+
+  /// Starts graspd with the paper's cylinder and sphere and waits until graspctl sees it.
+  void StartService() {
+    graspd_ = StartGraspd(domain_, {"--object", std::string("cylinder=") + kCylinderSpec, "--object",
+                                    std::string("sphere=") + kSphereSpec});
+    const CommandResult r = Run({"status", "--timeout-ms", std::to_string(kStartTimeout.count())});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+
+  CommandResult Run(std::vector<std::string> args) const {
+    args.push_back("--domain");
+    args.push_back(std::to_string(domain_));
+    return RunGraspctl(args);
+  }
+
+  int domain_{0};
+  std::unique_ptr<ChildProcess> graspd_;
+};
+
+TEST_F(GraspctlTest, StatusAndObjectsReadableAndJson) {
+  ASSERT_NO_FATAL_FAILURE(StartService());
+  const CommandResult text = Run({"status"});
+  EXPECT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_TRUE(Contains(text.out, "running")) << text.out;
+  EXPECT_TRUE(Contains(text.out, "objects 2")) << text.out;
+
+  const CommandResult status = Run({"status", "--json"});
+  ASSERT_EQ(status.exit_code, 0) << status.err;
+  const json s = ParseJson(status);
+  ASSERT_EQ(s["services"].size(), 1u) << status.out;
+  EXPECT_EQ(s["services"][0]["objects"], 2);
+  EXPECT_EQ(s["services"][0]["state"], "running");
+  EXPECT_GT(s["services"][0]["limits"]["max_sets"].get<long long>(), 0);
+
+  const CommandResult objects = Run({"objects", "--json"});
+  ASSERT_EQ(objects.exit_code, 0) << objects.err;
+  const json o = ParseJson(objects);
+  ASSERT_EQ(o["objects"].size(), 2u) << objects.out;
+  EXPECT_EQ(o["objects"][0]["name"], "cylinder");
+  EXPECT_EQ(o["objects"][0]["kind"], "cylinder");
+  EXPECT_EQ(o["objects"][1]["name"], "sphere");
+  EXPECT_NEAR(o["objects"][1]["characteristic_length"].get<double>(), 0.5, 1e-9);
+
+  const CommandResult listing = Run({"objects"});
+  EXPECT_EQ(listing.exit_code, 0) << listing.err;
+  EXPECT_TRUE(Contains(listing.out, "cylinder")) << listing.out;
+  EXPECT_TRUE(Contains(listing.out, "sphere")) << listing.out;
+}
+
+TEST_F(GraspctlTest, LoadAndUnloadVerbs) {
+  ASSERT_NO_FATAL_FAILURE(StartService());
+  const CommandResult load = Run({"load", "--name", "box", "--primitive", "box:x=0.1,y=0.2,z=0.3", "--json"});
+  ASSERT_EQ(load.exit_code, 0) << load.err;
+  const json l = ParseJson(load);
+  EXPECT_EQ(l["status"], "OK");
+  EXPECT_EQ(l["object"]["name"], "box");
+  EXPECT_EQ(l["object"]["kind"], "box");
+
+  TempDir dir;
+  const std::string stl = dir.Write("cube.stl", CubeStl(0.1)).string();
+  const CommandResult upload = Run({"load", "--name", "cube", "--mesh", stl});
+  EXPECT_EQ(upload.exit_code, 0) << upload.err;
+  EXPECT_TRUE(Contains(upload.out, "loaded cube")) << upload.out;
+  EXPECT_TRUE(Contains(upload.out, "triangles 12")) << upload.out;
+
+  const json o = ParseJson(Run({"objects", "--json"}));
+  EXPECT_EQ(o["objects"].size(), 4u) << o.dump();
+
+  const CommandResult unload = Run({"unload", "--name", "box"});
+  EXPECT_EQ(unload.exit_code, 0) << unload.err;
+  EXPECT_TRUE(Contains(unload.out, "unloaded box")) << unload.out;
+
+  // Unloading it again is refused by the service: exit 1, status name and message.
+  const CommandResult again = Run({"unload", "--name", "box", "--json"});
+  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_TRUE(Contains(again.err, "UNKNOWN_OBJECT")) << again.err;
+  EXPECT_TRUE(Contains(again.err, "box")) << again.err;
+  EXPECT_EQ(ParseJson(again)["status"], "UNKNOWN_OBJECT");
+
+  // A file path when the service has no model root (or outside it) is refused.
+  const CommandResult file = Run({"load", "--name", "x", "--file", "/etc/passwd"});
+  EXPECT_EQ(file.exit_code, 1);
+  EXPECT_TRUE(Contains(file.err, "BAD_REQUEST")) << file.err;
+
+  // Usage errors exit 2 without asking the service.
+  EXPECT_EQ(Run({"load", "--name", "x"}).exit_code, 2);
+  EXPECT_EQ(Run({"load", "--primitive", "sphere:radius=1"}).exit_code, 2);
+  EXPECT_EQ(Run({"load", "--name", "x", "--mesh", "/nonexistent/file.stl"}).exit_code, 2);
+  EXPECT_EQ(Run({"unload"}).exit_code, 2);
+}
+
+TEST_F(GraspctlTest, PlanPrintsTheRankedTableAndJson) {
+  ASSERT_NO_FATAL_FAILURE(StartService());
+  const CommandResult table =
+      Run({"plan", "--object", "cylinder", "--mu", "0.5", "--candidates", "1000", "--top", "3", "--seed", "4"});
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_TRUE(Contains(table.out, "rank")) << table.out;
+  EXPECT_TRUE(Contains(table.out, "thumb")) << table.out;
+
+  const CommandResult plan = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--candidates", "1000", "--top",
+                                  "3", "--seed", "4", "--json"});
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  const json p = ParseJson(plan);
+  ASSERT_TRUE(p.contains("grasps")) << plan.out;
+  ASSERT_GE(p["grasps"].size(), 1u);
+  EXPECT_LE(p["grasps"].size(), 3u);
+  EXPECT_EQ(p["grasps"][0]["rank"], 1);
+  EXPECT_EQ(p["grasps"][0]["contacts"].size(), 4u);
+  EXPECT_EQ(p["grasps"][0]["contacts"][0]["finger"], "thumb");
+  EXPECT_EQ(p["stats"]["sets"], 1000);
+  EXPECT_EQ(p["object"]["name"], "cylinder");
+
+  // With a workspace file: two fingers on the sphere's upper half, two on the lower.
+  TempDir dir;
+  const std::string workspace = dir.Write("ws.json", R"({"fingers": [
+      {"name": "thumb", "box": {"min": [-1, -1, 0], "max": [1, 1, 1]}},
+      {"name": "index", "box": {"min": [-1, -1, -1], "max": [1, 1, 0]}},
+      {"name": "middle", "box": {"min": [-1, -1, -1], "max": [1, 1, 0]}},
+      {"name": "ring", "box": {"min": [-1, -1, 0], "max": [1, 1, 1]}}]})").string();
+  const json w = ParseJson(Run({"plan", "--object", "sphere", "--mu", "0.5", "--candidates", "1000", "--workspace",
+                                workspace, "--json"}));
+  ASSERT_TRUE(w.contains("grasps")) << w.dump();
+  for (const json& g : w["grasps"]) {
+    EXPECT_GE(g["contacts"][0]["point_planning"][2].get<double>(), 0.0);
+    EXPECT_LE(g["contacts"][1]["point_planning"][2].get<double>(), 0.0);
+  }
+}
+
+TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
+  ASSERT_NO_FATAL_FAILURE(StartService());
+  const CommandResult unknown = Run({"plan", "--object", "teapot", "--mu", "0.5", "--candidates", "100"});
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_TRUE(Contains(unknown.err, "UNKNOWN_OBJECT")) << unknown.err;
+  EXPECT_TRUE(Contains(unknown.err, "teapot")) << unknown.err;
+
+  const CommandResult bad_mu = Run({"plan", "--object", "cylinder", "--mu", "-1", "--json"});
+  EXPECT_EQ(bad_mu.exit_code, 1);
+  EXPECT_TRUE(Contains(bad_mu.err, "BAD_REQUEST")) << bad_mu.err;
+  EXPECT_EQ(ParseJson(bad_mu)["status"], "BAD_REQUEST");
+
+  TempDir dir;
+  const std::string quat = dir.Write("quat.json", R"({"pose": {"position": [0, 0, 0],
+      "orientation": [1.1, 0, 0, 0]}})").string();
+  const CommandResult bad_quat = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--workspace", quat});
+  EXPECT_EQ(bad_quat.exit_code, 2) << "a non-unit quaternion in a local file is bad input";
+  EXPECT_TRUE(Contains(bad_quat.err, "quaternion") || Contains(bad_quat.err, "orientation")) << bad_quat.err;
+
+  EXPECT_EQ(Run({"plan", "--mu", "0.5"}).exit_code, 2);                           // no --object
+  EXPECT_EQ(Run({"plan", "--object", "cylinder"}).exit_code, 2);                  // no --mu
+  EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "nan"}).exit_code, 2);   // not a finite number
+  EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "0.5", "--bogus", "1"}).exit_code, 2);
+  EXPECT_EQ(RunGraspctl({"status", "--domain", "231"}).exit_code, 2);
+}
+
+TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
+  // Nothing runs on this test's domain.
+  for (const std::vector<std::string>& verb :
+       {std::vector<std::string>{"status"}, std::vector<std::string>{"objects"},
+        std::vector<std::string>{"unload", "--name", "x"},
+        std::vector<std::string>{"plan", "--object", "cylinder", "--mu", "0.5"}}) {
+    std::vector<std::string> args = verb;
+    args.insert(args.end(), {"--timeout-ms", "300"});
+    const CommandResult r = Run(args);
+    EXPECT_EQ(r.exit_code, 1) << verb[0] << ": " << r.err;
+    EXPECT_TRUE(Contains(r.err, "no reply from graspd within 300 ms")) << verb[0] << ": " << r.err;
+  }
+}
+
+}  // namespace
+}  // namespace grasp::testing

@@ -1,0 +1,571 @@
+// graspd end to end: a real graspd child process per test, on a private DDS
+// domain, driven through grasp::Client. Every test checks with a ReplySpy that
+// each request sent got exactly one reply on the wire (the clients here never
+// retry, except in the restart test, where retrying is the point).
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <future>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "grasp/client.h"
+#include "grasp/force_closure.h"
+#include "grasp/object_model.h"
+#include "grasp/planner.h"
+#include "harness.h"
+
+namespace grasp::testing {
+namespace {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+using Clock = std::chrono::steady_clock;
+
+// Generous limits: they bound hangs on a loaded machine and are not timing assertions.
+constexpr milliseconds kStartTimeout = seconds(30);
+constexpr milliseconds kCallTimeout = seconds(60);
+constexpr milliseconds kSpyTimeout = seconds(10);
+// Far beyond any test's duration: a reply that needs a retry is a lost reply.
+constexpr milliseconds kNoRetry = seconds(600);
+
+constexpr double kSurfaceTol = 1e-9;     // m, a contact's distance to the analytic surface
+constexpr double kSameResultTol = 1e-9;  // service vs in-process planning of the same request
+constexpr double kStlVolumeRelTol = 1e-6;  // STL stores single-precision coordinates
+
+ClientOptions OptionsFor(int domain, milliseconds retry = kNoRetry) {
+  ClientOptions options;
+  options.domain_id = domain;
+  options.retry_interval = retry;
+  return options;
+}
+
+PlanCall SmallCall(const std::string& object, std::uint64_t seed = 1) {
+  PlanCall call;
+  call.object = object;
+  call.request.fingers = MakeUnconstrainedFingers(4);
+  call.request.mu = 0.5;
+  call.request.max_sets = 1000;
+  call.request.top_k = 5;
+  call.request.seed = seed;
+  return call;
+}
+
+const ObjectInfo* Find(const std::vector<ObjectInfo>& objects, const std::string& name) {
+  for (const ObjectInfo& info : objects) {
+    if (info.report.name == name) return &info;
+  }
+  return nullptr;
+}
+
+std::vector<std::string> Names(const std::vector<ObjectInfo>& objects) {
+  std::vector<std::string> names;
+  for (const ObjectInfo& info : objects) names.push_back(info.report.name);
+  return names;
+}
+
+/// The catalogue once it holds every one of `names` (graspd publishes its start-up
+/// objects one by one, possibly after a client has matched); what is there on timeout.
+std::vector<ObjectInfo> WaitForObjects(Client& client, const std::vector<std::string>& names, milliseconds timeout) {
+  const Clock::time_point deadline = Clock::now() + timeout;
+  for (;;) {
+    std::vector<ObjectInfo> objects = client.Objects(milliseconds(500));
+    const bool all = std::all_of(names.begin(), names.end(),
+                                 [&](const std::string& n) { return Find(objects, n) != nullptr; });
+    if (all || Clock::now() >= deadline) return objects;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+}
+
+/// Polls the status until `done(status)` or `timeout`; false on timeout.
+bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done, milliseconds timeout) {
+  const Clock::time_point deadline = Clock::now() + timeout;
+  while (Clock::now() < deadline) {
+    for (const ServiceInfo& s : client.Services(milliseconds(200))) {
+      if (done(s)) return true;
+    }
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  return false;
+}
+
+/// Asserts that the spy saw exactly one reply to each of `client`'s `sent` requests.
+void ExpectExactlyOneReplyEach(ReplySpy& spy, const Client& client, std::size_t sent) {
+  spy.WaitForReplies(client.client_id(), sent, kSpyTimeout);
+  const auto replies = spy.RepliesTo(client.client_id());
+  EXPECT_EQ(replies.size(), sent) << "requests with a reply";
+  for (const auto& [request_id, statuses] : replies) {
+    EXPECT_EQ(statuses.size(), 1u) << "replies to request " << request_id;
+  }
+}
+
+class GraspdTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    UseProjectDdsConfig();
+    domain_ = ClaimTestDomain();
+  }
+
+  /// graspd with the paper's cylinder and sphere.
+  std::unique_ptr<ChildProcess> StartWithDemoObjects(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args{"--object", std::string("cylinder=") + kCylinderSpec, "--object",
+                                  std::string("sphere=") + kSphereSpec};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return StartGraspd(domain_, args);
+  }
+
+  int domain_{0};
+};
+
+TEST_F(GraspdTest, PlanReplyGraspsPassTheExactTest) {
+  const auto graspd = StartWithDemoObjects();
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  const std::vector<ObjectInfo> objects = WaitForObjects(client, {"cylinder"}, kStartTimeout);
+  const ObjectInfo* cylinder = Find(objects, "cylinder");
+  ASSERT_NE(cylinder, nullptr);
+
+  PlanCall call = SmallCall("cylinder");
+  // A pose other than identity, so that the planning-frame fields are checked too.
+  call.request.X_PO.translation() = Eigen::Vector3d(0.1, -0.2, 0.3);
+  call.request.X_PO.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const PlanReply reply = client.Plan(call, kCallTimeout);
+  ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  EXPECT_TRUE(reply.message.empty());
+  ASSERT_FALSE(reply.result.grasps.empty());
+  EXPECT_LE(reply.result.grasps.size(), 5u);
+  EXPECT_EQ(reply.result.stats.sets, 1000);
+  EXPECT_GE(reply.result.stats.geometric + reply.result.stats.exact, reply.result.stats.unique);
+  EXPECT_GE(reply.result.stats.unique, static_cast<std::int64_t>(reply.result.grasps.size()));
+
+  const std::shared_ptr<const ObjectModel> local = ObjectModel::FromSpec(kCylinderSpec);
+  ForceClosureOptions fc;
+  fc.characteristic_length = cylinder->report.characteristic_length;
+  ForceClosureSolver solver(fc);
+  for (std::size_t g = 0; g < reply.result.grasps.size(); ++g) {
+    const PlannedGrasp& grasp = reply.result.grasps[g];
+    SCOPED_TRACE("grasp rank " + std::to_string(grasp.rank));
+    EXPECT_EQ(grasp.rank, static_cast<int>(g) + 1);
+    ASSERT_EQ(grasp.contacts.size(), 4u);
+    std::vector<Contact> contacts;
+    for (std::size_t c = 0; c < grasp.contacts.size(); ++c) {
+      const PlannedContact& k = grasp.contacts[c];
+      EXPECT_EQ(k.finger, call.request.fingers[c].finger);
+      EXPECT_NEAR(local->CalcDistanceToSurface(k.p_OC), 0.0, kSurfaceTol);
+      EXPECT_TRUE((call.request.X_PO * k.p_OC).isApprox(k.p_PC, 1e-12));
+      EXPECT_TRUE((call.request.X_PO.linear() * k.n_O).isApprox(k.n_P, 1e-12));
+      // Torques about the centroid, as the planner takes them.
+      contacts.push_back(MakeContact(k.p_OC - cylinder->report.p_OCentroid, k.n_O, call.request.mu));
+    }
+    const Grasp exact(contacts);
+    EXPECT_TRUE(solver.CalcForceClosure(exact));
+    EXPECT_GT(grasp.epsilon, 0.0);
+    EXPECT_NEAR(grasp.epsilon, solver.CalcEpsilon(exact), 1e-6 * std::max(1.0, grasp.epsilon));
+    EXPECT_LE(grasp.min_mu, call.request.mu);
+    if (g > 0) {
+      EXPECT_LE(grasp.epsilon, reply.result.grasps[g - 1].epsilon);
+    }
+  }
+  ExpectExactlyOneReplyEach(spy, client, 1);
+}
+
+TEST_F(GraspdTest, EightClientsAtOnceEachGetOnlyTheirOwnReplies) {
+  constexpr int kClients = 8;
+  constexpr int kCallsPerClient = 3;
+  constexpr int kSamples = 4000;
+  constexpr std::uint64_t kSampleSeed = 7;
+  // Room for every request at once: a full queue would rightly answer BUSY.
+  const TempDir config_dir;
+  const std::filesystem::path config = config_dir.Write("graspd.json", "{\"queue_capacity\": 64}");
+  const auto graspd = StartGraspd(domain_, {"--config", config.string()});
+  Client loader(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(loader.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  ObjectCall load;
+  load.operation = ObjectCall::Operation::kLoadPrimitive;
+  load.name = "cyl";
+  load.source = kCylinderSpec;
+  load.sample_count = kSamples;
+  load.sample_seed = kSampleSeed;
+  const ObjectReply loaded = loader.Object(load, kCallTimeout);
+  ASSERT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
+  EXPECT_EQ(loaded.object.sample_count, kSamples);
+
+  // The same object in process: the reference each client's replies must match.
+  const std::shared_ptr<const ObjectModel> local =
+      ObjectModel::FromSpec(kCylinderSpec, SamplingOptions{kSamples, kSampleSeed});
+
+  std::vector<std::unique_ptr<Client>> clients;
+  for (int i = 0; i < kClients; ++i) clients.push_back(std::make_unique<Client>(OptionsFor(domain_)));
+  std::vector<std::vector<PlanCall>> calls(kClients);
+  std::vector<std::vector<std::future<PlanReply>>> futures(kClients);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kClients; ++i) {
+    for (int j = 0; j < kCallsPerClient; ++j) {
+      PlanCall call = SmallCall("cyl", 1000 + 10 * static_cast<std::uint64_t>(i) + static_cast<std::uint64_t>(j));
+      call.request.top_k = 2 + i;  // a reply routed to the wrong client would have the wrong size
+      calls[static_cast<std::size_t>(i)].push_back(call);
+    }
+  }
+  // All clients start at once; each has its calls in flight together.
+  for (int i = 0; i < kClients; ++i) {
+    threads.emplace_back([&, i] {
+      Client& client = *clients[static_cast<std::size_t>(i)];
+      for (const PlanCall& call : calls[static_cast<std::size_t>(i)]) {
+        futures[static_cast<std::size_t>(i)].push_back(client.PlanAsync(call, kCallTimeout));
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+
+  for (int i = 0; i < kClients; ++i) {
+    for (int j = 0; j < kCallsPerClient; ++j) {
+      SCOPED_TRACE("client " + std::to_string(i) + " call " + std::to_string(j));
+      const PlanCall& call = calls[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)];
+      const PlanReply reply = futures[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)].get();
+      ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+      const PlanResult expected = Plan(*local, call.request);
+      ASSERT_EQ(reply.result.grasps.size(), expected.grasps.size());
+      EXPECT_EQ(reply.result.stats.sets, expected.stats.sets);
+      EXPECT_EQ(reply.result.stats.geometric, expected.stats.geometric);
+      EXPECT_EQ(reply.result.stats.exact, expected.stats.exact);
+      EXPECT_EQ(reply.result.stats.unique, expected.stats.unique);
+      for (std::size_t g = 0; g < expected.grasps.size(); ++g) {
+        const PlannedGrasp& a = reply.result.grasps[g];
+        const PlannedGrasp& b = expected.grasps[g];
+        EXPECT_NEAR(a.epsilon, b.epsilon, kSameResultTol);
+        ASSERT_EQ(a.contacts.size(), b.contacts.size());
+        for (std::size_t c = 0; c < a.contacts.size(); ++c) {
+          EXPECT_TRUE(a.contacts[c].p_OC.isApprox(b.contacts[c].p_OC, kSameResultTol));
+        }
+      }
+    }
+  }
+  ExpectExactlyOneReplyEach(spy, loader, 1);
+  for (const auto& client : clients) ExpectExactlyOneReplyEach(spy, *client, kCallsPerClient);
+}
+
+struct BadCase {
+  std::string label;
+  std::function<void(PlanCall&, const ServiceLimits&)> mutate;
+  ReplyStatus status;
+  std::vector<std::string> any_of;  // the message names the field: one of these appears
+};
+
+TEST_F(GraspdTest, EveryBadRequestGetsItsStatusAndTheServiceKeepsServing) {
+  const auto graspd = StartWithDemoObjects();
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
+  ASSERT_EQ(services.size(), 1u);
+  const ServiceLimits limits = services[0].limits;
+  const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+  const std::vector<BadCase> cases = {
+      {"unknown object", [](PlanCall& c, const ServiceLimits&) { c.object = "no_such_object"; },
+       ReplyStatus::kUnknownObject, {"no_such_object"}},
+      {"mu NaN", [&](PlanCall& c, const ServiceLimits&) { c.request.mu = kNaN; }, ReplyStatus::kBadRequest,
+       {"mu", "friction"}},
+      {"mu 0", [](PlanCall& c, const ServiceLimits&) { c.request.mu = 0.0; }, ReplyStatus::kBadRequest,
+       {"mu", "friction"}},
+      {"mu -1", [](PlanCall& c, const ServiceLimits&) { c.request.mu = -1.0; }, ReplyStatus::kBadRequest,
+       {"mu", "friction"}},
+      {"empty region",
+       [](PlanCall& c, const ServiceLimits&) {
+         FingerRegion& f = c.request.fingers[1];
+         f.shape = FingerRegion::Shape::kBox;
+         f.box_min_P = Eigen::Vector3d(10, 10, 10);
+         f.box_max_P = Eigen::Vector3d(11, 11, 11);
+       },
+       ReplyStatus::kBadRequest, {"index"}},
+      {"malformed box (min > max)",
+       [](PlanCall& c, const ServiceLimits&) {
+         FingerRegion& f = c.request.fingers[2];
+         f.shape = FingerRegion::Shape::kBox;
+         f.box_min_P = Eigen::Vector3d(1, 1, 1);
+         f.box_max_P = Eigen::Vector3d(-1, -1, -1);
+       },
+       ReplyStatus::kBadRequest, {"middle", "box"}},
+      {"malformed sphere (radius < 0)",
+       [](PlanCall& c, const ServiceLimits&) {
+         FingerRegion& f = c.request.fingers[3];
+         f.shape = FingerRegion::Shape::kSphere;
+         f.radius = -0.1;
+       },
+       ReplyStatus::kBadRequest, {"radius"}},
+      {"duplicate finger names", [](PlanCall& c, const ServiceLimits&) { c.request.fingers[1].finger = "thumb"; },
+       ReplyStatus::kBadRequest, {"thumb", "unique", "finger"}},
+      {"one finger", [](PlanCall& c, const ServiceLimits&) { c.request.fingers.resize(1); },
+       ReplyStatus::kBadRequest, {"finger"}},
+      {"no fingers", [](PlanCall& c, const ServiceLimits&) { c.request.fingers.clear(); },
+       ReplyStatus::kBadRequest, {"finger"}},
+      {"sets over the limit", [](PlanCall& c, const ServiceLimits& l) { c.request.max_sets = l.max_sets + 1; },
+       ReplyStatus::kBadRequest, {"max_sets"}},
+      {"sets 0", [](PlanCall& c, const ServiceLimits&) { c.request.max_sets = 0; }, ReplyStatus::kBadRequest,
+       {"max_sets"}},
+      {"time budget over the limit",
+       [](PlanCall& c, const ServiceLimits& l) { c.request.time_budget_ms = 2 * l.max_time_budget_ms; },
+       ReplyStatus::kBadRequest, {"time_budget"}},
+      {"time budget NaN", [&](PlanCall& c, const ServiceLimits&) { c.request.time_budget_ms = kNaN; },
+       ReplyStatus::kBadRequest, {"time_budget"}},
+      {"top_k over the limit", [](PlanCall& c, const ServiceLimits& l) { c.request.top_k = l.max_top_k + 1; },
+       ReplyStatus::kBadRequest, {"top_k"}},
+      {"top_k 0", [](PlanCall& c, const ServiceLimits&) { c.request.top_k = 0; }, ReplyStatus::kBadRequest,
+       {"top_k"}},
+      {"deadline over the limit", [](PlanCall& c, const ServiceLimits& l) { c.deadline_ms = 2 * l.max_deadline_ms; },
+       ReplyStatus::kBadRequest, {"deadline"}},
+      {"cone edges 2", [](PlanCall& c, const ServiceLimits&) { c.request.exact.cone_edges = 2; },
+       ReplyStatus::kBadRequest, {"cone_edges"}},
+      {"non-unit quaternion",
+       [](PlanCall& c, const ServiceLimits&) { c.request.X_PO.linear() = 1.1 * Eigen::Matrix3d::Identity(); },
+       ReplyStatus::kBadRequest, {"quaternion", "X_PO"}},
+  };
+  std::size_t sent = 0;
+  for (const BadCase& bad : cases) {
+    SCOPED_TRACE(bad.label);
+    PlanCall call = SmallCall("cylinder");
+    bad.mutate(call, limits);
+    const PlanReply reply = client.Plan(call, kCallTimeout);
+    ++sent;
+    EXPECT_EQ(reply.status, bad.status) << ToString(reply.status) << ": " << reply.message;
+    EXPECT_TRUE(reply.result.grasps.empty());
+    const bool named = std::any_of(bad.any_of.begin(), bad.any_of.end(), [&](const std::string& word) {
+      return reply.message.find(word) != std::string::npos;
+    });
+    EXPECT_TRUE(named) << "message: " << reply.message;
+  }
+  // Six fingers cannot be encoded (the IDL's bound is five): refused before sending.
+  PlanCall six = SmallCall("cylinder");
+  six.request.fingers = MakeUnconstrainedFingers(5);
+  six.request.fingers.push_back(six.request.fingers.back());
+  six.request.fingers.back().finger = "sixth";
+  try {
+    client.Plan(six, kCallTimeout);
+    ADD_FAILURE() << "six fingers were sent";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fingers"), std::string::npos) << e.what();
+  }
+  // A bad load, too.
+  const ObjectReply bad_load = client.LoadPrimitive("bad", "sphere:radius=-1", kCallTimeout);
+  ++sent;
+  EXPECT_EQ(bad_load.status, ReplyStatus::kBadRequest) << bad_load.message;
+  EXPECT_NE(bad_load.message.find("radius"), std::string::npos) << bad_load.message;
+
+  // The service still serves.
+  const PlanReply good = client.Plan(SmallCall("cylinder"), kCallTimeout);
+  ++sent;
+  EXPECT_EQ(good.status, ReplyStatus::kOk) << good.message;
+  EXPECT_FALSE(good.result.grasps.empty());
+  const std::vector<ServiceInfo> after = client.Services(kStartTimeout);
+  ASSERT_FALSE(after.empty());
+  ExpectExactlyOneReplyEach(spy, client, sent);
+  EXPECT_TRUE(graspd->running());
+}
+
+TEST_F(GraspdTest, ClientStartedBeforeTheServiceIsServed) {
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  std::future<PlanReply> pending = client.PlanAsync(SmallCall("sphere"), kCallTimeout);
+  std::this_thread::sleep_for(milliseconds(300));  // the call is waiting for a service
+  const auto graspd = StartWithDemoObjects();
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  const PlanReply reply = pending.get();
+  EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  EXPECT_FALSE(reply.result.grasps.empty());
+  // The spy may have matched after the reply went out; it can see at most one.
+  spy.WaitForReplies(client.client_id(), 1, milliseconds(500));
+  EXPECT_LE(spy.CountTo(client.client_id()), 1u);
+}
+
+TEST_F(GraspdTest, ServiceKilledAndRestartedWhileTheClientRetries) {
+  auto graspd = StartWithDemoObjects();
+  Client client(OptionsFor(domain_, milliseconds(300)));
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
+  ASSERT_FALSE(services.empty());
+  PlanCall slow = SmallCall("cylinder");
+  slow.request.max_sets = services[0].limits.max_sets;
+  slow.request.time_budget_ms = 1500;  // in flight long enough to be killed under it
+  std::future<PlanReply> pending = client.PlanAsync(slow, kCallTimeout);
+  ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
+  graspd->Signal(SIGKILL);
+  const std::optional<int> killed = graspd->WaitExit(kStartTimeout);
+  ASSERT_TRUE(killed.has_value());
+  EXPECT_TRUE(WIFSIGNALED(*killed));
+  EXPECT_EQ(pending.wait_for(milliseconds(0)), std::future_status::timeout) << "answered before the kill";
+  graspd = StartWithDemoObjects();  // the same domain; the client keeps re-sending
+  const PlanReply reply = pending.get();
+  EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  EXPECT_FALSE(reply.result.grasps.empty());
+}
+
+TEST_F(GraspdTest, SigtermWithRequestsInFlightAnswersEachOnceAndExitsZero) {
+  constexpr int kRequests = 6;
+  const auto graspd = StartWithDemoObjects({"--threads", "2"});
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
+  ASSERT_FALSE(services.empty());
+  ASSERT_GE(services[0].queue_capacity + services[0].workers, kRequests) << "the test would see BUSY";
+  std::vector<std::future<PlanReply>> pending;
+  for (int i = 0; i < kRequests; ++i) {
+    PlanCall call = SmallCall("cylinder", static_cast<std::uint64_t>(i + 1));
+    call.request.max_sets = services[0].limits.max_sets;
+    call.request.time_budget_ms = 1000;
+    pending.push_back(client.PlanAsync(call, kCallTimeout));
+  }
+  // Every request has reached graspd (queued or running) before it is told to stop.
+  ASSERT_TRUE(WaitForStatus(
+      client, [&](const ServiceInfo& s) { return s.queue_depth + s.in_flight + static_cast<int>(s.requests_served) >= kRequests; },
+      kStartTimeout));
+  graspd->Signal(SIGTERM);
+  int answered = 0, refused = 0;
+  for (std::future<PlanReply>& f : pending) {
+    const PlanReply reply = f.get();  // a TimeoutError here would be a lost request
+    if (reply.status == ReplyStatus::kOk) {
+      ++answered;
+    } else {
+      EXPECT_EQ(reply.status, ReplyStatus::kShuttingDown) << reply.message;
+      ++refused;
+    }
+  }
+  EXPECT_EQ(answered + refused, kRequests);
+  const std::optional<int> status = graspd->WaitExit(kStartTimeout);
+  ASSERT_TRUE(status.has_value()) << "graspd still running after SIGTERM";
+  ASSERT_TRUE(WIFEXITED(*status)) << "wait status " << *status;
+  EXPECT_EQ(WEXITSTATUS(*status), 0);
+  ExpectExactlyOneReplyEach(spy, client, kRequests);
+}
+
+TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
+  const auto graspd = StartWithDemoObjects();
+  {
+    Client first(OptionsFor(domain_));
+    ReplySpy spy(domain_);
+    ASSERT_TRUE(first.WaitForService(kStartTimeout));
+    ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+    const ObjectReply box = first.LoadPrimitive("box", "box:x=0.2,y=0.3,z=0.4", kCallTimeout);
+    ASSERT_EQ(box.status, ReplyStatus::kOk) << box.message;
+    EXPECT_EQ(box.object.report.kind, "box");
+    EXPECT_EQ(box.object.object_id, ObjectIdOf("box"));
+    ExpectExactlyOneReplyEach(spy, first, 1);
+  }  // the loading client is gone; the catalogue is the service's
+
+  Client late(OptionsFor(domain_));
+  ASSERT_TRUE(late.WaitForService(kStartTimeout));
+  const std::vector<ObjectInfo> objects = late.Objects(kStartTimeout);
+  EXPECT_EQ(Names(objects), (std::vector<std::string>{"box", "cylinder", "sphere"}));
+  const ObjectInfo* cylinder = Find(objects, "cylinder");
+  ASSERT_NE(cylinder, nullptr);
+  EXPECT_EQ(cylinder->report.kind, "cylinder");
+  EXPECT_EQ(cylinder->object_id, ObjectIdOf("cylinder"));
+  EXPECT_TRUE(cylinder->report.bbox_max_O.isApprox(Eigen::Vector3d(0.3, 0.3, 0.5), 1e-12));
+  EXPECT_GT(cylinder->sample_count, 0);
+  const ObjectInfo* box = Find(objects, "box");
+  ASSERT_NE(box, nullptr);
+  EXPECT_NEAR(box->report.area, 2 * (0.2 * 0.3 + 0.3 * 0.4 + 0.2 * 0.4), 1e-12);
+  const std::vector<ServiceInfo> services = late.Services(kStartTimeout);
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(services[0].objects, 3);
+  EXPECT_FALSE(services[0].shutting_down);
+
+  ASSERT_EQ(late.Unload("box", kCallTimeout).status, ReplyStatus::kOk);
+  Client later(OptionsFor(domain_));
+  ASSERT_TRUE(later.WaitForService(kStartTimeout));
+  EXPECT_EQ(Names(later.Objects(kStartTimeout)), (std::vector<std::string>{"cylinder", "sphere"}));
+}
+
+TEST_F(GraspdTest, LoadAndUnloadRoundTripAndPathsOutsideTheRootAreRefused) {
+  TempDir root, outside;
+  root.Write("cube.stl", CubeStl(0.1));
+  const std::filesystem::path outside_file = outside.Write("outside.stl", CubeStl(0.1));
+  std::filesystem::create_symlink(outside_file, root.path() / "link.stl");
+  const TempDir config_dir;
+  const std::filesystem::path config = config_dir.Write(
+      "graspd.json", "{\"model_root\": \"" + root.path().string() + "\", \"objects\": []}");
+  const auto graspd = StartGraspd(domain_, {"--config", config.string()});
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  std::size_t sent = 0;
+
+  ObjectCall file;
+  file.operation = ObjectCall::Operation::kLoadFile;
+  file.name = "cube";
+  file.source = "cube.stl";
+  const ObjectReply loaded = client.Object(file, kCallTimeout);
+  ++sent;
+  ASSERT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
+  EXPECT_EQ(loaded.object.report.kind, "mesh");
+  EXPECT_EQ(loaded.object.report.triangles, 12);
+  EXPECT_TRUE(loaded.object.report.watertight);
+  EXPECT_NEAR(loaded.object.report.volume, 1e-3, 1e-3 * kStlVolumeRelTol);
+
+  const PlanReply planned = client.Plan(SmallCall("cube"), kCallTimeout);
+  ++sent;
+  EXPECT_EQ(planned.status, ReplyStatus::kOk) << planned.message;
+  EXPECT_FALSE(planned.result.grasps.empty());
+
+  for (const std::string& bad : {std::string("../") + outside.path().filename().string() + "/outside.stl",
+                                 outside_file.string(), std::string("link.stl"), std::string("missing.stl")}) {
+    SCOPED_TRACE(bad);
+    ObjectCall escape = file;
+    escape.name = "escape";
+    escape.source = bad;
+    const ObjectReply refused = client.Object(escape, kCallTimeout);
+    ++sent;
+    EXPECT_EQ(refused.status, ReplyStatus::kBadRequest) << refused.message;
+    EXPECT_NE(refused.message.find(bad), std::string::npos) << refused.message;
+  }
+
+  ObjectCall inline_mesh;
+  inline_mesh.operation = ObjectCall::Operation::kLoadMesh;
+  inline_mesh.name = "uploaded";
+  inline_mesh.format_hint = "stl";
+  inline_mesh.mesh_bytes = CubeStl(0.2);
+  const ObjectReply uploaded = client.Object(inline_mesh, kCallTimeout);
+  ++sent;
+  ASSERT_EQ(uploaded.status, ReplyStatus::kOk) << uploaded.message;
+  EXPECT_EQ(uploaded.object.report.triangles, 12);
+  EXPECT_NEAR(uploaded.object.report.volume, 8e-3, 8e-3 * kStlVolumeRelTol);
+
+  EXPECT_EQ(Names(client.Objects(kStartTimeout)), (std::vector<std::string>{"cube", "uploaded"}));
+  const ObjectReply unloaded = client.Unload("cube", kCallTimeout);
+  ++sent;
+  EXPECT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
+  const PlanReply gone = client.Plan(SmallCall("cube"), kCallTimeout);
+  ++sent;
+  EXPECT_EQ(gone.status, ReplyStatus::kUnknownObject) << gone.message;
+  const ObjectReply again = client.Unload("cube", kCallTimeout);
+  ++sent;
+  EXPECT_EQ(again.status, ReplyStatus::kUnknownObject) << again.message;
+  // The dispose reaches this client's catalogue reader shortly after the reply.
+  std::vector<std::string> names;
+  for (int i = 0; i < 100; ++i) {
+    names = Names(client.Objects(milliseconds(500)));
+    if (names.size() == 1) break;
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"uploaded"}));
+  ExpectExactlyOneReplyEach(spy, client, sent);
+}
+
+}  // namespace
+}  // namespace grasp::testing
