@@ -18,6 +18,7 @@ using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
 constexpr milliseconds kMatchPoll{10};
+constexpr milliseconds kRetryPoll{50};
 constexpr int kMaxCatalogue = 4096;
 
 class ClientImpl {
@@ -146,15 +147,27 @@ class ClientImpl {
       std::lock_guard<std::mutex> lock(mutex_);
       future = pending[id].get_future();
     }
+    bool lost = false;  // the service went away after the last send
+    Clock::time_point next_send = Clock::now();
     for (;;) {
-      writer.Write(sample);  // first send, or a retry with the same id (idempotent)
-      const Clock::time_point next = std::min(deadline, Clock::now() + options_.retry_interval);
-      if (future.wait_until(next) == std::future_status::ready) return future.get();
+      if (Clock::now() >= next_send) {
+        writer.Write(sample);  // first send, or a retry with the same id (idempotent)
+        next_send = Clock::now() + options_.retry_interval;
+        lost = false;
+      }
+      if (future.wait_until(std::min(deadline, Clock::now() + kRetryPoll)) == std::future_status::ready) {
+        return future.get();
+      }
       if (Clock::now() >= deadline) {
         std::lock_guard<std::mutex> lock(mutex_);
         pending.erase(id);
         throw TimeoutError(std::string("no reply to ") + what + " " + std::to_string(id) + " from graspd in time");
       }
+      // A request in flight to a service that died is lost with it: as soon as a
+      // service is matched again (e.g. restarted), send the same id again.
+      const bool matched = WaitForService(Clock::now());
+      if (!matched) lost = true;
+      if (lost && matched) next_send = Clock::now();
     }
   }
 

@@ -5,8 +5,10 @@
 // Calls are thread-safe and may overlap: each gets its own request id, and replies
 // are routed back by (client id, request id). A call first waits for a service to
 // match (request and reply topics in both directions), then sends; while no reply
-// has come it re-sends the SAME request id every retry_interval, which graspd
-// answers from its reply cache, so a retry never plans twice.
+// has come it re-sends the SAME request id every retry_interval, and at once when
+// a service matches again after none was (a restarted service). graspd answers a
+// repeated id from its reply cache, or ignores it while still serving it, so a
+// retry never plans twice on one service.
 //
 // Errors: a service's answer, good or bad, is returned in the reply's status and
 // message (never thrown). Thrown are:

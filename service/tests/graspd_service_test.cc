@@ -292,6 +292,23 @@ TEST_F(GraspdServiceTest, RetriedRequestIdGetsTheSameReplyWithoutPlanningAgain) 
   EXPECT_NE(third.service_ms, first.service_ms);
 }
 
+TEST_F(GraspdServiceTest, ClientRetriesWhileServingAreNotPlannedTwice) {
+  StartService();
+  ClientOptions options;
+  options.domain_id = domain_;
+  options.retry_interval = milliseconds(50);  // many retries while the plan runs
+  Client eager(options);
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 600;
+  const PlanReply reply = eager.Plan(slow, kCallTimeout);
+  ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  std::this_thread::sleep_for(milliseconds(300));  // a status period or two
+  const std::vector<ServiceInfo> services = eager.Services(milliseconds(5000));
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(services[0].requests_served, 1u);
+  EXPECT_EQ(services[0].errors, 0u);
+}
+
 TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   ServiceOptions options;
   options.threads = 1;
