@@ -443,7 +443,7 @@ TEST(PlannerTest, TwoAndThreeFingers) {
 
 TEST(PlannerTest, NearDuplicatesAreMerged) {
   // Few samples and many sets: the same contacts are drawn again and again.
-  const auto sphere = Sphere(60);
+  const auto sphere = Sphere(20);
   PlanRequest request = FourAnywhere(0.5, 4000);
   request.top_k = 1000;
   const PlanResult result = Plan(*sphere, request);
