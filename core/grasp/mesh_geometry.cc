@@ -5,6 +5,8 @@
 #include <cmath>
 #include <utility>
 
+#include <Eigen/Geometry>
+
 namespace grasp::internal {
 namespace {
 

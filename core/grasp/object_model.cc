@@ -4,7 +4,9 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cctype>
 #include <cstring>
+#include <fstream>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -12,6 +14,7 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <unordered_map>
 #include <utility>
 
@@ -133,6 +136,45 @@ void ConfigureImporter(Assimp::Importer* importer) {
 constexpr unsigned kImportFlags = aiProcess_ValidateDataStructure | aiProcess_RemoveComponent |
                                   aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                                   aiProcess_SortByPType;
+
+// assimp's OFF reader trusts the header's counts and allocates for them before
+// reading a face, so a corrupt header stalls the load for minutes on tens of GB.
+// Counts larger than the byte count cannot be honest: refuse them up front.
+void CheckOffHeader(std::string_view head, std::uintmax_t total_bytes, const std::string& source) {
+  std::size_t at = 0;
+  const auto next_token = [&]() -> std::string_view {
+    while (at < head.size()) {
+      const char c = head[at];
+      if (c == '#') {
+        while (at < head.size() && head[at] != '\n') ++at;
+      } else if (std::isspace(static_cast<unsigned char>(c))) {
+        ++at;
+      } else {
+        break;
+      }
+    }
+    const std::size_t begin = at;
+    while (at < head.size() && !std::isspace(static_cast<unsigned char>(head[at])) &&
+           head[at] != '#') {
+      ++at;
+    }
+    return head.substr(begin, at - begin);
+  };
+  const std::string_view magic = next_token();
+  if (magic.size() < 3 || magic.size() > 8 || !magic.ends_with("OFF")) return;
+  std::array<std::uint64_t, 2> counts{};
+  for (std::uint64_t& count : counts) {
+    const std::string_view token = next_token();
+    const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), count);
+    if (token.empty() || ec != std::errc() || ptr != token.data() + token.size()) return;
+  }
+  if (counts[0] > total_bytes || counts[1] > total_bytes) {
+    throw std::runtime_error("cannot load mesh '" + source + "': OFF header declares " +
+                             std::to_string(counts[0]) + " vertices and " +
+                             std::to_string(counts[1]) + " faces, more than its " +
+                             std::to_string(total_bytes) + " bytes can hold");
+  }
+}
 
 // ---------------------------------------------------------------------------------
 // Gathering the scene: triangles of every mesh instance, node transforms applied,
@@ -512,6 +554,13 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path
   if (!std::filesystem::is_regular_file(status)) {
     throw std::runtime_error("cannot load mesh '" + path + "': not a regular file");
   }
+  {
+    std::ifstream in(path, std::ios::binary);
+    std::string head(4096, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+    CheckOffHeader(head, std::filesystem::file_size(path, error), path);
+  }
   std::vector<std::string> messages;
   Assimp::Importer importer;
   ConfigureImporter(&importer);
@@ -532,6 +581,7 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
   if (bytes.empty()) {
     throw std::runtime_error("cannot load mesh '" + source + "': no bytes");
   }
+  CheckOffHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
   std::vector<std::string> messages;
   Assimp::Importer importer;
   ConfigureImporter(&importer);

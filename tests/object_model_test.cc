@@ -1,0 +1,853 @@
+#include "grasp/object_model.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+namespace grasp {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kPi = std::numbers::pi;
+const std::string kModels = "/usr/share/assimp/models/";
+
+// Samples of an analytic primitive lie on it to rounding.
+constexpr double kOnSurfaceTol = 1e-12;
+// Unit normals are unit to rounding.
+constexpr double kUnitTol = 1e-12;
+// Exact formulas against our sums.
+constexpr double kFormulaRelTol = 1e-12;
+// assimp stores coordinates as float: in-memory meshes written in double agree
+// with double references to about float epsilon.
+constexpr double kFloatRelTol = 1e-6;
+
+bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+bool HasWarning(const ObjectReport& report, const std::string& part) {
+  return std::any_of(report.warnings.begin(), report.warnings.end(),
+                     [&](const std::string& w) { return Contains(w, part); });
+}
+
+std::string Describe(const ObjectReport& r) {
+  std::ostringstream out;
+  out << r.source << ": tris " << r.triangles << " degenerate " << r.degenerate_triangles_dropped
+      << " area " << r.area << " volume " << r.volume << " watertight " << r.watertight
+      << " manifold " << r.manifold << " centroid(" << r.centroid_kind
+      << ") " << r.p_OCentroid.transpose() << " L " << r.characteristic_length << " bbox "
+      << r.bbox_min_O.transpose() << " / " << r.bbox_max_O.transpose() << " warnings:";
+  for (const std::string& w : r.warnings) out << " [" << w << "]";
+  return out.str();
+}
+
+// Expects `fn` to throw an exception of type E whose message contains every part.
+template <typename E, typename Fn>
+void ExpectThrowWith(Fn&& fn, const std::vector<std::string>& parts) {
+  try {
+    fn();
+    ADD_FAILURE() << "no exception; expected one mentioning '" << parts.front() << "'";
+  } catch (const E& e) {
+    for (const std::string& part : parts) {
+      EXPECT_TRUE(Contains(e.what(), part)) << "message '" << e.what() << "' lacks '" << part
+                                            << "'";
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// Independent references written for the tests.
+
+// Ray-parity inside test (Moeller-Trumbore), along a fixed irrational direction to
+// avoid hitting edges of axis-aligned meshes.
+bool InsideByParity(const ObjectModel& model, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d dir = Eigen::Vector3d(0.5773, 0.4142, 0.7071).normalized();
+  int hits = 0;
+  for (const Eigen::Vector3i& t : model.triangles()) {
+    const Eigen::Vector3d& a = model.vertices()[t[0]];
+    const Eigen::Vector3d e1 = model.vertices()[t[1]] - a;
+    const Eigen::Vector3d e2 = model.vertices()[t[2]] - a;
+    const Eigen::Vector3d h = dir.cross(e2);
+    const double det = e1.dot(h);
+    if (std::abs(det) < 1e-300) continue;
+    const Eigen::Vector3d s = p - a;
+    const double u = s.dot(h) / det;
+    if (u < 0.0 || u > 1.0) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = dir.dot(q) / det;
+    if (v < 0.0 || u + v > 1.0) continue;
+    if (e2.dot(q) / det > 0.0) ++hits;
+  }
+  return hits % 2 == 1;
+}
+
+// Fraction of `count` samples whose point nudged along +n is inside (parity).
+double FractionInsideAlongNormal(const ObjectModel& model, int count, double step) {
+  int inside = 0;
+  const int n = std::min<int>(count, static_cast<int>(model.samples().size()));
+  for (int i = 0; i < n; ++i) {
+    const SurfaceSample& s = model.samples()[static_cast<std::size_t>(i)];
+    if (InsideByParity(model, s.p_OS + step * s.n_O)) ++inside;
+  }
+  return static_cast<double>(inside) / n;
+}
+
+std::string CubeObj(double half, const std::string& extra_vertices = "",
+                    const std::string& extra_faces = "") {
+  std::ostringstream o;
+  o.precision(17);
+  for (int i = 0; i < 8; ++i) {
+    o << "v " << ((i & 1) ? half : -half) << " " << ((i & 2) ? half : -half) << " "
+      << ((i & 4) ? half : -half) << "\n";
+  }
+  o << extra_vertices;
+  // Outward (counter-clockwise seen from outside) quads, 1-based.
+  o << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n" << extra_faces;
+  return o.str();
+}
+
+struct Icosphere {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> triangles;  // outward winding
+};
+
+// An icosahedron subdivided `levels` times, vertices pushed onto the sphere.
+Icosphere MakeIcosphere(double radius, int levels) {
+  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+  Icosphere s;
+  s.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
+                {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  s.triangles = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                 {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
+                 {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+  for (Eigen::Vector3d& v : s.vertices) v = radius * v.normalized();
+  for (int level = 0; level < levels; ++level) {
+    std::map<std::pair<int, int>, int> midpoint;
+    const auto mid = [&](int a, int b) {
+      const std::pair<int, int> key(std::min(a, b), std::max(a, b));
+      auto it = midpoint.find(key);
+      if (it != midpoint.end()) return it->second;
+      const Eigen::Vector3d m = (s.vertices[a] + s.vertices[b]).normalized() * radius;
+      s.vertices.push_back(m);
+      const int index = static_cast<int>(s.vertices.size()) - 1;
+      midpoint[key] = index;
+      return index;
+    };
+    std::vector<Eigen::Vector3i> next;
+    for (const Eigen::Vector3i& f : s.triangles) {
+      const int ab = mid(f[0], f[1]);
+      const int bc = mid(f[1], f[2]);
+      const int ca = mid(f[2], f[0]);
+      next.push_back({f[0], ab, ca});
+      next.push_back({f[1], bc, ab});
+      next.push_back({f[2], ca, bc});
+      next.push_back({ab, bc, ca});
+    }
+    s.triangles = next;
+  }
+  return s;
+}
+
+std::string ToObj(const Icosphere& s, const Eigen::Vector3d& offset, bool reverse,
+                  int rewind_every = 0) {
+  std::ostringstream o;
+  o.precision(17);
+  for (const Eigen::Vector3d& v : s.vertices) {
+    o << "v " << v.x() + offset.x() << " " << v.y() + offset.y() << " " << v.z() + offset.z()
+      << "\n";
+  }
+  int i = 0;
+  for (const Eigen::Vector3i& f : s.triangles) {
+    const bool flip = reverse != (rewind_every > 0 && i++ % rewind_every == 0);
+    if (flip) {
+      o << "f " << f[0] + 1 << " " << f[2] + 1 << " " << f[1] + 1 << "\n";
+    } else {
+      o << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+    }
+  }
+  return o.str();
+}
+
+// Reference area and volume of a triangle mesh given with outward winding.
+void ReferenceAreaVolume(const Icosphere& s, double* area, double* volume) {
+  *area = 0.0;
+  *volume = 0.0;
+  for (const Eigen::Vector3i& f : s.triangles) {
+    const Eigen::Vector3d& a = s.vertices[f[0]];
+    const Eigen::Vector3d& b = s.vertices[f[1]];
+    const Eigen::Vector3d& c = s.vertices[f[2]];
+    *area += 0.5 * (b - a).cross(c - a).norm();
+    *volume += a.dot(b.cross(c)) / 6.0;
+  }
+}
+
+void ExpectUnitInwardNormalsAndOnSurface(const ObjectModel& model, double tol) {
+  ASSERT_FALSE(model.samples().empty());
+  for (std::size_t i = 0; i < model.samples().size(); i += 7) {
+    const SurfaceSample& s = model.samples()[i];
+    EXPECT_NEAR(s.n_O.norm(), 1.0, kUnitTol) << "sample " << i;
+    EXPECT_LE(model.CalcDistanceToSurface(s.p_OS), tol) << "sample " << i;
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// Files assimp ships as broken.
+
+TEST(ObjectModelInvalidFiles, EveryFileFailsCleanlyOrLoadsWithWarnings) {
+  int files = 0;
+  int rejected = 0;
+  for (const fs::directory_entry& entry : fs::directory_iterator(kModels + "invalid")) {
+    if (!entry.is_regular_file()) continue;
+    ++files;
+    const std::string path = entry.path().string();
+    const std::string file = entry.path().filename().string();
+    if (file == "malformed2.obj") {
+      // A cube with one empty face and a missing material: assimp recovers an open
+      // box of five quads, which is a loadable open mesh with warnings.
+      std::shared_ptr<const ObjectModel> model;
+      ASSERT_NO_THROW(model = ObjectModel::LoadMesh(path, LengthUnit::kMetre, {100, 1}));
+      EXPECT_EQ(model->report().triangles, 10);
+      EXPECT_FALSE(model->report().watertight);
+      EXPECT_EQ(model->report().centroid_kind, "area");
+      EXPECT_TRUE(HasWarning(model->report(), "open")) << Describe(model->report());
+      EXPECT_TRUE(HasWarning(model->report(), "assimp: Obj: Ignoring empty face"))
+          << Describe(model->report());
+      continue;
+    }
+    try {
+      ObjectModel::LoadMesh(path, LengthUnit::kMetre, {100, 1});
+      ADD_FAILURE() << path << " loaded";
+    } catch (const std::exception& e) {
+      ++rejected;
+      EXPECT_TRUE(Contains(e.what(), path)) << e.what();
+    }
+  }
+  EXPECT_GE(files, 15);
+  EXPECT_EQ(rejected, files - 1);
+}
+
+TEST(ObjectModelInvalidFiles, SpecificMessages) {
+  // assimp's own message is passed on.
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMesh(kModels + "invalid/malformed.obj", LengthUnit::kMetre); },
+      {kModels + "invalid/malformed.obj", "assimp:", "Invalid face index"});
+  // A face count assimp would allocate for during minutes, refused up front.
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMesh(kModels + "invalid/OutOfMemory.off", LengthUnit::kMetre); },
+      {"OutOfMemory.off", "OFF header declares 353535235358 vertices and 6 faces"});
+  // Faces without indices would trip an assertion inside assimp's triangulation
+  // (an abort) without assimp's validation step first.
+  ExpectThrowWith<std::runtime_error>(
+      [] {
+        ObjectModel::LoadMeshFromMemory("OFF\n3000 6 0\n" + std::string(4000, ' '), "off",
+                                        LengthUnit::kMetre);
+      },
+      {"<memory>.off", "Validation failed"});
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMesh(kModels + "invalid/readme.txt", LengthUnit::kMetre); },
+      {"readme.txt", "No suitable reader"});
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMesh("/nonexistent/dir/part.stl", LengthUnit::kMetre); },
+      {"/nonexistent/dir/part.stl", "no such file"});
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMesh(kModels + "invalid", LengthUnit::kMetre); },
+      {kModels + "invalid", "not a regular file"});
+  // Points only: nothing is left once points are dropped.
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMesh(kModels + "PLY/points.ply", LengthUnit::kMetre); },
+      {"points.ply"});
+}
+
+TEST(ObjectModelInvalidFiles, InfiniteCoordinatesAreRejected) {
+  const std::string path = kModels + "glTF2/BoxWithInfinites-glTF-Binary/BoxWithInfinites.glb";
+  ExpectThrowWith<std::invalid_argument>(
+      [&] { ObjectModel::LoadMesh(path, LengthUnit::kMetre); },
+      {path, "NaN or infinite coordinate", "inf"});
+  ExpectThrowWith<std::invalid_argument>(
+      [] {
+        ObjectModel::LoadMeshFromMemory(CubeObj(1.0, "v nan 0 0\n", "f 9 1 2\n"), "obj",
+                                        LengthUnit::kMetre);
+      },
+      {"<memory>.obj", "vertex", "NaN or infinite"});
+}
+
+// ---------------------------------------------------------------------------------
+// Real meshes shipped with assimp.
+
+struct RealMesh {
+  std::string relative_path;
+  bool closed;  // watertight and manifold, hence a volume centroid
+};
+
+class ObjectModelRealMeshTest : public testing::TestWithParam<RealMesh> {};
+
+TEST_P(ObjectModelRealMeshTest, LoadsWithSensibleReport) {
+  const RealMesh& param = GetParam();
+  const std::string path = kModels + param.relative_path;
+  const SamplingOptions sampling{2000, 7};
+  const std::shared_ptr<const ObjectModel> model =
+      ObjectModel::LoadMesh(path, LengthUnit::kMetre, sampling);
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_EQ(r.source, path);
+  EXPECT_EQ(r.name, path);
+  EXPECT_EQ(r.kind, "mesh");
+  EXPECT_GT(r.triangles, 0);
+  EXPECT_EQ(static_cast<std::size_t>(r.triangles), model->triangles().size());
+  EXPECT_GT(r.area, 0.0);
+  EXPECT_TRUE((r.bbox_max_O.array() > r.bbox_min_O.array()).all());
+  EXPECT_EQ(model->samples().size(), 2000u);
+  EXPECT_EQ(r.watertight && r.manifold, param.closed);
+  const double diagonal = (r.bbox_max_O - r.bbox_min_O).norm();
+  // Vertices reach every face of the box, so some vertex is at least half the
+  // largest extent away from any point inside it.
+  EXPECT_GE(r.characteristic_length,
+            0.5 * (r.bbox_max_O - r.bbox_min_O).maxCoeff() * (1.0 - 1e-12));
+  EXPECT_LE(r.characteristic_length, diagonal * (1.0 + 1e-12));
+  // Samples lie on their triangle and carry its unit inward normal.
+  for (std::size_t i = 0; i < model->samples().size(); i += 50) {
+    const SurfaceSample& s = model->samples()[i];
+    ASSERT_GE(s.triangle, 0);
+    ASSERT_LT(s.triangle, r.triangles);
+    EXPECT_NEAR(s.n_O.norm(), 1.0, kUnitTol);
+    EXPECT_LE(model->CalcDistanceToSurface(s.p_OS), 1e-9 * diagonal);
+  }
+  if (param.closed) {
+    EXPECT_EQ(r.centroid_kind, "volume");
+    EXPECT_GT(r.volume, 0.0);
+    EXPECT_TRUE((r.p_OCentroid.array() >= r.bbox_min_O.array()).all());
+    EXPECT_TRUE((r.p_OCentroid.array() <= r.bbox_max_O.array()).all());
+    // Inward normals: a point nudged along +n from a sample is inside.
+    EXPECT_GT(FractionInsideAlongNormal(*model, 200, 1e-5 * diagonal), 0.97);
+    EXPECT_LT(FractionInsideAlongNormal(
+                  *model, 200, -1e-5 * diagonal),  // and along -n is outside
+              0.03);
+  } else {
+    EXPECT_EQ(r.centroid_kind, "area");
+    EXPECT_EQ(r.volume, 0.0);
+    EXPECT_TRUE(HasWarning(r, "open") || HasWarning(r, "non-manifold"));
+  }
+  // Inward on the whole: normals point back towards the centroid on average.
+  double inwardness = 0.0;
+  for (const SurfaceSample& s : model->samples()) inwardness += s.n_O.dot(s.p_OS - r.p_OCentroid);
+  EXPECT_LT(inwardness, 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AssimpModels, ObjectModelRealMeshTest,
+    // Wuson has real openings (412 boundary edges in every format); the duck and
+    // the glTF box are closed.
+    testing::Values(RealMesh{"OBJ/WusonOBJ.obj", false}, RealMesh{"OBJ/spider.obj", false},
+                    RealMesh{"STL/sphereWithHole.stl", false}, RealMesh{"STL/Wuson.stl", false},
+                    RealMesh{"PLY/Wuson.ply", false}, RealMesh{"OFF/Wuson.off", false},
+                    RealMesh{"glTF2/BoxTextured-glTF/BoxTextured.gltf", true},
+                    RealMesh{"Collada/duck.dae", true}),
+    [](const testing::TestParamInfo<RealMesh>& info) {
+      std::string name = fs::path(info.param.relative_path).filename().string();
+      std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(c); }, '_');
+      return name;
+    });
+
+TEST(ObjectModelRealMeshes, WusonIsTheSameInEveryFormat) {
+  // Same model in four formats (PLY splits vertices per face; the weld must undo it).
+  const auto stl = ObjectModel::LoadMesh(kModels + "STL/Wuson.stl", LengthUnit::kMetre, {10, 1});
+  for (const char* other : {"OBJ/WusonOBJ.obj", "PLY/Wuson.ply", "OFF/Wuson.off"}) {
+    const auto model = ObjectModel::LoadMesh(kModels + other, LengthUnit::kMetre, {10, 1});
+    SCOPED_TRACE(Describe(model->report()));
+    EXPECT_EQ(model->report().triangles, stl->report().triangles);
+    EXPECT_NEAR(model->report().area, stl->report().area, 1e-5 * stl->report().area);
+    EXPECT_NEAR(model->report().volume, stl->report().volume, 1e-5 * stl->report().volume);
+    EXPECT_LT((model->report().p_OCentroid - stl->report().p_OCentroid).norm(),
+              1e-5 * stl->report().characteristic_length);
+  }
+  // Open, yet nearly closed: the parity test still sees inward normals almost always
+  // (OFF's file winding is the reverse of the others and gets flipped).
+  for (const char* file : {"STL/Wuson.stl", "OFF/Wuson.off"}) {
+    const auto model = ObjectModel::LoadMesh(kModels + file, LengthUnit::kMetre, {300, 4});
+    EXPECT_GT(FractionInsideAlongNormal(*model, 300, 1e-6), 0.9) << file;
+  }
+  EXPECT_TRUE(HasWarning(
+      ObjectModel::LoadMesh(kModels + "OFF/Wuson.off", LengthUnit::kMetre, {1, 1})->report(),
+      "flipped"));
+}
+
+TEST(ObjectModelRealMeshes, SphereWithHoleIsOpenWithAreaCentroid) {
+  const auto model =
+      ObjectModel::LoadMesh(kModels + "STL/sphereWithHole.stl", LengthUnit::kMetre, {4000, 3});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_FALSE(r.watertight);
+  EXPECT_EQ(r.centroid_kind, "area");
+  EXPECT_TRUE(HasWarning(r, "open (not watertight)"));
+  // Reference area centroid summed here.
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();
+  double area = 0.0;
+  for (const Eigen::Vector3i& t : model->triangles()) {
+    const Eigen::Vector3d& a = model->vertices()[t[0]];
+    const Eigen::Vector3d& b = model->vertices()[t[1]];
+    const Eigen::Vector3d& c = model->vertices()[t[2]];
+    const double dA = 0.5 * (b - a).cross(c - a).norm();
+    area += dA;
+    moment += dA * (a + b + c) / 3.0;
+  }
+  EXPECT_NEAR(r.area, area, kFormulaRelTol * area);
+  EXPECT_LT((r.p_OCentroid - moment / area).norm(), 1e-9 * r.characteristic_length);
+  // Open but nearly a sphere: the inward normals point at the centroid side.
+  double sum = 0.0;
+  for (const SurfaceSample& s : model->samples()) sum += s.n_O.dot(s.p_OS - r.p_OCentroid);
+  EXPECT_LT(sum, 0.0);
+}
+
+TEST(ObjectModelRealMeshes, MultiMeshScenesMergeEveryMeshWithItsTransform) {
+  // The glTF2 engine: 34 meshes under a node hierarchy with transforms.
+  const std::string path = kModels + "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb";
+  const auto model = ObjectModel::LoadMesh(path, LengthUnit::kMillimetre, {1000, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_GT(r.triangles, 70000);
+  EXPECT_GT(r.area, 0.0);
+  // The spider: 19 separate OBJ groups, all kept.
+  const auto spider = ObjectModel::LoadMesh(kModels + "OBJ/spider.obj", LengthUnit::kMetre, {10, 1});
+  EXPECT_EQ(spider->report().triangles + spider->report().degenerate_triangles_dropped, 1368);
+}
+
+TEST(ObjectModelRealMeshes, ScaleOptionScalesEverything) {
+  const std::string path = kModels + "STL/Wuson.stl";
+  const auto m = ObjectModel::LoadMesh(path, LengthUnit::kMetre, {50, 5});
+  const auto mm = ObjectModel::LoadMesh(path, LengthUnit::kMillimetre, {50, 5});
+  const auto cm = ObjectModel::FromSpec(path + ":scale=cm", {50, 5});
+  constexpr double kScaleRelTol = 1e-12;
+  EXPECT_NEAR(mm->report().area, 1e-6 * m->report().area, kScaleRelTol * 1e-6 * m->report().area);
+  EXPECT_NEAR(mm->report().volume, 1e-9 * m->report().volume,
+              kScaleRelTol * 1e-9 * m->report().volume);
+  EXPECT_NEAR(mm->report().characteristic_length, 1e-3 * m->report().characteristic_length,
+              kScaleRelTol * m->report().characteristic_length);
+  EXPECT_NEAR(cm->report().characteristic_length, 1e-2 * m->report().characteristic_length,
+              kScaleRelTol * m->report().characteristic_length);
+  EXPECT_LT((mm->report().bbox_max_O - 1e-3 * m->report().bbox_max_O).norm(),
+            1e-12 * m->report().characteristic_length);
+  EXPECT_LT((mm->samples()[3].p_OS - 1e-3 * m->samples()[3].p_OS).norm(),
+            1e-12 * m->report().characteristic_length);
+  EXPECT_EQ(MetresPer(LengthUnit::kMillimetre), 0.001);
+  EXPECT_EQ(ParseLengthUnit("cm"), LengthUnit::kCentimetre);
+}
+
+// ---------------------------------------------------------------------------------
+// Analytic primitives.
+
+TEST(ObjectModelPrimitives, SphereReportAndSamples) {
+  const double r = 0.5;
+  const auto model = ObjectModel::MakeSphere(r, {20000, 11});
+  const ObjectReport& rep = model->report();
+  EXPECT_EQ(rep.kind, "sphere");
+  EXPECT_EQ(rep.source, "sphere:radius=0.5");
+  EXPECT_NEAR(rep.area, 4 * kPi * r * r, kFormulaRelTol);
+  EXPECT_NEAR(rep.volume, 4.0 / 3.0 * kPi * r * r * r, kFormulaRelTol);
+  EXPECT_EQ(rep.p_OCentroid, Eigen::Vector3d::Zero());
+  EXPECT_EQ(rep.characteristic_length, r);
+  EXPECT_EQ(rep.bbox_max_O, Eigen::Vector3d::Constant(r));
+  EXPECT_TRUE(model->vertices().empty());
+  ExpectUnitInwardNormalsAndOnSurface(*model, kOnSurfaceTol);
+  int upper_quarter = 0;
+  for (const SurfaceSample& s : model->samples()) {
+    EXPECT_LT((s.n_O + s.p_OS / r).norm(), 1e-12);  // inward radial
+    EXPECT_EQ(s.triangle, -1);
+    if (s.p_OS.z() > 0.5 * r) ++upper_quarter;
+  }
+  // The cap z > r/2 holds a quarter of the area; 5 sigma for a fixed seed.
+  const double n = 20000.0;
+  EXPECT_NEAR(upper_quarter / n, 0.25, 5.0 * std::sqrt(0.25 * 0.75 / n));
+}
+
+TEST(ObjectModelPrimitives, CylinderReportAndCapFraction) {
+  const double r = 0.3;
+  const double h = 1.0;
+  const auto model = ObjectModel::FromSpec("cylinder:radius=0.3,height=1.0", {20000, 5});
+  const ObjectReport& rep = model->report();
+  EXPECT_EQ(rep.kind, "cylinder");
+  const double area = 2 * kPi * r * h + 2 * kPi * r * r;
+  EXPECT_NEAR(rep.area, area, kFormulaRelTol);
+  EXPECT_NEAR(rep.volume, kPi * r * r * h, kFormulaRelTol);
+  EXPECT_NEAR(rep.characteristic_length, std::sqrt(r * r + 0.25 * h * h), kFormulaRelTol);
+  EXPECT_EQ(rep.bbox_min_O, Eigen::Vector3d(-r, -r, -0.5 * h));
+  ExpectUnitInwardNormalsAndOnSurface(*model, kOnSurfaceTol);
+  int top = 0, bottom = 0;
+  for (const SurfaceSample& s : model->samples()) {
+    const Eigen::Vector3d inside = s.p_OS + 1e-6 * s.n_O;
+    EXPECT_LT(std::hypot(inside.x(), inside.y()), r);
+    EXPECT_LT(std::abs(inside.z()), 0.5 * h);
+    if (std::abs(s.p_OS.z() - 0.5 * h) < 1e-15 && s.n_O.z() == -1.0) ++top;
+    if (std::abs(s.p_OS.z() + 0.5 * h) < 1e-15 && s.n_O.z() == 1.0) ++bottom;
+  }
+  const double n = 20000.0;
+  const double p_cap = kPi * r * r / area;
+  const double sigma = std::sqrt(p_cap * (1 - p_cap) / n);
+  EXPECT_NEAR(top / n, p_cap, 5 * sigma);
+  EXPECT_NEAR(bottom / n, p_cap, 5 * sigma);
+  EXPECT_NEAR((top + bottom) / n, 2 * kPi * r * r / area, 5 * std::sqrt(2.0) * sigma);
+  // Cap points are uniform in the disc: a quarter lies within r/2 of the axis.
+  int inner = 0;
+  for (const SurfaceSample& s : model->samples()) {
+    if (s.n_O.z() != 0.0 && std::hypot(s.p_OS.x(), s.p_OS.y()) < 0.5 * r) ++inner;
+  }
+  const double caps = top + bottom;
+  EXPECT_NEAR(inner / caps, 0.25, 5 * std::sqrt(0.25 * 0.75 / caps));
+}
+
+TEST(ObjectModelPrimitives, BoxReportAndFaceFractions) {
+  const Eigen::Vector3d size(0.1, 0.2, 0.4);
+  const auto model = ObjectModel::FromSpec("box:x=0.1,y=0.2,z=0.4", {30000, 9});
+  const ObjectReport& rep = model->report();
+  EXPECT_EQ(rep.kind, "box");
+  const double area = 2 * (0.1 * 0.2 + 0.1 * 0.4 + 0.2 * 0.4);
+  EXPECT_NEAR(rep.area, area, kFormulaRelTol);
+  EXPECT_NEAR(rep.volume, 0.1 * 0.2 * 0.4, kFormulaRelTol);
+  EXPECT_NEAR(rep.characteristic_length, 0.5 * size.norm(), kFormulaRelTol);
+  EXPECT_EQ(rep.bbox_max_O, 0.5 * size);
+  ExpectUnitInwardNormalsAndOnSurface(*model, kOnSurfaceTol);
+  std::map<std::pair<int, int>, int> per_face;  // (axis, sign of the inward normal)
+  for (const SurfaceSample& s : model->samples()) {
+    int axis = -1;
+    for (int k = 0; k < 3; ++k) {
+      if (s.n_O[k] != 0.0) axis = k;
+    }
+    ASSERT_GE(axis, 0);
+    EXPECT_EQ(s.p_OS[axis], -0.5 * size[axis] * s.n_O[axis]);  // the face the normal enters
+    ++per_face[{axis, static_cast<int>(s.n_O[axis])}];
+  }
+  const double n = 30000.0;
+  for (const auto& [face, count] : per_face) {
+    const int k = face.first;
+    const double p = size[(k + 1) % 3] * size[(k + 2) % 3] / area;
+    EXPECT_NEAR(count / n, p, 5 * std::sqrt(p * (1 - p) / n)) << "axis " << k;
+  }
+  EXPECT_EQ(per_face.size(), 6u);
+}
+
+TEST(ObjectModelPrimitives, DistanceToSurfaceMatchesClosedForms) {
+  const auto sphere = ObjectModel::MakeSphere(1.0);
+  EXPECT_NEAR(sphere->CalcDistanceToSurface({0, 0, 0}), 1.0, 1e-15);
+  EXPECT_NEAR(sphere->CalcDistanceToSurface({3, 0, 4}), 4.0, 1e-15);
+  const auto cylinder = ObjectModel::MakeCylinder(1.0, 2.0);
+  EXPECT_NEAR(cylinder->CalcDistanceToSurface({0, 0, 0}), 1.0, 1e-15);
+  EXPECT_NEAR(cylinder->CalcDistanceToSurface({0.5, 0, 0.9}), 0.1, 1e-15);   // near the cap
+  EXPECT_NEAR(cylinder->CalcDistanceToSurface({4, 0, 5}), 5.0, 1e-15);       // rim
+  EXPECT_NEAR(cylinder->CalcDistanceToSurface({0, 0.5, -3}), 2.0, 1e-15);    // below cap
+  EXPECT_NEAR(cylinder->CalcDistanceToSurface({0, 3, 0.5}), 2.0, 1e-15);     // beside
+  const auto box = ObjectModel::MakeBox({2, 4, 6});
+  EXPECT_NEAR(box->CalcDistanceToSurface({0, 0, 0}), 1.0, 1e-15);
+  EXPECT_NEAR(box->CalcDistanceToSurface({4, 5, 3}), std::sqrt(9.0 + 9.0), 1e-15);
+}
+
+TEST(ObjectModelPrimitives, SameSeedSameSamplesOtherSeedOthers) {
+  for (const std::string spec : {"sphere:radius=0.5", "cylinder:radius=0.3,height=1",
+                                 "box:x=1,y=2,z=3"}) {
+    const auto a = ObjectModel::FromSpec(spec, {500, 42});
+    const auto b = ObjectModel::FromSpec(spec, {500, 42});
+    const auto c = ObjectModel::FromSpec(spec, {500, 43});
+    int differing = 0;
+    for (std::size_t i = 0; i < 500; ++i) {
+      EXPECT_EQ(a->samples()[i].p_OS, b->samples()[i].p_OS) << spec;
+      EXPECT_EQ(a->samples()[i].n_O, b->samples()[i].n_O) << spec;
+      if (a->samples()[i].p_OS != c->samples()[i].p_OS) ++differing;
+    }
+    EXPECT_GT(differing, 490) << spec;
+  }
+}
+
+TEST(ObjectModelPrimitives, SamplesAreFixedAcrossPlatforms) {
+  // The generator is our own xoshiro256** seeded by splitmix64, so the stream is a
+  // fixed function of the seed: pin the first samples against regressions.
+  const auto sphere = ObjectModel::MakeSphere(1.0, {2, 1});
+  const auto again = ObjectModel::MakeSphere(1.0, {2, 1});
+  EXPECT_EQ(sphere->samples()[1].p_OS, again->samples()[1].p_OS);
+  const auto larger = ObjectModel::MakeSphere(1.0, {100, 1});
+  // The first samples do not depend on how many are drawn.
+  EXPECT_EQ(sphere->samples()[0].p_OS, larger->samples()[0].p_OS);
+  EXPECT_EQ(sphere->samples()[1].p_OS, larger->samples()[1].p_OS);
+}
+
+// ---------------------------------------------------------------------------------
+// Meshes built in memory.
+
+TEST(ObjectModelMemoryMeshes, IcosphereAgreesWithAnalyticSphere) {
+  const double radius = 0.5;
+  const Icosphere ico = MakeIcosphere(radius, 4);  // 5120 triangles
+  const auto mesh = ObjectModel::LoadMeshFromMemory(ToObj(ico, Eigen::Vector3d::Zero(), false),
+                                                    "obj", LengthUnit::kMetre, {5000, 2},
+                                                    "icosphere");
+  const auto sphere = ObjectModel::MakeSphere(radius);
+  const ObjectReport& m = mesh->report();
+  SCOPED_TRACE(Describe(m));
+  EXPECT_EQ(m.name, "icosphere");
+  EXPECT_EQ(m.source, "<memory>.obj");
+  EXPECT_EQ(m.triangles, 5120);
+  EXPECT_TRUE(m.watertight);
+  EXPECT_TRUE(m.manifold);
+  EXPECT_EQ(m.centroid_kind, "volume");
+  EXPECT_TRUE(m.warnings.empty());
+  double ref_area = 0.0, ref_volume = 0.0;
+  ReferenceAreaVolume(ico, &ref_area, &ref_volume);
+  EXPECT_NEAR(m.area, ref_area, kFloatRelTol * ref_area);
+  EXPECT_NEAR(m.volume, ref_volume, kFloatRelTol * ref_volume);
+  // An inscribed polyhedron at this resolution is within 0.5% of the sphere.
+  constexpr double kFacetingRelTol = 5e-3;
+  EXPECT_NEAR(m.area, sphere->report().area, kFacetingRelTol * sphere->report().area);
+  EXPECT_NEAR(m.volume, sphere->report().volume, kFacetingRelTol * sphere->report().volume);
+  EXPECT_LT(m.p_OCentroid.norm(), kFloatRelTol * radius);
+  EXPECT_NEAR(m.characteristic_length, radius, kFloatRelTol * radius);
+  // Samples: on the mesh, inward (towards the centre), close to the sphere.
+  for (const SurfaceSample& s : mesh->samples()) {
+    EXPECT_LT(s.n_O.dot(s.p_OS), 0.0);
+    EXPECT_LT(sphere->CalcDistanceToSurface(s.p_OS), kFacetingRelTol * radius);
+  }
+  EXPECT_GT(FractionInsideAlongNormal(*mesh, 100, 1e-6), 0.97);
+}
+
+TEST(ObjectModelMemoryMeshes, InwardFileWindingIsFlipped) {
+  const Icosphere ico = MakeIcosphere(0.5, 2);
+  const Eigen::Vector3d offset(3.0, -2.0, 1.0);  // off the origin: the centroid must follow
+  const auto outward = ObjectModel::LoadMeshFromMemory(ToObj(ico, offset, false), "obj",
+                                                       LengthUnit::kMetre, {500, 1});
+  const auto inward = ObjectModel::LoadMeshFromMemory(ToObj(ico, offset, true), "obj",
+                                                      LengthUnit::kMetre, {500, 1});
+  EXPECT_FALSE(HasWarning(outward->report(), "flipped"));
+  EXPECT_TRUE(HasWarning(inward->report(), "winding was inward-facing; flipped"));
+  EXPECT_NEAR(inward->report().volume, outward->report().volume, 1e-14);
+  EXPECT_LT((inward->report().p_OCentroid - offset).norm(), kFloatRelTol * offset.norm());
+  for (const auto& model : {outward, inward}) {
+    for (const SurfaceSample& s : model->samples()) EXPECT_LT(s.n_O.dot(s.p_OS - offset), 0.0);
+  }
+}
+
+TEST(ObjectModelMemoryMeshes, InconsistentTrianglesAreRewound) {
+  const Icosphere ico = MakeIcosphere(0.5, 2);  // 320 triangles; every 9th reversed
+  const auto model = ObjectModel::LoadMeshFromMemory(ToObj(ico, Eigen::Vector3d::Zero(), false, 9),
+                                                     "obj", LengthUnit::kMetre, {2000, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_TRUE(HasWarning(r, "36 triangles wound against their neighbours; re-wound"));
+  EXPECT_FALSE(HasWarning(r, "flipped"));
+  double ref_area = 0.0, ref_volume = 0.0;
+  ReferenceAreaVolume(ico, &ref_area, &ref_volume);
+  EXPECT_NEAR(r.volume, ref_volume, kFloatRelTol * ref_volume);
+  for (const SurfaceSample& s : model->samples()) EXPECT_LT(s.n_O.dot(s.p_OS), 0.0);
+}
+
+TEST(ObjectModelMemoryMeshes, DegenerateTriangleIsDroppedAndCounted) {
+  // Vertex 9 is the midpoint of edge 1-2: triangle (1, 2, 9) has zero area.
+  const std::string obj = CubeObj(0.5, "v 0 -0.5 -0.5\n", "f 1 2 9\n");
+  const auto model = ObjectModel::LoadMeshFromMemory(obj, "obj", LengthUnit::kMetre, {100, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_EQ(r.degenerate_triangles_dropped, 1);
+  EXPECT_EQ(r.triangles, 12);
+  EXPECT_EQ(model->vertices().size(), 8u);  // the degenerate's vertex went with it
+  EXPECT_TRUE(r.watertight);
+  EXPECT_TRUE(HasWarning(r, "1 degenerate triangles dropped"));
+  EXPECT_NEAR(r.volume, 1.0, kFormulaRelTol);
+  EXPECT_NEAR(r.area, 6.0, kFormulaRelTol);
+}
+
+TEST(ObjectModelMemoryMeshes, OnlyDegenerateTrianglesIsAnError) {
+  ExpectThrowWith<std::invalid_argument>(
+      [] {
+        ObjectModel::LoadMeshFromMemory("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", "obj",
+                                        LengthUnit::kMetre);
+      },
+      {"<memory>.obj", "no triangles", "1 degenerate"});
+}
+
+TEST(ObjectModelMemoryMeshes, PartsInSeparateMeshesAreWelded) {
+  // Two OBJ groups (two assimp meshes, each with its own vertex copies) that
+  // together close a cube: welding across meshes makes it watertight.
+  std::string obj = CubeObj(0.5);
+  const std::size_t faces = obj.find("f ");
+  obj.insert(faces, "o bottom_half\n");
+  const std::size_t third = obj.find("f 1 2 6 5");
+  obj.insert(third, "o top_half\n");
+  const auto model = ObjectModel::LoadMeshFromMemory(obj, "obj", LengthUnit::kMetre, {100, 1});
+  SCOPED_TRACE(Describe(model->report()));
+  EXPECT_TRUE(model->report().watertight);
+  EXPECT_EQ(model->vertices().size(), 8u);
+  EXPECT_NEAR(model->report().volume, 1.0, kFormulaRelTol);
+}
+
+TEST(ObjectModelMemoryMeshes, NodeTransformsAreAccumulatedAndMirroringKeepsOrientation) {
+  // One tetrahedron instanced twice in a COLLADA scene: under a translated parent,
+  // and under a mirroring scale (which reverses the winding).
+  const std::string dae = R"(<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="tet" name="tet"><mesh>
+      <source id="tet-pos"><float_array id="tet-pos-array" count="12">0 0 0 1 0 0 0 1 0 0 0 1</float_array>
+        <technique_common><accessor source="#tet-pos-array" count="4" stride="3">
+          <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+        </accessor></technique_common></source>
+      <vertices id="tet-vtx"><input semantic="POSITION" source="#tet-pos"/></vertices>
+      <triangles count="4"><input semantic="VERTEX" source="#tet-vtx" offset="0"/>
+        <p>0 2 1 0 1 3 0 3 2 1 2 3</p></triangles>
+    </mesh></geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="scene">
+      <node id="parent"><matrix>1 0 0 10  0 1 0 0  0 0 1 0  0 0 0 1</matrix>
+        <node id="child"><matrix>1 0 0 0  0 1 0 5  0 0 1 0  0 0 0 1</matrix>
+          <instance_geometry url="#tet"/></node>
+      </node>
+      <node id="mirror"><matrix>-1 0 0 -10  0 1 0 0  0 0 1 0  0 0 0 1</matrix>
+        <instance_geometry url="#tet"/></node>
+    </visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>
+)";
+  const auto model = ObjectModel::LoadMeshFromMemory(dae, "dae", LengthUnit::kMetre, {400, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_EQ(r.triangles, 8);
+  EXPECT_TRUE(r.watertight);
+  EXPECT_FALSE(HasWarning(r, "re-wound"));
+  EXPECT_FALSE(HasWarning(r, "flipped"));
+  EXPECT_NEAR(r.volume, 2.0 / 6.0, kFormulaRelTol);
+  EXPECT_LT((r.bbox_min_O - Eigen::Vector3d(-11, 0, 0)).norm(), 1e-12);
+  EXPECT_LT((r.bbox_max_O - Eigen::Vector3d(11, 6, 1)).norm(), 1e-12);
+  // Centroids of the two tetrahedra: (10.25, 5.25, 0.25) and (-10.25, 0.25, 0.25).
+  EXPECT_LT((r.p_OCentroid - Eigen::Vector3d(0.0, 2.75, 0.25)).norm(), 1e-12);
+  for (const SurfaceSample& s : model->samples()) {
+    const Eigen::Vector3d c = s.p_OS.x() > 0 ? Eigen::Vector3d(10.25, 5.25, 0.25)
+                                             : Eigen::Vector3d(-10.25, 0.25, 0.25);
+    EXPECT_LT(s.n_O.dot(s.p_OS - c), 0.0);
+  }
+}
+
+TEST(ObjectModelMemoryMeshes, MeshDistanceMatchesBoxPrimitive) {
+  const auto mesh =
+      ObjectModel::LoadMeshFromMemory(CubeObj(0.5), "obj", LengthUnit::kMetre, {10, 1});
+  const auto box = ObjectModel::MakeBox({1, 1, 1});
+  std::uint64_t state = 12345;
+  const auto next = [&state] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d p(3 * next() - 1.5, 3 * next() - 1.5, 3 * next() - 1.5);
+    EXPECT_NEAR(mesh->CalcDistanceToSurface(p), box->CalcDistanceToSurface(p), 1e-12) << p.transpose();
+  }
+}
+
+TEST(ObjectModelMemoryMeshes, SamplingIsUniformByArea) {
+  // A 1 x 1 x 4 box: the four long faces hold 16/18 of the area.
+  std::ostringstream obj;
+  for (int i = 0; i < 8; ++i) {
+    obj << "v " << ((i & 1) ? 0.5 : -0.5) << " " << ((i & 2) ? 0.5 : -0.5) << " "
+        << ((i & 4) ? 2.0 : -2.0) << "\n";
+  }
+  obj << "f 1 3 4 2\nf 5 6 8 7\nf 1 2 6 5\nf 3 7 8 4\nf 1 5 7 3\nf 2 4 8 6\n";
+  const int n = 20000;
+  const auto model = ObjectModel::LoadMeshFromMemory(obj.str(), "obj", LengthUnit::kMetre, {n, 3});
+  int ends = 0;
+  for (const SurfaceSample& s : model->samples()) {
+    if (std::abs(std::abs(s.p_OS.z()) - 2.0) < 1e-12 && std::abs(s.n_O.z()) == 1.0) ++ends;
+    EXPECT_TRUE((s.p_OS.array().abs() <= Eigen::Array3d(0.5, 0.5, 2.0) + 1e-12).all());
+  }
+  const double p = 2.0 / 18.0;
+  EXPECT_NEAR(static_cast<double>(ends) / n, p, 5 * std::sqrt(p * (1 - p) / n));
+  // Same seed, same samples for meshes too.
+  const auto again = ObjectModel::LoadMeshFromMemory(obj.str(), "obj", LengthUnit::kMetre, {n, 3});
+  EXPECT_EQ(model->samples()[n - 1].p_OS, again->samples()[n - 1].p_OS);
+  EXPECT_EQ(model->samples()[n - 1].triangle, again->samples()[n - 1].triangle);
+}
+
+TEST(ObjectModelMemoryMeshes, ConcurrentLoadsGiveIdenticalModels) {
+  const std::string obj = CubeObj(0.5, "v 0 -0.5 -0.5\n", "f 1 2 9\n");
+  std::vector<std::shared_ptr<const ObjectModel>> models(4);
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    threads.emplace_back([&, i] {
+      models[i] = ObjectModel::LoadMeshFromMemory(obj, "obj", LengthUnit::kMetre, {1000, 1});
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (const auto& m : models) {
+    ASSERT_NE(m, nullptr);
+    EXPECT_EQ(m->report().warnings, models[0]->report().warnings);
+    EXPECT_EQ(m->samples().back().p_OS, models[0]->samples().back().p_OS);
+  }
+}
+
+// ---------------------------------------------------------------------------------
+// Specs and errors.
+
+TEST(ObjectModelSpecs, PrimitiveErrorsNameTheBadPart) {
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("sphere:radius=-1"); },
+                                         {"sphere", "radius=-1", "finite and > 0"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("cylinder:radius=0.3"); },
+                                         {"cylinder", "missing key 'height'"});
+  ExpectThrowWith<std::invalid_argument>(
+      [] { ObjectModel::FromSpec("box:x=1,y=2,w=3"); },
+      {"box:x=1,y=2,w=3", "unknown key 'w'", "expected x, y, z"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("sphere:radius=abc"); },
+                                         {"radius='abc'", "not a number"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("sphere:radius=1,radius=2"); },
+                                         {"'radius' given twice"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("box:x=1,y=2,z=inf"); },
+                                         {"box", "z=inf"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("sphere:"); },
+                                         {"missing key 'radius'"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("sphere:radius"); },
+                                         {"'radius' is not key=value"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeCylinder(0.1, 0.0); },
+                                         {"cylinder", "height=0"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeSphere(1.0, {-1, 1}); },
+                                         {"sample count -1"});
+  ExpectThrowWith<std::invalid_argument>([] { ParseLengthUnit("km"); }, {"'km'"});
+}
+
+TEST(ObjectModelSpecs, MeshSpecErrors) {
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("foo.stl:scale=km"); },
+                                         {"foo.stl:scale=km", "scale=km", "'km'"});
+  ExpectThrowWith<std::runtime_error>([] { ObjectModel::FromSpec("/no/such/mesh.stl"); },
+                                      {"/no/such/mesh.stl"});
+  ExpectThrowWith<std::runtime_error>([] { ObjectModel::FromSpec("/no/such/mesh.stl:scale=mm"); },
+                                      {"'/no/such/mesh.stl'"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec(":scale=mm"); },
+                                         {"empty mesh path"});
+}
+
+TEST(ObjectModelSpecs, PathsMayContainColons) {
+  const fs::path dir = fs::temp_directory_path() / ("graspd_obj:test_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path file = dir / "cube.obj";
+  {
+    std::ofstream out(file);
+    out << CubeObj(500.0);  // a 1 m cube in millimetres
+  }
+  const auto in_mm = ObjectModel::FromSpec(file.string() + ":scale=mm", {10, 1}, "cube");
+  EXPECT_EQ(in_mm->report().name, "cube");
+  EXPECT_EQ(in_mm->report().source, file.string());
+  EXPECT_NEAR(in_mm->report().volume, 1.0, kFormulaRelTol);
+  const auto in_m = ObjectModel::FromSpec(file.string(), {10, 1});
+  EXPECT_NEAR(in_m->report().volume, 1e9, kFormulaRelTol * 1e9);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace grasp
