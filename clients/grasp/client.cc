@@ -84,9 +84,20 @@ class ClientImpl {
   }
 
   std::vector<ObjectInfo> Objects(milliseconds timeout) const {
+    // Transient-local history arrives some time after matching, and Cyclone cannot
+    // tell when it is complete; a service's status says how many objects it has, so
+    // wait until at least that many are known.
     const Clock::time_point deadline = Clock::now() + timeout;
-    WaitForWriter(catalogue_reader_, deadline);
-    catalogue_reader_.WaitForHistoricalData(Remaining(deadline));
+    int expected = 0;
+    for (const ServiceInfo& service : Services(Remaining(deadline))) expected = std::max(expected, service.objects);
+    for (;;) {
+      std::vector<ObjectInfo> out = ReadCatalogue();
+      if (static_cast<int>(out.size()) >= expected || Clock::now() >= deadline) return out;
+      std::this_thread::sleep_for(kMatchPoll);
+    }
+  }
+
+  std::vector<ObjectInfo> ReadCatalogue() const {
     std::vector<ObjectInfo> out;
     const dds::LoanedSamples<graspd_ObjectInfo> samples = catalogue_reader_.ReadAlive(kMaxCatalogue);
     for (int i = 0; i < samples.size(); ++i) {

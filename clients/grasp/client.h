@@ -81,9 +81,10 @@ class Client {
                             std::chrono::milliseconds timeout);
   ObjectReply Unload(const std::string& name, std::chrono::milliseconds timeout);
 
-  /// The catalogue: every object of every live service. Waits up to `timeout`
-  /// for a catalogue writer to match and for its (transient-local) history to
-  /// arrive; returns what is known then (possibly nothing), sorted by name.
+  /// The catalogue: every object of every live service, sorted by name. Waits up
+  /// to `timeout` for a service's status and then until the catalogue holds at
+  /// least as many objects as that status counts (its transient-local history
+  /// arrives after matching); returns what is known then (possibly nothing).
   std::vector<ObjectInfo> Objects(std::chrono::milliseconds timeout);
 
   /// The latest status of each live service, waiting up to `timeout` for at least

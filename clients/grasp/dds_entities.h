@@ -211,11 +211,8 @@ class Reader : public Entity {
     return LoanedSamples<T>(handle(), max_samples, LoanedSamples<T>::Access::kRead,
                             DDS_ANY_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ALIVE_INSTANCE_STATE);
   }
-  /// Waits up to `timeout` for the historical (transient-local) data of matched
-  /// writers. @returns false on timeout.
-  bool WaitForHistoricalData(std::chrono::milliseconds timeout) const {
-    return dds_reader_wait_for_historical_data(handle(), DDS_MSECS(timeout.count())) == DDS_RETCODE_OK;
-  }
+  // No WaitForHistoricalData(): Cyclone 0.10's dds_reader_wait_for_historical_data
+  // returns at once for transient-local readers, so it proves nothing.
   /// Number of writers currently matched.
   int MatchedWriters() const {
     dds_subscription_matched_status_t status{};
