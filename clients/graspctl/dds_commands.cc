@@ -42,6 +42,7 @@ using std::chrono::milliseconds;
 constexpr std::int64_t kMaxDomainId = 230;
 constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's default 30 s deadline
 constexpr std::int64_t kDefaultTimeoutMs = 10000;
+constexpr std::int64_t kDefaultSets = 10000;  // as plan --local
 
 constexpr const char* kCommonHelp =
     "  --domain ID       DDS domain of graspd (0..230, default 0)\n"
@@ -50,12 +51,13 @@ constexpr const char* kCommonHelp =
 
 constexpr const char* kPlanHelp =
     "usage: graspctl plan --object NAME --mu X [--candidates N] [--time-ms T] [--top K]\n"
-    "                     [--seed S] [--method geometric|exact] [--workspace FILE.json]\n"
+    "                     [--seed S] [--method geometric|exact] [--workspace FILE.json | --fingers N]\n"
     "                     [--cone-edges N] [--deadline-ms T] [--threads N] [--domain ID]\n"
     "                     [--timeout-ms T] [--json]\n"
     "  plans on graspd's catalogue object NAME (see 'graspctl objects'); without --local\n"
     "  --candidates N    contact sets drawn (default 10000)\n"
-    "  --time-ms T       planner wall-time budget, ms (default none)\n"
+    "  --time-ms T       planner wall-time budget, ms (default none); alone, the sets are\n"
+    "                    bounded by graspd's limit only\n"
     "  --deadline-ms T   longest time graspd may take from receipt to reply (default: graspd's)\n"
     "  --threads N       accepted for compatibility with --local; graspd sizes its own pool\n";
 
@@ -138,6 +140,12 @@ json ObjectInfoToJson(const grasp::ObjectInfo& info) {
   return j;
 }
 
+std::string FormatPoint(const Eigen::Vector3d& v) {
+  char buffer[96];
+  std::snprintf(buffer, sizeof(buffer), "[%9.5f, %9.5f, %9.5f]", v.x(), v.y(), v.z());
+  return buffer;
+}
+
 std::string FormatVector(const Eigen::Vector3d& v, int precision = 4) {
   std::ostringstream out;
   out.setf(std::ios::fixed);
@@ -159,33 +167,41 @@ void PrintObject(const grasp::ObjectInfo& info) {
   for (const std::string& w : r.warnings) std::cout << "  warning: " << w << "\n";
 }
 
-// The ranked table of a plan result: one row per grasp, one contact per line.
-void PrintPlanTable(const std::string& object, const grasp::PlanResult& result, const grasp::PlanReply& reply) {
-  std::printf("object %s: %zu grasp(s)\n", object.c_str(), result.grasps.size());
-  std::printf("%4s  %-10s  %-9s  %-8s  %-7s  %-28s  %-24s  %s\n", "rank", "epsilon", "min_mu", "test", "finger",
-              "point p_OC (m)", "normal n_O", "triangle");
+// The ranked table, laid out as plan --local's (plan_command.cc), plus graspd's times.
+void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanCall& call, const grasp::PlanReply& reply) {
+  const grasp::PlanRequest& request = call.request;
+  const grasp::PlanResult& result = reply.result;
+  std::printf("object %s (%s", report.name.c_str(), report.kind.empty() ? "?" : report.kind.c_str());
+  if (report.kind == "mesh") std::printf(", %lld triangles", static_cast<long long>(report.triangles));
+  std::printf("): centroid %s m, L %.5g m\n", FormatPoint(report.p_OCentroid).c_str(), report.characteristic_length);
+  for (const std::string& warning : report.warnings) std::printf("warning: %s\n", warning.c_str());
+  std::printf("mu %.4g, %zu fingers, method %s, seed %llu, on graspd\n", request.mu, request.fingers.size(),
+              grasp::MethodName(request.method), static_cast<unsigned long long>(request.seed));
+  if (result.grasps.empty()) {
+    std::printf("no force-closure grasp found\n");
+  } else {
+    std::printf("%4s  %-10s %-10s %-5s  %-8s %-33s %s\n", "rank", "epsilon", "min_mu", "paper", "finger",
+                "point (planning frame, m)", "inward normal");
+  }
   for (const grasp::PlannedGrasp& g : result.grasps) {
     for (std::size_t c = 0; c < g.contacts.size(); ++c) {
       const grasp::PlannedContact& k = g.contacts[c];
-      const std::string p = FormatVector(k.p_OC);
-      const std::string n = FormatVector(k.n_O, 3);
       if (c == 0) {
-        std::printf("%4d  %-10.6f  %-9.4f  %-8s  %-7s  %-28s  %-24s  %d\n", g.rank, g.epsilon, g.min_mu,
-                    g.geometric ? "paper" : "exact", k.finger.c_str(), p.c_str(), n.c_str(), k.triangle);
+        std::printf("%4d  %-10.6f %-10.4g %-5s  ", g.rank, g.epsilon, g.min_mu, g.geometric ? "yes" : "no");
       } else {
-        std::printf("%4s  %-10s  %-9s  %-8s  %-7s  %-28s  %-24s  %d\n", "", "", "", "", k.finger.c_str(), p.c_str(),
-                    n.c_str(), k.triangle);
+        std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
       }
+      std::printf("%-8s %-33s %s\n", k.finger.c_str(), FormatPoint(k.p_PC).c_str(), FormatPoint(k.n_P).c_str());
     }
   }
   const grasp::PlanStats& s = result.stats;
-  std::printf(
-      "sets %lld: cheap-rejected %lld, coplanar %lld, antipodal %lld, geometric yes %lld, exact yes %lld, "
-      "force closure %lld, unique %lld\n",
-      static_cast<long long>(s.sets), static_cast<long long>(s.cheap_rejected), static_cast<long long>(s.coplanar),
-      static_cast<long long>(s.antipodal), static_cast<long long>(s.geometric), static_cast<long long>(s.exact),
-      static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
-  std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, plan total %.2f; graspd queue %.2f, service %.2f\n",
+  // The wire carries no cheap-rejected count.
+  std::printf("sets %lld: coplanar %lld, antipodal %lld, geometric yes %lld, exact yes %lld, force closure %lld, "
+              "unique %lld\n",
+              static_cast<long long>(s.sets), static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),
+              static_cast<long long>(s.geometric), static_cast<long long>(s.exact),
+              static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
+  std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f; graspd queue %.2f, receipt to reply %.2f\n",
               s.sample_ms, s.classify_ms, s.rank_ms, s.total_ms, reply.queue_ms, reply.service_ms);
 }
 
@@ -194,8 +210,8 @@ void PrintPlanTable(const std::string& object, const grasp::PlanResult& result, 
 int RunPlanOnline(Args args) {
   if (WantsHelp(args, kPlanHelp)) return 0;
   const ArgParser parser(args,
-                         {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "threads",
-                          "cone-edges", "deadline-ms", "domain", "timeout-ms"},
+                         {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "fingers",
+                          "threads", "cone-edges", "deadline-ms", "domain", "timeout-ms"},
                          {"json"});
   const std::optional<std::string> object = parser.String("object");
   if (!object || object->empty()) throw UsageError{"option --object NAME is required (a catalogue name)"};
@@ -207,45 +223,81 @@ int RunPlanOnline(Args args) {
   grasp::PlanCall call;
   call.object = *object;
   grasp::PlanRequest& r = call.request;
-  // Bad values are the service's to judge (and name); only the types are checked here.
+  // Values are the service's to judge (and name, exit 1); only what cannot be
+  // represented on the wire is a usage error here.
   r.mu = *mu;
-  r.max_sets = parser.Int("candidates").value_or(r.max_sets);
+  r.max_sets = parser.Int("candidates").value_or(kDefaultSets);
   r.time_budget_ms = parser.Double("time-ms").value_or(0.0);
   r.top_k = static_cast<int>(parser.Int("top").value_or(r.top_k));
-  r.seed = static_cast<std::uint64_t>(parser.Int("seed").value_or(1));
+  if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
+    if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
+    r.seed = static_cast<std::uint64_t>(*seed);
+  }
   if (const std::optional<std::string> method = parser.String("method")) r.method = grasp::ParseMethod(*method);
   r.exact.cone_edges = static_cast<int>(parser.Int("cone-edges").value_or(0));
   call.deadline_ms = parser.Double("deadline-ms").value_or(0.0);
   if (const std::optional<std::string> path = parser.String("workspace")) {
+    if (parser.Has("fingers")) {
+      throw UsageError{"options --workspace and --fingers exclude each other (the workspace lists the fingers)"};
+    }
     const grasp::Workspace ws = grasp::ParseWorkspaceText(ReadFile(*path, "workspace file"), *path);
     r.X_PO = ws.X_PO;
     r.fingers = ws.fingers;
+  } else {
+    const std::int64_t fingers = parser.Int("fingers").value_or(4);
+    if (fingers < grasp::kMinFingers || fingers > grasp::kMaxFingers) {
+      throw UsageError{"option --fingers must be in 2..5, got " + std::to_string(fingers)};
+    }
+    r.fingers = grasp::MakeUnconstrainedFingers(static_cast<int>(fingers));
   }
-  if (r.fingers.empty()) r.fingers = grasp::MakeUnconstrainedFingers(4);
 
+  const auto start = std::chrono::steady_clock::now();
+  const auto left = [&] {
+    return std::max(milliseconds(1),
+                    timeout - std::chrono::duration_cast<milliseconds>(std::chrono::steady_clock::now() - start));
+  };
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);
+  if (parser.Has("time-ms") && !parser.Has("candidates")) {
+    // As plan --local, a time budget alone means "as many sets as time allows":
+    // here as many as the service accepts.
+    const std::vector<grasp::ServiceInfo> services = client.Services(left());
+    if (services.empty()) return TimedOut("plan", timeout, options.domain_id);
+    r.max_sets = services.front().limits.max_sets;
+  }
   grasp::PlanReply reply;
   try {
-    reply = client.Plan(call, timeout);
+    reply = client.Plan(call, left());
   } catch (const grasp::TimeoutError&) {
     return TimedOut("plan", timeout, options.domain_id);
   }
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
+  // The wire carries the funnel's geometric and exact counts, not their sum.
+  reply.result.stats.force_closure = reply.result.stats.geometric + reply.result.stats.exact;
 
+  // The object's report comes from the catalogue, as plan --local prints its own.
+  grasp::ObjectReport report;
+  report.name = *object;
+  for (const grasp::ObjectInfo& info : client.Objects(std::min(left(), milliseconds(2000)))) {
+    if (info.report.name == *object) report = info.report;
+  }
   if (as_json) {
-    // The object's report comes from the catalogue, as in plan --local's output.
-    grasp::ObjectReport report;
-    report.name = *object;
-    for (const grasp::ObjectInfo& info : client.Objects(milliseconds(2000))) {
-      if (info.report.name == *object) report = info.report;
-    }
     json out = grasp::PlanResultToJson(reply.result, report);
+    out["stats"]["cheap_rejected"] = nullptr;  // not reported over DDS
+    out["request"] = {{"mu", r.mu},
+                      {"fingers", r.fingers.size()},
+                      {"method", grasp::MethodName(r.method)},
+                      {"seed", r.seed},
+                      {"max_sets", r.max_sets},
+                      {"time_budget_ms", r.time_budget_ms},
+                      {"top_k", r.top_k},
+                      {"cone_edges", r.exact.cone_edges},
+                      {"deadline_ms", call.deadline_ms}};
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
                       {"domain", options.domain_id}};
     std::cout << out.dump(2) << "\n";
   } else {
-    PrintPlanTable(*object, reply.result, reply);
+    PrintPlanTable(report, call, reply);
   }
   return 0;
 }
