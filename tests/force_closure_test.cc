@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <new>
 #include <numbers>
 #include <random>
@@ -108,10 +109,17 @@ Grasp Scaled(const Grasp& g, double mu_scale) {
   return MakeGrasp(contacts);
 }
 
-bool Fc(const Grasp& g, int edges = 0) {
-  ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges});
-  return solver.CalcForceClosure(g);
+// One solver per cone model, reused as a worker would.
+ForceClosureSolver& SolverFor(int edges) {
+  static std::map<int, ForceClosureSolver> solvers;
+  auto it = solvers.find(edges);
+  if (it == solvers.end()) {
+    it = solvers.emplace(edges, ForceClosureSolver(ForceClosureOptions{.cone_edges = edges})).first;
+  }
+  return it->second;
 }
+
+bool Fc(const Grasp& g, int edges = 0) { return SolverFor(edges).CalcForceClosure(g); }
 
 // ---------------------------------------------------------------- options
 

@@ -1,42 +1,91 @@
 #pragma once
 // Ferrari-Canny epsilon as the depth of the origin in W: an expanding polytope
 // (EPA) in R^6 driven by W's support function. The polytope's vertices are points
-// of W and its boundary is a closed simplicial surface around the origin, so the
-// smallest facet offset is a lower bound of the depth and the support value in
-// that facet's normal an upper bound. Header-only; fixed capacity, no heap
-// allocation after construction of the scratch.
+// of W and its boundary is a closed simplicial surface around an interior point z,
+// so once it covers the origin the smallest facet offset is a lower bound of the
+// depth, and the support value in any unit direction an upper bound.
+// Header-only; fixed capacity, no heap allocation after the scratch is built.
+//
+// Facets keep their neighbours (across each of their 6 ridges), so the facets
+// seen from a new vertex are found by a walk from the closest one, and the plane
+// of each new facet, which contains a horizon ridge, is the member of the pencil
+// of hyperplanes through that ridge (spanned by the planes of the two facets that
+// met there) passing through the new vertex: no linear solve per facet.
 
 #include <algorithm>
 #include <array>
 #include <cstdint>
 #include <limits>
-#include <vector>
+#include <memory>
 
 #include <Eigen/LU>
 
-#include "grasp/internal/gjk_containment.h"
 #include "grasp/internal/wrench_space.h"
 
 namespace grasp::internal {
 
+// Plain data (no initialisers) so that the scratch's arrays are not touched
+// until used; every field is set when a facet is allocated.
 struct EpaFacet {
-  std::array<std::uint16_t, 6> v;  // vertex indices, increasing
-  Vector6d normal;                 // outward unit normal
-  double offset;                   // normal.x = offset on the facet (> 0 once
-                                   // the polytope contains the origin)
+  std::array<std::uint16_t, 6> v;   // vertices, increasing; ridge j lacks v[j]
+  std::array<std::int32_t, 6> adj;  // neighbour across ridge j
+  Vector6d normal;                  // outward unit normal
+  double offset;                    // normal.x = offset on the facet (> 0 once
+                                    // the polytope covers the origin)
+  std::uint32_t version;            // bumped when the slot is reused
+  std::uint32_t seen;               // walk stamp
+  bool alive;
+  bool visible;
 };
 
-/// Preallocated storage (allocated once, when the solver is built).
+/// Preallocated storage, allocated once when the solver is built (the arrays are
+/// left uninitialised: only slots in use are read).
 struct EpaScratch {
   static constexpr int kMaxVertices = 512;
   static constexpr int kMaxFacets = 8192;
-  std::vector<Vector6d> vertices = std::vector<Vector6d>(kMaxVertices);
-  std::vector<EpaFacet> facets = std::vector<EpaFacet>(kMaxFacets);
-  std::vector<std::uint64_t> ridges = std::vector<std::uint64_t>(6 * kMaxFacets);
-  std::vector<std::uint8_t> visible = std::vector<std::uint8_t>(kMaxFacets);
-  Vector6d z{Vector6d::Zero()};  // interior point the facets are fitted around
+  static constexpr int kMaxHeap = 2 * kMaxFacets;
+  static constexpr int kLinkBits = 14;
+  struct HeapEntry {
+    double offset;
+    std::int32_t facet;
+    std::uint32_t version;
+  };
+  struct Horizon {
+    std::int32_t visible;  // visible facet
+    std::int32_t ridge;    // index of the ridge in it
+    std::int32_t hidden;   // facet across that ridge
+  };
+  // Open-addressing table pairing the new facets' ridges through the new vertex,
+  // keyed by the ridge's other 4 vertices; entries of older rounds are stale by
+  // their stamp, so the table is only cleared once.
+  struct Link {
+    std::uint64_t key;
+    std::int32_t facet;
+    std::int32_t ridge;
+    std::uint32_t stamp;
+  };
+  template <typename T>
+  static std::unique_ptr<T[]> Uninitialised(int n) {
+    return std::unique_ptr<T[]>(new T[static_cast<std::size_t>(n)]);
+  }
+  EpaScratch() {
+    for (int i = 0; i < (1 << kLinkBits); ++i) links[static_cast<std::size_t>(i)].stamp = 0;
+  }
+  std::unique_ptr<Vector6d[]> vertices = Uninitialised<Vector6d>(kMaxVertices);
+  std::unique_ptr<EpaFacet[]> facets = Uninitialised<EpaFacet>(kMaxFacets);
+  std::unique_ptr<std::int32_t[]> free_list = Uninitialised<std::int32_t>(kMaxFacets);
+  std::unique_ptr<HeapEntry[]> heap = Uninitialised<HeapEntry>(kMaxHeap);
+  std::unique_ptr<std::int32_t[]> stack = Uninitialised<std::int32_t>(kMaxFacets);
+  std::unique_ptr<std::int32_t[]> visible_list = Uninitialised<std::int32_t>(kMaxFacets);
+  std::unique_ptr<Horizon[]> horizon = Uninitialised<Horizon>(kMaxFacets);
+  std::unique_ptr<Link[]> links = Uninitialised<Link>(1 << kLinkBits);
+  Vector6d z{Vector6d::Zero()};  // interior point
   int vertex_count{0};
-  int facet_count{0};
+  int facet_slots{0};  // slots ever used
+  int free_count{0};
+  int live_facets{0};
+  int heap_size{0};
+  std::uint32_t stamp{0};
   int iterations{0};  // of the last run
 };
 
@@ -48,21 +97,64 @@ struct EpaResult {
 
 namespace epa_detail {
 
-constexpr int kRidgeBits = 9;  // vertex indices < 512
-static_assert((1 << kRidgeBits) >= EpaScratch::kMaxVertices);
-
-inline std::uint64_t RidgeKey(const EpaFacet& f, int omit) {
-  std::uint64_t key = 0;
-  for (int j = 0; j < 6; ++j) {
-    if (j == omit) continue;
-    key = (key << kRidgeBits) | f.v[static_cast<std::size_t>(j)];
-  }
-  return key;
+inline bool HeapLess(const EpaScratch::HeapEntry& a, const EpaScratch::HeapEntry& b) {
+  return a.offset > b.offset;  // std heap algorithms keep the max on top
 }
 
-// Plane through the facet's 6 vertices, found relative to the interior point z
-// (solve (v_j - z).m = 1; z is strictly inside the polytope, so the plane misses
-// it), with the offset then measured from the origin. False when degenerate.
+inline bool PushHeap(EpaScratch* e, int facet) {
+  if (e->heap_size == EpaScratch::kMaxHeap) {
+    // Drop stale entries.
+    int kept = 0;
+    for (int i = 0; i < e->heap_size; ++i) {
+      const EpaScratch::HeapEntry& h = e->heap[static_cast<std::size_t>(i)];
+      const EpaFacet& f = e->facets[static_cast<std::size_t>(h.facet)];
+      if (f.alive && f.version == h.version) e->heap[static_cast<std::size_t>(kept++)] = h;
+    }
+    e->heap_size = kept;
+    std::make_heap(e->heap.get(), e->heap.get() + kept, HeapLess);
+    if (kept == EpaScratch::kMaxHeap) return false;
+  }
+  const EpaFacet& f = e->facets[static_cast<std::size_t>(facet)];
+  e->heap[static_cast<std::size_t>(e->heap_size++)] = {f.offset, facet, f.version};
+  std::push_heap(e->heap.get(), e->heap.get() + e->heap_size, HeapLess);
+  return true;
+}
+
+// The closest live facet, or -1.
+inline int PopClosest(EpaScratch* e) {
+  while (e->heap_size > 0) {
+    const EpaScratch::HeapEntry top = e->heap[0];
+    const EpaFacet& f = e->facets[static_cast<std::size_t>(top.facet)];
+    if (f.alive && f.version == top.version) return top.facet;
+    std::pop_heap(e->heap.get(), e->heap.get() + e->heap_size, HeapLess);
+    --e->heap_size;
+  }
+  return -1;
+}
+
+inline int AllocateFacet(EpaScratch* e) {
+  int index;
+  if (e->free_count > 0) {
+    // Heap entries may still name this slot: a new version makes them stale.
+    index = e->free_list[static_cast<std::size_t>(--e->free_count)];
+    ++e->facets[static_cast<std::size_t>(index)].version;
+  } else if (e->facet_slots < EpaScratch::kMaxFacets) {
+    // Never used in this run, so no heap entry names it.
+    index = e->facet_slots++;
+    e->facets[static_cast<std::size_t>(index)].version = 0;
+  } else {
+    return -1;
+  }
+  EpaFacet& f = e->facets[static_cast<std::size_t>(index)];
+  f.alive = true;
+  f.visible = false;
+  f.seen = 0;
+  ++e->live_facets;
+  return index;
+}
+
+// Plane through the facet's 6 vertices by a linear solve around z (used for the
+// first simplex only). False when degenerate.
 inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
   Matrix6d v;
   for (int j = 0; j < 6; ++j) {
@@ -74,8 +166,6 @@ inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
   if (!std::isfinite(norm) || !(norm > 0.0)) return false;
   f->normal = m / norm;
   const double offset_z = 1.0 / norm;
-  // Accept only planes that really pass through the vertices (the solve of a
-  // near-singular matrix returns garbage rather than failing).
   const double scale = v.rowwise().norm().maxCoeff();
   const double residual =
       (v * f->normal - Vector6d::Constant(offset_z)).cwiseAbs().maxCoeff();
@@ -92,34 +182,38 @@ inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
 /// when (upper - lower) <= rel_tol * lower.
 inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 7>& simplex,
                               double rel_tol, EpaScratch* e, int max_iterations = 4000) {
+  using epa_detail::AllocateFacet;
   EpaResult result;
   e->vertex_count = 7;
   e->z.setZero();
-  for (int i = 0; i < 7; ++i) {
-    e->vertices[static_cast<std::size_t>(i)] = simplex[static_cast<std::size_t>(i)];
-    e->z += simplex[static_cast<std::size_t>(i)] / 7.0;
+  for (std::size_t i = 0; i < 7; ++i) {
+    e->vertices[i] = simplex[i];
+    e->z += simplex[i] / 7.0;
   }
-  e->facet_count = 0;
+  e->facet_slots = 0;
+  e->free_count = 0;
+  e->live_facets = 0;
+  e->heap_size = 0;
+  // Facet i omits vertex i; its ridge without vertex w is shared with facet w.
   for (int omit = 0; omit < 7; ++omit) {
-    EpaFacet& f = e->facets[static_cast<std::size_t>(e->facet_count)];
+    const int index = AllocateFacet(e);
+    EpaFacet& f = e->facets[static_cast<std::size_t>(index)];
     int j = 0;
     for (int i = 0; i < 7; ++i) {
-      if (i != omit) f.v[static_cast<std::size_t>(j++)] = static_cast<std::uint16_t>(i);
+      if (i == omit) continue;
+      f.v[static_cast<std::size_t>(j)] = static_cast<std::uint16_t>(i);
+      f.adj[static_cast<std::size_t>(j)] = i;
+      ++j;
     }
     if (!epa_detail::FitPlane(*e, &f)) return result;  // flat simplex
-    ++e->facet_count;
+    epa_detail::PushHeap(e, index);
   }
   Vector6d s;
   double best_upper = std::numeric_limits<double>::infinity();
   for (int iter = 0; iter < max_iterations; ++iter) {
     e->iterations = iter + 1;
-    int closest = 0;
-    for (int i = 1; i < e->facet_count; ++i) {
-      if (e->facets[static_cast<std::size_t>(i)].offset <
-          e->facets[static_cast<std::size_t>(closest)].offset) {
-        closest = i;
-      }
-    }
+    const int closest = epa_detail::PopClosest(e);
+    if (closest < 0) return result;
     const EpaFacet& cf = e->facets[static_cast<std::size_t>(closest)];
     const double d = cf.offset;
     const double h = CalcSupport(ws, cf.normal, &s);
@@ -128,57 +222,120 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
     result.lower = std::max(d, 0.0);
     result.upper = best_upper;
     if (d > 0.0 && best_upper - d <= rel_tol * d) {
+      // On a true facet of a polytope h = d up to rounding; keep lower <= upper.
+      result.lower = std::min(d, best_upper);
       result.converged = true;
       return result;
     }
     if (e->vertex_count == EpaScratch::kMaxVertices) return result;
-    const int new_index = e->vertex_count;
-    e->vertices[static_cast<std::size_t>(new_index)] = s;
+    const int p = e->vertex_count;
+    e->vertices[static_cast<std::size_t>(p)] = s;
     ++e->vertex_count;
-    // Facets that see s; the closest one does (h > d).
-    const double visible_tol = 1e-12 * std::abs(h);
-    int ridge_count = 0;
-    for (int i = 0; i < e->facet_count; ++i) {
-      const EpaFacet& f = e->facets[static_cast<std::size_t>(i)];
-      const bool sees = i == closest || f.normal.dot(s) - f.offset > visible_tol;
-      e->visible[static_cast<std::size_t>(i)] = sees ? 1 : 0;
-      if (sees) {
-        for (int omit = 0; omit < 6; ++omit) {
-          e->ridges[static_cast<std::size_t>(ridge_count++)] = epa_detail::RidgeKey(f, omit);
+    // Walk the facets seen from s, starting at the closest one (it sees s since
+    // h > d), and collect the horizon.
+    const double visible_tol = 1e-12 * (std::abs(h) + 1.0);
+    const std::uint32_t stamp = ++e->stamp;
+    int stack_size = 0, visible_count = 0, horizon_count = 0;
+    e->facets[static_cast<std::size_t>(closest)].seen = stamp;
+    e->facets[static_cast<std::size_t>(closest)].visible = true;
+    e->stack[static_cast<std::size_t>(stack_size++)] = closest;
+    while (stack_size > 0) {
+      const int fi = e->stack[static_cast<std::size_t>(--stack_size)];
+      e->visible_list[static_cast<std::size_t>(visible_count++)] = fi;
+      const EpaFacet& f = e->facets[static_cast<std::size_t>(fi)];
+      for (int j = 0; j < 6; ++j) {
+        const int gi = f.adj[static_cast<std::size_t>(j)];
+        EpaFacet& g = e->facets[static_cast<std::size_t>(gi)];
+        if (g.seen != stamp) {
+          g.seen = stamp;
+          g.visible = g.normal.dot(s) - g.offset > visible_tol;
+          if (g.visible) e->stack[static_cast<std::size_t>(stack_size++)] = gi;
+        }
+        if (!g.visible) {
+          if (horizon_count == EpaScratch::kMaxFacets) return result;
+          e->horizon[static_cast<std::size_t>(horizon_count++)] = {fi, j, gi};
         }
       }
     }
-    // Horizon ridges are shared by one visible facet only.
-    std::sort(e->ridges.begin(), e->ridges.begin() + ridge_count);
-    // Remove visible facets (compacting in place).
-    int kept = 0;
-    for (int i = 0; i < e->facet_count; ++i) {
-      if (!e->visible[static_cast<std::size_t>(i)]) {
-        e->facets[static_cast<std::size_t>(kept++)] = e->facets[static_cast<std::size_t>(i)];
+    // New facets: each horizon ridge joined to s, its plane taken from the pencil
+    // through the ridge. Vertices stay increasing: s has the largest index.
+    // A table 4x the links needed, small enough to stay in cache.
+    std::uint32_t link_mask = 255;
+    while (link_mask < static_cast<std::uint32_t>(20 * horizon_count)) link_mask = 2 * link_mask + 1;
+    if (link_mask >= (1u << EpaScratch::kLinkBits)) return result;
+    int unpaired = 0;
+    for (int k = 0; k < horizon_count; ++k) {
+      const EpaScratch::Horizon hz = e->horizon[static_cast<std::size_t>(k)];
+      const EpaFacet& fv = e->facets[static_cast<std::size_t>(hz.visible)];
+      const EpaFacet& fh = e->facets[static_cast<std::size_t>(hz.hidden)];
+      const double ev = fv.normal.dot(s) - fv.offset;
+      const double eh = fh.normal.dot(s) - fh.offset;
+      Vector6d m = (-eh) * fv.normal + ev * fh.normal;
+      double r = (-eh) * fv.offset + ev * fh.offset;
+      const double norm = m.norm();
+      if (!(norm > 0.0) || !std::isfinite(norm)) return result;
+      m /= norm;
+      r /= norm;
+      if (!(m.dot(e->z) < r)) return result;  // lost orientation: degenerate
+      // Freed slots of earlier rounds may be reused; this round's visible facets
+      // are freed only after all new facets are built from them.
+      const int ni = AllocateFacet(e);
+      if (ni < 0) return result;
+      EpaFacet& nf = e->facets[static_cast<std::size_t>(ni)];
+      int n = 0;
+      for (int a = 0; a < 6; ++a) {
+        if (a != hz.ridge) nf.v[static_cast<std::size_t>(n++)] = fv.v[static_cast<std::size_t>(a)];
       }
-    }
-    e->facet_count = kept;
-    for (int r = 0; r < ridge_count;) {
-      int next = r + 1;
-      while (next < ridge_count && e->ridges[static_cast<std::size_t>(next)] ==
-                                       e->ridges[static_cast<std::size_t>(r)]) {
-        ++next;
-      }
-      if (next - r == 1) {
-        if (e->facet_count == EpaScratch::kMaxFacets) return result;
-        EpaFacet& f = e->facets[static_cast<std::size_t>(e->facet_count)];
-        std::uint64_t key = e->ridges[static_cast<std::size_t>(r)];
-        for (int j = 4; j >= 0; --j) {
-          f.v[static_cast<std::size_t>(j)] =
-              static_cast<std::uint16_t>(key & ((1u << epa_detail::kRidgeBits) - 1));
-          key >>= epa_detail::kRidgeBits;
+      nf.v[5] = static_cast<std::uint16_t>(p);
+      nf.adj[5] = hz.hidden;
+      nf.normal = m;
+      nf.offset = r;
+      // The hidden facet now borders the new one (two distinct facets share at
+      // most one ridge).
+      EpaFacet& fh2 = e->facets[static_cast<std::size_t>(hz.hidden)];
+      for (int j = 0; j < 6; ++j) {
+        if (fh2.adj[static_cast<std::size_t>(j)] == hz.visible) {
+          fh2.adj[static_cast<std::size_t>(j)] = ni;
+          break;
         }
-        f.v[5] = static_cast<std::uint16_t>(new_index);
-        // A degenerate new facet breaks the surface: stop with the bound so far.
-        if (!epa_detail::FitPlane(*e, &f)) return result;
-        ++e->facet_count;
       }
-      r = next;
+      // Ridges through s, i.e. without nf.v[j] for j < 5, pair up with the
+      // neighbouring new facets.
+      for (int j = 0; j < 5; ++j) {
+        std::uint64_t key = 0;
+        for (int a = 0; a < 5; ++a) {
+          if (a != j) key = (key << 9) | nf.v[static_cast<std::size_t>(a)];
+        }
+        std::uint32_t slot = static_cast<std::uint32_t>((key * 0x9E3779B97F4A7C15ull) >> 40) & link_mask;
+        for (;;) {
+          EpaScratch::Link& link = e->links[slot];
+          if (link.stamp != stamp) {
+            link = {key, ni, j, stamp};
+            ++unpaired;
+            break;
+          }
+          if (link.key == key && link.facet >= 0) {
+            nf.adj[static_cast<std::size_t>(j)] = link.facet;
+            e->facets[static_cast<std::size_t>(link.facet)].adj[static_cast<std::size_t>(link.ridge)] = ni;
+            link.facet = -1;  // consumed
+            --unpaired;
+            break;
+          }
+          slot = (slot + 1) & link_mask;
+        }
+      }
+      if (!epa_detail::PushHeap(e, ni)) return result;
+    }
+    // A horizon that is not a closed surface leaves ridges unpaired.
+    if (unpaired != 0) return result;
+    // Free the visible facets.
+    for (int k = 0; k < visible_count; ++k) {
+      const int fi = e->visible_list[static_cast<std::size_t>(k)];
+      EpaFacet& f = e->facets[static_cast<std::size_t>(fi)];
+      f.alive = false;
+      f.visible = false;
+      --e->live_facets;
+      e->free_list[static_cast<std::size_t>(e->free_count++)] = fi;
     }
   }
   return result;
