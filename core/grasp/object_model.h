@@ -40,14 +40,19 @@ struct ObjectReport {
   double area{0.0};
   double volume{0.0};          ///< enclosed volume (0 for open meshes)
   bool watertight{true};       ///< every edge shared by exactly two triangles
-  bool manifold{true};
-  std::string centroid_kind;   ///< "volume" (closed) or "area" (open surface)
+  bool manifold{true};         ///< no edge shared by more than two triangles
+  /// "volume" for closed (watertight, orientable) meshes and primitives, "area" for
+  /// open surfaces, whose centroid is then the area centroid.
+  std::string centroid_kind;
   Eigen::Vector3d p_OCentroid{Eigen::Vector3d::Zero()};
   Eigen::Vector3d bbox_min_O{Eigen::Vector3d::Zero()};
   Eigen::Vector3d bbox_max_O{Eigen::Vector3d::Zero()};
-  /// L for torques: the largest distance from the centroid to the surface.
+  /// L for torques: the largest distance from the centroid to the surface (for a
+  /// mesh, to its farthest vertex, which is the same thing).
   double characteristic_length{0.0};
-  std::vector<std::string> warnings;  ///< e.g. open or non-manifold mesh, flipped winding
+  /// e.g. open or non-manifold mesh, degenerate triangles dropped, "winding was
+  /// inward-facing; flipped", and assimp's own warnings prefixed "assimp: ".
+  std::vector<std::string> warnings;
 };
 
 /// One surface sample: a point on the surface, the INWARD unit normal there, and
