@@ -4,6 +4,7 @@
 #include <array>
 #include <cassert>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -47,12 +48,6 @@ double Cos2Theta(double mu) { return 1.0 / (1.0 + mu * mu); }
 
 bool OppositeSigns(double a, double b) { return (a < 0.0 && b > 0.0) || (a > 0.0 && b < 0.0); }
 
-// d (from the apex) inside the solid cone of unit axis n: d.n >= cos(theta)|d|.
-bool InCone(const Vector3d& d, const Vector3d& n, double cos2_theta) {
-  const double dn = d.dot(n);
-  return dn >= 0.0 && dn * dn >= cos2_theta * d.squaredNorm();
-}
-
 // d strictly inside the open cone, with a small relative margin.
 bool StrictlyInCone(const Vector3d& d, const Vector3d& n, double cos2_theta) {
   const double dn = d.dot(n);
@@ -84,30 +79,112 @@ bool RayHitsTriangle(const Vector3d& p, const Vector3d& n, const Vector3d& a,
   return t >= 0.0 && u >= 0.0 && v >= 0.0 && u + v <= det;
 }
 
-// Segment q0 + t (q1 - q0), t in [0, 1], against the solid cone. The set of t in
-// the (convex) cone is an interval; its ends are among {0, 1, roots of
-// f(t) = ((X-p).n)^2 - cos^2(theta)|X-p|^2}, and a root lies on the right nappe
-// iff (X-p).n >= 0. The endpoints are the vertex branch, tested by the caller.
-bool SegmentInteriorMeetsCone(const Vector3d& p, const Vector3d& n, double cos2_theta,
-                              const Vector3d& q0, const Vector3d& q1) {
-  const Vector3d a = q0 - p;
-  const Vector3d d = q1 - q0;
-  const double an = a.dot(n);
-  const double dn = d.dot(n);
-  // f(t) = qa t^2 + 2 qb t + qc.
+// A triangle vertex seen from the cone's apex: d = X - apex, dn = d.n and
+// f = dn^2 - cos^2(theta) |d|^2 (>= 0 on either nappe of the double cone).
+struct ConeVertex {
+  Vector3d d;
+  double dn;
+  double f;
+};
+
+ConeVertex MakeConeVertex(const Vector3d& x, const Vector3d& p, const Vector3d& n,
+                          double cos2_theta) {
+  ConeVertex v;
+  v.d = x - p;
+  v.dn = v.d.dot(n);
+  v.f = v.dn * v.dn - cos2_theta * v.d.squaredNorm();
+  return v;
+}
+
+bool InCone(const ConeVertex& v) { return v.dn >= 0.0 && v.f >= 0.0; }
+
+// Segment v0 v1 (X = v0.d + t D, t in [0, 1], D = v1.d - v0.d), neither end in
+// the cone, against the solid cone. The set of t in the (convex) cone is an
+// interval; its ends are among {0, 1, roots of f(t) = qa t^2 + 2 qb t + qc},
+// f(0) = v0.f, f(1) = v1.f, and a root lies on the right nappe iff X.n >= 0.
+bool SegmentInteriorMeetsCone(double cos2_theta, const ConeVertex& v0, const ConeVertex& v1) {
+  const Vector3d d = v1.d - v0.d;
+  const double dn = v1.dn - v0.dn;
   const double qa = dn * dn - cos2_theta * d.squaredNorm();
-  const double qb = an * dn - cos2_theta * a.dot(d);
-  const double qc = an * an - cos2_theta * a.squaredNorm();
+  const double qb = v0.dn * dn - cos2_theta * v0.d.dot(d);
+  const double qc = v0.f;
+  if (v0.f < 0.0 && v1.f < 0.0) {
+    // Both ends outside the double cone: f >= 0 somewhere in (0, 1) only around
+    // an interior maximum t* = -qb/qa, and then the whole stretch lies on one
+    // nappe (changing nappe means passing the apex), so test X(t*) there. No
+    // root is needed.
+    if (!(qa < 0.0)) return false;               // f convex: below 0 on [0, 1]
+    if (!(qb > 0.0 && qb < -qa)) return false;   // t* outside (0, 1)
+    if (qb * qb - qa * qc < 0.0) return false;   // f(t*) < 0
+    return v0.dn * qa - qb * dn <= 0.0;          // X(t*).n >= 0 (times qa < 0)
+  }
+  // An end on the negative nappe: the crossing points are roots of f.
   const double disc = qb * qb - qa * qc;
   if (disc < 0.0) return false;
   // Stable roots: q = -(qb + sign(qb) sqrt(disc)); t1 = q / qa, t2 = qc / q.
   const double q = -(qb + std::copysign(std::sqrt(disc), qb));
-  if (q == 0.0) return false;  // qb = disc = 0: only a double root at an endpoint
+  if (q == 0.0) return false;  // qb = disc = 0: only a double root at an end
   const std::array<double, 2> roots{q / qa, qc / q};  // q / 0 is inf: rejected below
   for (const double t : roots) {
-    if (t >= 0.0 && t <= 1.0 && (a + t * d).dot(n) >= 0.0) return true;
+    if (t >= 0.0 && t <= 1.0 && v0.dn + t * dn >= 0.0) return true;
   }
   return false;
+}
+
+// A fast sufficient condition for planar force closure of three contacts with
+// fans (Nguyen's concurrency construction): if some point X of the plane lies
+// strictly inside the triangle and each X - Pi is strictly inside fan i, forces
+// along X - Pi balance (concurrent at X, positively spanning since X is interior)
+// with every force strictly inside its fan, and each fan's edges add moment
+// about X: a non-marginal equilibrium of full rank, hence force closure. X is
+// the least-squares meeting point of the three projected normal lines, which
+// is exact when they are concurrent (e.g. every grasp of a sphere).
+bool ConcurrentForcesCloseThePlane(const Grasp& grasp, const std::array<int, 3>& ids,
+                                   const std::array<double, 4>& cos2_theta,
+                                   const Vector3d& n_hat) {
+  const Vector3d& pa = grasp[ids[0]].p_OC;
+  // In-plane basis u, w = n_hat x u: orthogonal, both of length |u|, so 2-D
+  // coordinates are the true ones times |u| and angles are preserved.
+  const Vector3d u = grasp[ids[1]].p_OC - pa;
+  const Vector3d w = n_hat.cross(u);
+  std::array<Eigen::Vector2d, 3> q;  // positions, q[0] = 0
+  std::array<Eigen::Vector2d, 3> g;  // projected normals (eq. 11, unnormalised)
+  Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Contact& contact = grasp[ids[k]];
+    const Vector3d r = contact.p_OC - pa;
+    q[k] = Eigen::Vector2d(r.dot(u), r.dot(w));
+    g[k] = Eigen::Vector2d(contact.n_O.dot(u), contact.n_O.dot(w));
+    // Projector across line k: (|g|^2 I - g g^T) / |g|^2.
+    const double g2 = g[k].squaredNorm();
+    const Eigen::Matrix2d projector =
+        Eigen::Matrix2d::Identity() - g[k] * g[k].transpose() / g2;
+    a += projector;
+    b += projector * q[k];
+  }
+  const double det = a.determinant();
+  if (!(std::abs(det) > 1e-12 * a.squaredNorm())) return false;  // parallel lines
+  const Eigen::Vector2d x = a.inverse() * b;
+  // Strictly inside the triangle q0 q1 q2 (either orientation).
+  const auto cross2 = [](const Eigen::Vector2d& v0, const Eigen::Vector2d& v1) {
+    return v0.x() * v1.y() - v0.y() * v1.x();
+  };
+  const double s0 = cross2(q[1] - q[0], x - q[0]);
+  const double s1 = cross2(q[2] - q[1], x - q[1]);
+  const double s2 = cross2(q[0] - q[2], x - q[2]);
+  if (!((s0 > 0.0 && s1 > 0.0 && s2 > 0.0) || (s0 < 0.0 && s1 < 0.0 && s2 < 0.0))) return false;
+  // X - Pi strictly inside fan i, i.e. inside cone i (the fan is the cone cut by
+  // the plane): (d.n_i)^2 > cos^2(theta) |d|^2 in true lengths; the |u| scale of
+  // both d and g cancels against |u|^2 on the right.
+  const double u2 = u.squaredNorm();
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Eigen::Vector2d d = x - q[k];
+    const double dg = d.dot(g[k]);
+    const double c2 = cos2_theta[static_cast<std::size_t>(ids[k])];
+    if (!(dg > 0.0 && dg * dg > c2 * (1.0 + kStrictMargin) * u2 * d.squaredNorm())) return false;
+  }
+  return true;
 }
 
 // Exact planar force closure of three contacts with friction fans in the plane of
@@ -152,21 +229,21 @@ bool FansPositivelySpanPlane(const Grasp& grasp, const std::array<int, 3>& ids,
     }
   }
 
+  std::array<double, 6> norm2;
+  for (std::size_t i = 0; i < wrenches.size(); ++i) norm2[i] = wrenches[i].squaredNorm();
   bool found_plane = false;
   for (std::size_t i = 0; i < wrenches.size(); ++i) {
     for (std::size_t j = i + 1; j < wrenches.size(); ++j) {
       const Vector3d c = wrenches[i].cross(wrenches[j]);
       const double c2 = c.squaredNorm();
-      if (c2 <= kParallelSine * kParallelSine * wrenches[i].squaredNorm() *
-                    wrenches[j].squaredNorm()) {
-        continue;
-      }
+      if (c2 <= kParallelSine * kParallelSine * norm2[i] * norm2[j]) continue;
       found_plane = true;
+      const double side2 = kSideCosine * kSideCosine * c2;
       bool above = false;
       bool below = false;
-      for (const Vector3d& v : wrenches) {
-        const double cv = c.dot(v);
-        if (cv * cv <= kSideCosine * kSideCosine * c2 * v.squaredNorm()) continue;
+      for (std::size_t k = 0; k < wrenches.size(); ++k) {
+        const double cv = c.dot(wrenches[k]);
+        if (cv * cv <= side2 * norm2[k]) continue;
         (cv > 0.0 ? above : below) = true;
       }
       if (!(above && below)) return false;
@@ -223,26 +300,40 @@ GeometricStep CalcPlaneStep(const Grasp& grasp, const std::array<int, 3>& ids,
   // (x cross y).n_k; for projected normals (n_si cross v).n_k = (n_i cross v).n_k
   // for in-plane v, and (n_si cross n_sj).n_k = (n_i cross n_j).n_k, so the raw
   // normals serve and no projection or normalisation is needed (signs only).
+  // With r_x = n_k x n_x, the signed cross n_x * v is (n_x x v).n_k = r_x.v.
   const Vector3d& ni = grasp[ids[0]].n_O;
   const Vector3d& nj = grasp[ids[1]].n_O;
   const Vector3d& nk = grasp[ids[2]].n_O;
-  auto cross_k = [&n_k](const Vector3d& x, const Vector3d& y) { return x.cross(y).dot(n_k); };
+  const Vector3d ri = n_k.cross(ni);
+  const Vector3d rj = n_k.cross(nj);
+  const Vector3d rk = n_k.cross(nk);
   // Eq. 25: the projected normals positively span the plane.
-  if (!OppositeSigns(cross_k(nj, ni), cross_k(nj, nk)) ||
-      !OppositeSigns(cross_k(ni, nj), cross_k(ni, nk))) {
+  const double ni_x_nj = ri.dot(nj);
+  if (!OppositeSigns(-ni_x_nj, rj.dot(nk)) || !OppositeSigns(ni_x_nj, ri.dot(nk))) {
     return GeometricStep::kNoPlanarEquilibrium;
   }
-  // Eq. 26: the cyclic moment-sign conditions (PkPi = Pi - Pk).
-  if (!OppositeSigns(cross_k(ni, pa - pc), cross_k(nj, pb - pc)) ||
-      !OppositeSigns(cross_k(ni, pa - pb), cross_k(nk, pc - pb)) ||
-      !OppositeSigns(cross_k(nj, pb - pa), cross_k(nk, pc - pa))) {
+  // Eq. 26: the cyclic moment-sign conditions (PkPi = Pi - Pk), written with
+  // the edges e_ab = Pb - Pa, e_bc = Pc - Pb, e_ca = Pa - Pc:
+  //   n_i * PkPi = ri.e_ca,  n_j * PkPj = -rj.e_bc,
+  //   n_i * PjPi = -ri.e_ab, n_k * PjPk = rk.e_bc,
+  //   n_j * PiPj = rj.e_ab,  n_k * PiPk = -rk.e_ca.
+  const Vector3d e_ab = pb - pa;
+  const Vector3d e_bc = pc - pb;
+  const Vector3d e_ca = pa - pc;
+  if (!OppositeSigns(ri.dot(e_ca), -rj.dot(e_bc)) ||
+      !OppositeSigns(-ri.dot(e_ab), rk.dot(e_bc)) ||
+      !OppositeSigns(rj.dot(e_ab), -rk.dot(e_ca))) {
     return GeometricStep::kNoPlanarEquilibrium;
   }
   // Eqs. 25-26 fix the three force directions, which balance only if their lines
-  // of action meet in one point; the signs cannot ensure that, so confirm.
-  if (options.confirm_three_point &&
-      !FansPositivelySpanPlane(grasp, ids, n_k / std::sqrt(n_k2))) {
-    return GeometricStep::kNoPlanarEquilibrium;
+  // of action meet in one point; the signs cannot ensure that, so confirm: first
+  // by the cheap concurrency construction, then by the exact check.
+  if (options.confirm_three_point) {
+    const Vector3d n_hat = n_k / std::sqrt(n_k2);
+    if (!ConcurrentForcesCloseThePlane(grasp, ids, cos2_theta, n_hat) &&
+        !FansPositivelySpanPlane(grasp, ids, n_hat)) {
+      return GeometricStep::kNoPlanarEquilibrium;
+    }
   }
   return GeometricStep::kAccepted;
 }
@@ -253,19 +344,21 @@ namespace internal {
 
 ConeTriangleHit CalcConeTriangleHit(const Vector3d& p_A, const Vector3d& n_A, double cos2_theta,
                                     const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  const ConeVertex va = MakeConeVertex(a, p_A, n_A, cos2_theta);
+  const ConeVertex vb = MakeConeVertex(b, p_A, n_A, cos2_theta);
+  const ConeVertex vc = MakeConeVertex(c, p_A, n_A, cos2_theta);
   // (a) a vertex inside the cone.
-  if (InCone(a - p_A, n_A, cos2_theta) || InCone(b - p_A, n_A, cos2_theta) ||
-      InCone(c - p_A, n_A, cos2_theta)) {
-    return ConeTriangleHit::kVertex;
-  }
+  if (InCone(va) || InCone(vb) || InCone(vc)) return ConeTriangleHit::kVertex;
+  // The cone lies in the half-space d.n >= 0; a triangle wholly behind misses.
+  if (va.dn < 0.0 && vb.dn < 0.0 && vc.dn < 0.0) return ConeTriangleHit::kNone;
   // (b) the axis ray hits the triangle. Needed because the cone's footprint on
   // the triangle's plane is convex: meeting T with no vertex inside and no edge
   // crossing, it lies inside T, so it is bounded and contains the axis's hit.
   if (RayHitsTriangle(p_A, n_A, a, b, c)) return ConeTriangleHit::kAxis;
   // (c) an edge crosses the cone.
-  if (SegmentInteriorMeetsCone(p_A, n_A, cos2_theta, a, b) ||
-      SegmentInteriorMeetsCone(p_A, n_A, cos2_theta, b, c) ||
-      SegmentInteriorMeetsCone(p_A, n_A, cos2_theta, c, a)) {
+  if (SegmentInteriorMeetsCone(cos2_theta, va, vb) ||
+      SegmentInteriorMeetsCone(cos2_theta, vb, vc) ||
+      SegmentInteriorMeetsCone(cos2_theta, vc, va)) {
     return ConeTriangleHit::kEdge;
   }
   return ConeTriangleHit::kNone;
@@ -303,7 +396,11 @@ std::string GeometricResult::RejectedByName() const {
 }
 
 GeometricResult CalcGeometricForceClosure(const Grasp& grasp, const GeometricOptions& options) {
-  ValidateGeometricOptions(options);
+  // Inline range check; the throwing validation only runs when it fails.
+  if (!(options.coplanar_tolerance >= 0.0 &&
+        options.coplanar_tolerance <= std::numeric_limits<double>::max())) {
+    ValidateGeometricOptions(options);
+  }
   GeometricResult result;
   if (grasp.size() != 4) {
     result.rejected_by = GeometricStep::kNotFourContacts;
