@@ -2,3 +2,11 @@
 add_executable(bench_force_closure force_closure_bench.cc)
 target_include_directories(bench_force_closure PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(bench_force_closure PRIVATE grasp_core Qhull::qhull_r)
+# DDS overhead: starts its own graspd child; needs the service and the client library.
+if(TARGET grasp_client AND TARGET graspd)
+  add_executable(bench_dds dds_bench.cc)
+  target_link_libraries(bench_dds PRIVATE grasp_client grasp_core)
+  target_compile_definitions(bench_dds PRIVATE GRASPD_BIN="$<TARGET_FILE:graspd>"
+                                               GRASPD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(bench_dds graspd)
+endif()
