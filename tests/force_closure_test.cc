@@ -315,6 +315,13 @@ TEST(ForceClosurePropertyTest, StructuredCylinderGraspsMatchLpReference) {
     const bool ref = ReferenceForceClosure(g, edges).force_closure;
     fc += ref ? 1 : 0;
     if (Fc(g, edges) != ref) ++disagreements;
+    // The epsilon search starts from the (possibly escaped) verdict simplex.
+    if (ref && trial < 300) {
+      constexpr double kRelTol = 1e-5;
+      const double eps_ref = testing::QhullEpsilon(
+          testing::EdgeWrenches(g, edges, testing::ReferenceLength(g)));
+      EXPECT_NEAR(SolverFor(edges).CalcEpsilon(g), eps_ref, kRelTol * eps_ref) << trial;
+    }
   }
   EXPECT_EQ(disagreements, 0);
   EXPECT_GT(fc, 300);

@@ -190,7 +190,8 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper) 
     return 0.0;
   }
   std::array<Vector6d, 7> simplex;
-  for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + q;
+  // (After an escape the simplex is around a point near q: gjk.target.)
+  for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + s->gjk.target;
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
   const internal::EpaResult epa = internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa);

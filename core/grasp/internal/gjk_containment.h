@@ -20,7 +20,8 @@ enum class Containment {
 /// least-squares workspace. Reused across calls.
 struct GjkScratch {
   static constexpr int kMaxPoints = 7;
-  std::array<Vector6d, kMaxPoints> y;    // corral points, shifted by -q
+  std::array<Vector6d, kMaxPoints> y;    // corral points, shifted by -target
+  Vector6d target{Vector6d::Zero()};      // q of the last call
   std::array<double, kMaxPoints> lambda;  // weights of the current point x
   std::array<double, kMaxPoints> alpha;   // affine minimiser's weights
   int size{0};
@@ -134,12 +135,13 @@ inline void RemovePoint(GjkScratch* g, int i) {
 }  // namespace gjk_detail
 
 /// Decides q in W. `start` must be a point of W (e.g. the primitive centroid).
-/// On kInside, g->y[0..6] + q are 7 points of W whose simplex contains q with
-/// weights g->lambda (all > 0).
+/// On kInside, g->y[0..6] + q (q is kept in g->target) are 7 points of W whose
+/// simplex contains q with weights g->lambda (all > 0).
 inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
                                    const Vector6d& start, int max_iterations,
                                    GjkScratch* g) {
   g->size = 1;
+  g->target = q;
   g->has_escape = false;
   g->y[0] = start - q;
   g->lambda[0] = 1.0;
