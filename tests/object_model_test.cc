@@ -572,13 +572,22 @@ TEST(ObjectModelPrimitives, SameSeedSameSamplesOtherSeedOthers) {
 }
 
 TEST(ObjectModelPrimitives, SamplesAreFixedAcrossPlatforms) {
-  // The generator is our own xoshiro256** seeded by splitmix64, so the stream is a
-  // fixed function of the seed: pin the first samples against regressions.
+  // The generator is xoshiro256** seeded by splitmix64, so the stream is a fixed
+  // function of the seed. Reference values from an independent implementation of
+  // both (in Python): z = 1 - 2u is exact; x, y go through cos/sin.
+  constexpr double kLibmTol = 1e-15;
   const auto sphere = ObjectModel::MakeSphere(1.0, {2, 1});
-  const auto again = ObjectModel::MakeSphere(1.0, {2, 1});
-  EXPECT_EQ(sphere->samples()[1].p_OS, again->samples()[1].p_OS);
-  const auto larger = ObjectModel::MakeSphere(1.0, {100, 1});
+  const Eigen::Vector3d expected[2] = {
+      {-0.9064181472835098, -0.11703444272920763, -0.40584366631770097},
+      {-0.7672392069633084, 0.624001105925832, -0.148211400039445}};
+  for (int i = 0; i < 2; ++i) {
+    const SurfaceSample& s = sphere->samples()[static_cast<std::size_t>(i)];
+    EXPECT_EQ(s.p_OS.z(), expected[i].z()) << i;
+    EXPECT_NEAR(s.p_OS.x(), expected[i].x(), kLibmTol) << i;
+    EXPECT_NEAR(s.p_OS.y(), expected[i].y(), kLibmTol) << i;
+  }
   // The first samples do not depend on how many are drawn.
+  const auto larger = ObjectModel::MakeSphere(1.0, {100, 1});
   EXPECT_EQ(sphere->samples()[0].p_OS, larger->samples()[0].p_OS);
   EXPECT_EQ(sphere->samples()[1].p_OS, larger->samples()[1].p_OS);
 }
