@@ -136,55 +136,37 @@ bool SegmentInteriorMeetsCone(double cos2_theta, const ConeVertex& v0, const Con
 // strictly inside the triangle and each X - Pi is strictly inside fan i, forces
 // along X - Pi balance (concurrent at X, positively spanning since X is interior)
 // with every force strictly inside its fan, and each fan's edges add moment
-// about X: a non-marginal equilibrium of full rank, hence force closure. X is
-// the least-squares meeting point of the three projected normal lines, which
-// is exact when they are concurrent (e.g. every grasp of a sphere).
+// about X: a non-marginal equilibrium of full rank, hence force closure.
+// X is where the projected normal lines of Pa and Pb meet, which is exact when
+// all three are concurrent (every grasp of a sphere). With m_a = n_a - (n_k.n_a
+// / |n_k|^2) n_k, X = Pa + s m_a and s = -(r_b.e_ab) / (n_a * n_b) by crossing
+// with m_b (signed crosses as in CalcPlaneStep, which passes those values in).
+// Every test below is invariant under scaling all of X - Pi by one positive
+// factor, so they use lambda (X - Pi), lambda = |n_k|^2 |n_a * n_b|: no division.
 bool ConcurrentForcesCloseThePlane(const Grasp& grasp, const std::array<int, 3>& ids,
                                    const std::array<double, 4>& cos2_theta,
-                                   const Vector3d& n_hat) {
-  const Vector3d& pa = grasp[ids[0]].p_OC;
-  // In-plane basis u, w = n_hat x u: orthogonal, both of length |u|, so 2-D
-  // coordinates are the true ones times |u| and angles are preserved.
-  const Vector3d u = grasp[ids[1]].p_OC - pa;
-  const Vector3d w = n_hat.cross(u);
-  std::array<Eigen::Vector2d, 3> q;  // positions, q[0] = 0
-  std::array<Eigen::Vector2d, 3> g;  // projected normals (eq. 11, unnormalised)
-  Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
-  Eigen::Vector2d b = Eigen::Vector2d::Zero();
-  for (std::size_t k = 0; k < 3; ++k) {
-    const Contact& contact = grasp[ids[k]];
-    const Vector3d r = contact.p_OC - pa;
-    q[k] = Eigen::Vector2d(r.dot(u), r.dot(w));
-    g[k] = Eigen::Vector2d(contact.n_O.dot(u), contact.n_O.dot(w));
-    // Projector across line k: (|g|^2 I - g g^T) / |g|^2.
-    const double g2 = g[k].squaredNorm();
-    const Eigen::Matrix2d projector =
-        Eigen::Matrix2d::Identity() - g[k] * g[k].transpose() / g2;
-    a += projector;
-    b += projector * q[k];
+                                   const Vector3d& n_k, double n_k2, double n_k_dot_na,
+                                   double rb_dot_e_ab, double na_x_nb, const Vector3d& e_ab,
+                                   const Vector3d& e_bc, const Vector3d& e_ca) {
+  const Contact& a = grasp[ids[0]];
+  const Contact& b = grasp[ids[1]];
+  const Contact& c = grasp[ids[2]];
+  // na_x_nb != 0 since eq. 25 passed.
+  const double lambda = n_k2 * std::abs(na_x_nb);
+  const double sigma = na_x_nb > 0.0 ? -rb_dot_e_ab : rb_dot_e_ab;  // lambda s / |n_k|^2
+  const Vector3d d_a = sigma * (n_k2 * a.n_O - n_k_dot_na * n_k);  // lambda (X - Pa)
+  const Vector3d d_b = d_a - lambda * e_ab;                           // lambda (X - Pb)
+  const Vector3d d_c = d_a + lambda * e_ca;                           // lambda (X - Pc)
+  if (!StrictlyInCone(d_a, a.n_O, cos2_theta[static_cast<std::size_t>(ids[0])]) ||
+      !StrictlyInCone(d_b, b.n_O, cos2_theta[static_cast<std::size_t>(ids[1])]) ||
+      !StrictlyInCone(d_c, c.n_O, cos2_theta[static_cast<std::size_t>(ids[2])])) {
+    return false;
   }
-  const double det = a.determinant();
-  if (!(std::abs(det) > 1e-12 * a.squaredNorm())) return false;  // parallel lines
-  const Eigen::Vector2d x = a.inverse() * b;
-  // Strictly inside the triangle q0 q1 q2 (either orientation).
-  const auto cross2 = [](const Eigen::Vector2d& v0, const Eigen::Vector2d& v1) {
-    return v0.x() * v1.y() - v0.y() * v1.x();
-  };
-  const double s0 = cross2(q[1] - q[0], x - q[0]);
-  const double s1 = cross2(q[2] - q[1], x - q[1]);
-  const double s2 = cross2(q[0] - q[2], x - q[2]);
-  if (!((s0 > 0.0 && s1 > 0.0 && s2 > 0.0) || (s0 < 0.0 && s1 < 0.0 && s2 < 0.0))) return false;
-  // X - Pi strictly inside fan i, i.e. inside cone i (the fan is the cone cut by
-  // the plane): (d.n_i)^2 > cos^2(theta) |d|^2 in true lengths; the |u| scale of
-  // both d and g cancels against |u|^2 on the right.
-  const double u2 = u.squaredNorm();
-  for (std::size_t k = 0; k < 3; ++k) {
-    const Eigen::Vector2d d = x - q[k];
-    const double dg = d.dot(g[k]);
-    const double c2 = cos2_theta[static_cast<std::size_t>(ids[k])];
-    if (!(dg > 0.0 && dg * dg > c2 * (1.0 + kStrictMargin) * u2 * d.squaredNorm())) return false;
-  }
-  return true;
+  // Strictly inside the triangle: X on the same side of all three edges.
+  const double s0 = e_ab.cross(d_a).dot(n_k);
+  const double s1 = e_bc.cross(d_b).dot(n_k);
+  const double s2 = e_ca.cross(d_c).dot(n_k);
+  return (s0 > 0.0 && s1 > 0.0 && s2 > 0.0) || (s0 < 0.0 && s1 < 0.0 && s2 < 0.0);
 }
 
 // Exact planar force closure of three contacts with friction fans in the plane of
@@ -269,10 +251,12 @@ GeometricStep CalcPlaneStep(const Grasp& grasp, const std::array<int, 3>& ids,
   // Friction fans (eqs. 7-9): phi_i = |pi/2 - lambda_i| < theta, i.e.
   // sin^2(phi_i) = (n_k.n_i)^2 / |n_k|^2 < sin^2(theta) = 1 - cos^2(theta).
   std::array<bool, 3> has_fan{};
+  std::array<double, 3> n_k_dot_n{};
   int fans = 0;
   for (std::size_t k = 0; k < 3; ++k) {
     const int id = ids[k];
     const double s = n_k.dot(grasp[id].n_O);
+    n_k_dot_n[k] = s;
     has_fan[k] = s * s < (1.0 - cos2_theta[static_cast<std::size_t>(id)]) * n_k2;
     fans += has_fan[k] ? 1 : 0;
   }
@@ -320,20 +304,20 @@ GeometricStep CalcPlaneStep(const Grasp& grasp, const std::array<int, 3>& ids,
   const Vector3d e_ab = pb - pa;
   const Vector3d e_bc = pc - pb;
   const Vector3d e_ca = pa - pc;
+  const double rj_dot_e_ab = rj.dot(e_ab);
   if (!OppositeSigns(ri.dot(e_ca), -rj.dot(e_bc)) ||
       !OppositeSigns(-ri.dot(e_ab), rk.dot(e_bc)) ||
-      !OppositeSigns(rj.dot(e_ab), -rk.dot(e_ca))) {
+      !OppositeSigns(rj_dot_e_ab, -rk.dot(e_ca))) {
     return GeometricStep::kNoPlanarEquilibrium;
   }
   // Eqs. 25-26 fix the three force directions, which balance only if their lines
   // of action meet in one point; the signs cannot ensure that, so confirm: first
   // by the cheap concurrency construction, then by the exact check.
-  if (options.confirm_three_point) {
-    const Vector3d n_hat = n_k / std::sqrt(n_k2);
-    if (!ConcurrentForcesCloseThePlane(grasp, ids, cos2_theta, n_hat) &&
-        !FansPositivelySpanPlane(grasp, ids, n_hat)) {
-      return GeometricStep::kNoPlanarEquilibrium;
-    }
+  if (options.confirm_three_point &&
+      !ConcurrentForcesCloseThePlane(grasp, ids, cos2_theta, n_k, n_k2, n_k_dot_n[0],
+                                     rj_dot_e_ab, ni_x_nj, e_ab, e_bc, e_ca) &&
+      !FansPositivelySpanPlane(grasp, ids, n_k / std::sqrt(n_k2))) {
+    return GeometricStep::kNoPlanarEquilibrium;
   }
   return GeometricStep::kAccepted;
 }
