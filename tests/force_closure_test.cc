@@ -16,6 +16,7 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "grasp/internal/wrench_space.h"
 #include "reference_lp.h"
 
 // Counts heap allocations so that tests can check the solver's hot paths make none.
@@ -251,6 +252,45 @@ TEST(ForceClosureCasesTest, MinFrictionAtTheFloorWhenAnyFrictionCloses) {
   const double mu = 0.8;
   EXPECT_DOUBLE_EQ(solver.CalcMinFriction(SphereGrasp(TetrahedronDirections(), 0.05, mu)),
                    kMinFrictionFloor * mu);
+}
+
+// ---------------------------------------------------------------- support function
+
+TEST(WrenchSpaceTest, SupportMatchesBruteForce) {
+  constexpr double kTol = 1e-12;
+  constexpr double kSampledTol = 1e-6;  // 4000 samples: gaps of (pi/4000)^2/2
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Grasp g = RandomGrasp(rng, 2 + trial % 7, 0.6);
+    const double length = testing::ReferenceLength(g);
+    internal::Vector6d u;
+    for (int r = 0; r < 6; ++r) u(r) = gauss(rng);
+    for (int edges : {3, 4, 7, 32, 64}) {
+      internal::WrenchSpace ws;
+      internal::BuildWrenchSpace(g, edges, length, 0.0, &ws);
+      internal::Vector6d s;
+      const double h = internal::CalcSupport(ws, u, &s);
+      double best = -1e300;
+      for (const testing::Wrench& w : testing::EdgeWrenches(g, edges, length)) {
+        best = std::max(best, u.dot(w));
+      }
+      EXPECT_NEAR(h, best, kTol) << edges;
+      EXPECT_NEAR(u.dot(s), h, kTol);
+    }
+    if (trial % 5 != 0) continue;  // sampling the circles is slow
+    internal::WrenchSpace ws;
+    internal::BuildWrenchSpace(g, 0, length, 0.0, &ws);
+    internal::Vector6d s;
+    const double h = internal::CalcSupport(ws, u, &s);
+    double sampled = -1e300;
+    for (const testing::Wrench& w : testing::EdgeWrenches(g, 4000, length)) {
+      sampled = std::max(sampled, u.dot(w));
+    }
+    EXPECT_GE(h, sampled - kTol);
+    EXPECT_LE(h, sampled + kSampledTol * u.norm());
+    EXPECT_NEAR(u.dot(s), h, kTol);
+  }
 }
 
 // ---------------------------------------------------------------- properties

@@ -116,6 +116,26 @@ inline void BuildWrenchSpace(const Grasp& grasp, int cone_edges, double length,
   }
 }
 
+/// atan2 to about 1e-5 rad (a polynomial on [0, 1] and octant folding): the edge
+/// choice below only needs the angle to well within half an edge spacing.
+inline double FastAtan2(double y, double x) {
+  const double ax = std::abs(x);
+  const double ay = std::abs(y);
+  const double hi = std::max(ax, ay);
+  if (!(hi > 0.0)) return 0.0;
+  const double a = std::min(ax, ay) / hi;
+  const double s = a * a;
+  double r = ((-0.0464964749 * s + 0.15931422) * s - 0.327622764) * s * a + a;
+  if (ay > ax) r = 0.5 * std::numbers::pi - r;
+  if (x < 0.0) r = std::numbers::pi - r;
+  if (y < 0.0) r = -r;
+  return r;
+}
+
+/// Fraction of an edge spacing around a midpoint within which the two nearest
+/// edges are compared exactly (FastAtan2's error is far smaller for N <= 64).
+inline constexpr double kEdgeChoiceSlack = 0.01;
+
 /// Support function of W = hull of the unit primitive wrenches: returns
 /// h(u) = max_{w in W} u.w and writes a maximiser to *s.
 inline double CalcSupport(const WrenchSpace& ws, const Vector6d& u, Vector6d* s) {
@@ -145,12 +165,24 @@ inline double CalcSupport(const WrenchSpace& ws, const Vector6d& u, Vector6d* s)
       const double a1 = v.dot(c.e1_O);
       const double a2 = v.dot(c.e2_O);
       const int n_edges = ws.cone_edges;
-      long k = std::lround(std::atan2(a2, a1) * (n_edges / (2.0 * std::numbers::pi)));
-      if (k < 0) k += n_edges;
-      if (k >= n_edges) k -= n_edges;
+      const double t = FastAtan2(a2, a1) * (n_edges / (2.0 * std::numbers::pi));
+      int k = static_cast<int>(std::lround(t));
+      const double frac = t - k;
+      // Near a midpoint the approximate angle may pick the wrong one of two
+      // neighbours: compare them exactly.
+      if (std::abs(frac) > 0.5 - kEdgeChoiceSlack) {
+        const int other = frac > 0 ? k + 1 : k - 1;
+        const std::size_t ko = static_cast<std::size_t>((other % n_edges + n_edges) % n_edges);
+        const std::size_t kc = static_cast<std::size_t>((k % n_edges + n_edges) % n_edges);
+        if (ws.edge_cos[ko] * a1 + ws.edge_sin[ko] * a2 > ws.edge_cos[kc] * a1 + ws.edge_sin[kc] * a2) {
+          k = other;
+        }
+      }
+      k = (k % n_edges + n_edges) % n_edges;
       const std::size_t kk = static_cast<std::size_t>(k);
+      const double tangential = ws.edge_cos[kk] * a1 + ws.edge_sin[kk] * a2;
       f = c.cos_theta * c.n_O + c.sin_theta * (ws.edge_cos[kk] * c.e1_O + ws.edge_sin[kk] * c.e2_O);
-      h = v.dot(f);
+      h = c.cos_theta * vn + c.sin_theta * tangential;
     }
     if (h > best) {
       best = h;
