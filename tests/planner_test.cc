@@ -445,11 +445,15 @@ TEST(PlannerTest, NearDuplicatesAreMerged) {
   // Few samples and many sets: the same contacts are drawn again and again.
   const auto sphere = Sphere(20);
   PlanRequest request = FourAnywhere(0.5, 4000);
-  request.top_k = 1000;
+  request.top_k = 100000;  // all of them
   const PlanResult result = Plan(*sphere, request);
   ASSERT_FALSE(result.grasps.empty());
   EXPECT_LT(result.stats.unique, result.stats.force_closure);
-  EXPECT_EQ(result.grasps.size(), static_cast<std::size_t>(std::min<std::int64_t>(result.stats.unique, 1000)));
+  // unique is counted in draw order, the returned grasps are merged in quality
+  // order: both are maximal sets of mutually distinct grasps, of similar size.
+  EXPECT_LT(result.grasps.size(), static_cast<std::size_t>(result.stats.force_closure));
+  EXPECT_NEAR(static_cast<double>(result.grasps.size()), static_cast<double>(result.stats.unique),
+              0.1 * static_cast<double>(result.stats.unique));
   const double tolerance = kDuplicateFraction * sphere->report().characteristic_length;
   for (std::size_t a = 0; a < result.grasps.size(); ++a) {
     for (std::size_t b = a + 1; b < result.grasps.size(); ++b) {
@@ -529,6 +533,73 @@ TEST(PlannerTest, CheapRejectionIsNecessary) {
     same.push_back(MakeContact(p, Vector3d(0, 0, 1), 0.5));
   }
   EXPECT_TRUE(internal::IsCheaplyNotForceClosure(Grasp(same)));
+}
+
+// The cheap bound must never be below the solver's epsilon, with exact or
+// linearised cones, and must not be useless either.
+TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
+  constexpr double kLength = 0.7;
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const auto random_unit = [&] {
+    Vector3d v;
+    do {
+      v = Vector3d(uniform(rng), uniform(rng), uniform(rng));
+    } while (v.norm() < 1e-3 || v.norm() > 1.0);
+    return Vector3d(v.normalized());
+  };
+  for (const int edges : {0, 8}) {
+    ForceClosureOptions options;
+    options.cone_edges = edges;
+    options.characteristic_length = kLength;
+    ForceClosureSolver solver(options);
+    int closed = 0;
+    double ratio_sum = 0.0;
+    for (int trial = 0; trial < 400; ++trial) {
+      const int n = 3 + trial % 3;
+      std::vector<Contact> contacts;
+      for (int i = 0; i < n; ++i) {
+        const Vector3d p = 0.5 * random_unit();
+        contacts.push_back(MakeContact(p, -p + 0.3 * random_unit(), 0.3 + 0.5 * (uniform(rng) + 1.0)));
+      }
+      const Grasp grasp(contacts);
+      if (!solver.CalcForceClosure(grasp)) continue;
+      ++closed;
+      const double epsilon = solver.CalcEpsilon(grasp);
+      const double coarse = internal::CalcEpsilonUpperBound(grasp, kLength, 0);
+      const double fine = internal::CalcEpsilonUpperBound(grasp, kLength, 150);
+      EXPECT_GE(fine, epsilon) << "trial " << trial << " edges " << edges;
+      EXPECT_LE(fine, coarse);
+      ratio_sum += fine / epsilon;
+    }
+    ASSERT_GT(closed, 50) << "edges " << edges;
+    // With exact cones, on average within a small factor of epsilon (about 1.5
+    // here); linearised cones have a smaller W than the circles the bound uses.
+    if (edges == 0) {
+      EXPECT_LT(ratio_sum / closed, 3.0);
+    }
+  }
+}
+
+// Lazy evaluation returns the grasps that ranking every force-closure set by
+// epsilon would: compare with a brute-force greedy pass over all of them.
+TEST(PlannerTest, LazyRankingMatchesBruteForce) {
+  const auto sphere = Sphere(3000);
+  PlanRequest request = FourAnywhere(0.5, 600);
+  request.top_k = 8;
+  const PlanResult result = Plan(*sphere, request);
+  ASSERT_EQ(result.grasps.size(), 8u);
+  EXPECT_LT(result.stats.epsilons, result.stats.force_closure);  // the point of it
+  // Brute force: with top_k beyond the number of sets, every force-closure set
+  // is evaluated and the greedy merging runs over all of them.
+  request.top_k = 100000;
+  const PlanResult all = Plan(*sphere, request);
+  EXPECT_EQ(all.stats.epsilons, all.stats.force_closure);
+  ASSERT_GE(all.grasps.size(), 8u);
+  for (std::size_t g = 0; g < 8; ++g) {
+    EXPECT_EQ(result.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
+    EXPECT_EQ(result.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
+  }
 }
 
 TEST(PlannerTest, RegionContainsMatchesItsDefinition) {

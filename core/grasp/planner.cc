@@ -30,6 +30,14 @@ constexpr double kEpsilonTie = 1e-9;
 // rounding never rejects a grasp that is force closure.
 constexpr double kOneSidedMargin = 1e-12;
 constexpr int kMaxThreads = 1024;
+// Projected subgradient descent of the support function for the epsilon upper
+// bound: initial step, and iterations of the coarse bound (every force-closure
+// set) and of the refined one (only sets whose coarse bound could rank), tuned
+// on the paper's sphere case: ~4 us and ~12 us for four contacts, leaving ~12%
+// and ~5% of the force-closure sets above the 10th best epsilon.
+constexpr double kUpperBoundStep = 1.0;
+constexpr int kCoarseBoundIterations = 40;
+constexpr int kRefinedBoundIterations = 150;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
@@ -228,7 +236,9 @@ void RunWorkers(int threads, Fn&& fn) {
 struct Found {
   std::int64_t set{0};
   std::array<std::int32_t, kMaxFingers> sample{};
-  double epsilon{0.0};
+  double upper{0.0};    // cheap upper bound of epsilon
+  bool refined{false};  // upper comes from the refined bound
+  double epsilon{-1.0};  // computed lazily, only for grasps that may rank
   double min_mu{std::numeric_limits<double>::quiet_NaN()};
   bool geometric{false};
 };
@@ -255,6 +265,7 @@ struct SearchInput {
   const std::vector<std::vector<std::int32_t>>* candidates{nullptr};
   const std::vector<Contact>* contacts{nullptr};  // per sample, about the centroid
   std::uint64_t seed_base{0};
+  double length{1.0};  // L of the wrench model
   Clock::time_point start;
 };
 
@@ -263,7 +274,8 @@ struct WorkerOutput {
   std::vector<Found> found;
 };
 
-void SearchWorker(const SearchInput& in, ForceClosureSolver* solver, std::atomic<std::int64_t>* next_chunk,
+void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
+                  std::atomic<std::int64_t>* next_chunk,
                   std::atomic<bool>* stop, WorkerOutput* out) {
   const PlanRequest& request = *in.request;
   const int n = static_cast<int>(request.fingers.size());
@@ -340,7 +352,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver, std::atomic
       found.set = s;
       found.sample = pick;
       found.geometric = geometric;
-      found.epsilon = solver->CalcEpsilon(grasp);
+      found.upper = internal::CalcEpsilonUpperBound(grasp, in.length, kCoarseBoundIterations);
       out->found.push_back(found);
     }
   }
@@ -377,6 +389,79 @@ class CellTable {
   std::vector<int> heads_;
   std::size_t mask_{0};
 };
+
+// Near-duplicate test against the grasps kept so far: two grasps are near
+// duplicates when every finger's contacts are within `tolerance`. Kept grasps
+// are hashed by the grid cell of their thumb contact (cell = tolerance), so a
+// query looks at the 27 neighbouring cells only.
+class DuplicateIndex {
+ public:
+  DuplicateIndex(const std::vector<Found>& found, const std::vector<SurfaceSample>& samples,
+                 int fingers, double tolerance)
+      : found_(found),
+        samples_(samples),
+        fingers_(fingers),
+        tolerance2_(tolerance * tolerance),
+        cell_size_(tolerance > 0.0 ? tolerance : 1.0),
+        table_(found.size()),
+        next_(found.size(), -1) {}
+
+  bool IsNearKept(int r) const {
+    const Eigen::Vector3i cell = CellOf(r);
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          const std::size_t slot = table_.Find(cell + Eigen::Vector3i(dx, dy, dz));
+          for (int k = table_.head(slot); k >= 0; k = next_[static_cast<std::size_t>(k)]) {
+            if (Near(k, r)) return true;
+          }
+        }
+      }
+    }
+    return false;
+  }
+
+  void Keep(int r) {
+    const Eigen::Vector3i cell = CellOf(r);
+    const std::size_t slot = table_.Find(cell);
+    next_[static_cast<std::size_t>(r)] = table_.head(slot);
+    table_.Set(slot, cell, r);
+  }
+
+ private:
+  const Eigen::Vector3d& Point(int r, int finger) const {
+    const std::int32_t s = found_[static_cast<std::size_t>(r)].sample[static_cast<std::size_t>(finger)];
+    return samples_[static_cast<std::size_t>(s)].p_OS;
+  }
+  Eigen::Vector3i CellOf(int r) const {
+    return (Point(r, 0) / cell_size_).array().floor().cast<int>();
+  }
+  bool Near(int a, int b) const {
+    for (int f = 0; f < fingers_; ++f) {
+      if ((Point(a, f) - Point(b, f)).squaredNorm() > tolerance2_) return false;
+    }
+    return true;
+  }
+
+  const std::vector<Found>& found_;
+  const std::vector<SurfaceSample>& samples_;
+  int fingers_;
+  double tolerance2_, cell_size_;
+  CellTable table_;
+  std::vector<int> next_;
+};
+
+// A valid grasp of n contacts whose contacts are then overwritten in place.
+Grasp MakeScratchGrasp(int n) {
+  std::array<Contact, kMaxFingers> init{};
+  return Grasp(std::span<const Contact>(init.data(), static_cast<std::size_t>(n)));
+}
+
+void FillGrasp(const Found& g, const std::vector<Contact>& contacts, int n, Grasp* grasp) {
+  for (int f = 0; f < n; ++f) {
+    (*grasp)[f] = contacts[static_cast<std::size_t>(g.sample[static_cast<std::size_t>(f)])];
+  }
+}
 
 }  // namespace
 
@@ -466,6 +551,73 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp) {
   return false;
 }
 
+double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations) {
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  const int n = grasp.size();
+  const double inv_length = 1.0 / characteristic_length;
+  std::array<double, kMaxContacts> cos_theta{}, sin_theta{};
+  for (int i = 0; i < n; ++i) {
+    const double mu = grasp[i].mu;
+    cos_theta[static_cast<std::size_t>(i)] = 1.0 / std::sqrt(1.0 + mu * mu);
+    sin_theta[static_cast<std::size_t>(i)] = mu * cos_theta[static_cast<std::size_t>(i)];
+  }
+  // h(u) = max over contacts of the largest u.w on the cone's rim. For contact
+  // i, u.w = f.g with g = u_f + (u_tau x p_i)/L, maximised on the rim by
+  // f = cos(theta) n + sin(theta) g_perp/|g_perp|. The maximising wrench (a
+  // subgradient of h at u) is built for the winning contact only.
+  const auto support = [&](const Vector6d& u, Vector6d* w) {
+    const Eigen::Vector3d u_f = u.head<3>();
+    const Eigen::Vector3d u_t = inv_length * u.tail<3>();
+    double best = -std::numeric_limits<double>::infinity();
+    int best_i = 0;
+    Eigen::Vector3d best_g = Eigen::Vector3d::Zero();
+    double best_along = 0.0, best_across = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const Contact& c = grasp[i];
+      const Eigen::Vector3d g = u_f + u_t.cross(c.p_OC);
+      const double along = g.dot(c.n_O);
+      const double across = std::sqrt(std::max(0.0, g.squaredNorm() - along * along));
+      const double h = cos_theta[static_cast<std::size_t>(i)] * along +
+                       sin_theta[static_cast<std::size_t>(i)] * across;
+      if (h > best) {
+        best = h;
+        best_i = i;
+        best_g = g;
+        best_along = along;
+        best_across = across;
+      }
+    }
+    const Contact& c = grasp[best_i];
+    Eigen::Vector3d f = cos_theta[static_cast<std::size_t>(best_i)] * c.n_O;
+    if (best_across > 0.0) {
+      f += (sin_theta[static_cast<std::size_t>(best_i)] / best_across) * (best_g - best_along * c.n_O);
+    }
+    w->head<3>() = f;
+    w->tail<3>() = inv_length * c.p_OC.cross(f);
+    return best;
+  };
+  Vector6d u = Vector6d::Zero(), w;
+  double upper = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 12; ++k) {
+    Vector6d e = Vector6d::Zero();
+    e[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
+    const double h = support(e, &w);
+    if (h < upper) {
+      upper = h;
+      u = e;
+    }
+  }
+  for (int it = 0; it < iterations; ++it) {
+    const double h = support(u, &w);
+    upper = std::min(upper, h);
+    const Vector6d tangent = w - w.dot(u) * u;
+    u = (u - (kUpperBoundStep / (1.0 + 0.2 * it)) * tangent).normalized();
+  }
+  upper = std::min(upper, support(u, &w));
+  // Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
+  return upper * (1.0 + 1e-9) + 1e-12;
+}
+
 }  // namespace internal
 
 void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request) {
@@ -516,6 +668,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   input.contacts = &contacts;
   std::uint64_t seed_state = request.seed;
   input.seed_base = SplitMix64(&seed_state);
+  input.length = solver_options.characteristic_length;
   input.start = start;
   std::atomic<std::int64_t> next_chunk{0};
   std::atomic<bool> stop{false};
@@ -534,71 +687,117 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   for (WorkerOutput& out : outputs) found.insert(found.end(), out.found.begin(), out.found.end());
   stats.classify_ms = MsSince(classify_start);
 
-  // Stage 3: rank. Order by epsilon, merge near-duplicates greedily (the better
-  // one of a close pair comes first and is kept), then min_mu for the top ones.
+  // Stage 3: rank. The result is what a greedy pass in epsilon order would give
+  // (each grasp kept unless it is a near-duplicate of a better kept one), but
+  // epsilon (costly) is computed lazily: grasps are taken in order of their cheap
+  // upper bound, and an evaluated grasp is final once no unevaluated bound
+  // exceeds its epsilon. The pass stops after top_k kept grasps and those tied
+  // with the last (for the min_mu tie-break).
   const Clock::time_point rank_start = Clock::now();
-  std::sort(found.begin(), found.end(), [](const Found& a, const Found& b) {
-    if (a.epsilon != b.epsilon) return a.epsilon > b.epsilon;
-    return a.set < b.set;
-  });
+  std::sort(found.begin(), found.end(),
+            [](const Found& a, const Found& b) { return a.set < b.set; });
   const double tolerance = kDuplicateFraction * report.characteristic_length;
-  const double tolerance2 = tolerance * tolerance;
-  auto point = [&](std::int32_t s) -> const Eigen::Vector3d& {
-    return samples[static_cast<std::size_t>(s)].p_OS;
-  };
-  std::vector<int> kept;
-  kept.reserve(found.size());
   {
-    CellTable table(found.size());
-    std::vector<int> next(found.size(), -1);
-    const double cell_size = tolerance > 0.0 ? tolerance : 1.0;
+    // unique: the same merging in draw order, which needs no epsilon.
+    DuplicateIndex index(found, samples, n, tolerance);
     for (std::size_t r = 0; r < found.size(); ++r) {
-      const Eigen::Vector3d& thumb = point(found[r].sample[0]);
-      const Eigen::Vector3i cell = (thumb / cell_size).array().floor().cast<int>();
-      bool duplicate = false;
-      for (int dx = -1; dx <= 1 && !duplicate; ++dx) {
-        for (int dy = -1; dy <= 1 && !duplicate; ++dy) {
-          for (int dz = -1; dz <= 1 && !duplicate; ++dz) {
-            const std::size_t slot = table.Find(cell + Eigen::Vector3i(dx, dy, dz));
-            for (int k = table.head(slot); k >= 0 && !duplicate; k = next[static_cast<std::size_t>(k)]) {
-              bool close = true;
-              for (int f = 0; f < n && close; ++f) {
-                close = (point(found[static_cast<std::size_t>(k)].sample[static_cast<std::size_t>(f)]) -
-                         point(found[r].sample[static_cast<std::size_t>(f)]))
-                            .squaredNorm() <= tolerance2;
-              }
-              duplicate = close;
-            }
-          }
-        }
+      if (!index.IsNearKept(static_cast<int>(r))) {
+        index.Keep(static_cast<int>(r));
+        ++stats.unique;
       }
-      if (duplicate) continue;
-      const std::size_t slot = table.Find(cell);
-      next[r] = table.head(slot);
-      table.Set(slot, cell, static_cast<int>(r));
-      kept.push_back(static_cast<int>(r));
+    }
+  }
+  // Unevaluated grasps in a max-heap by bound, evaluated ones by epsilon.
+  const auto by_upper = [&](int a, int b) {
+    const Found& fa = found[static_cast<std::size_t>(a)];
+    const Found& fb = found[static_cast<std::size_t>(b)];
+    if (fa.upper != fb.upper) return fa.upper < fb.upper;
+    return fa.set > fb.set;
+  };
+  const auto by_epsilon = [&](int a, int b) {
+    const Found& fa = found[static_cast<std::size_t>(a)];
+    const Found& fb = found[static_cast<std::size_t>(b)];
+    if (fa.epsilon != fb.epsilon) return fa.epsilon < fb.epsilon;
+    return fa.set > fb.set;
+  };
+  std::vector<int> pending(found.size());
+  for (std::size_t r = 0; r < found.size(); ++r) pending[r] = static_cast<int>(r);
+  std::make_heap(pending.begin(), pending.end(), by_upper);
+  std::vector<int> evaluated;
+  std::vector<int> kept;
+  DuplicateIndex kept_index(found, samples, n, tolerance);
+  const std::size_t top_k = static_cast<std::size_t>(request.top_k);
+  // One grasp at a time on one thread; on several, batches big enough to pay
+  // for starting the threads.
+  const std::size_t batch_size = threads == 1 ? 1 : static_cast<std::size_t>(8 * threads);
+  double kth = 0.0;  // epsilon of the top_k-th kept grasp
+  std::vector<Grasp> scratch;
+  for (int w = 0; w < threads; ++w) scratch.push_back(MakeScratchGrasp(n));
+  std::vector<int> batch;
+  std::vector<char> done;
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
+  for (;;) {
+    const double bound = pending.empty() ? kNone : found[static_cast<std::size_t>(pending.front())].upper;
+    if (!evaluated.empty() && found[static_cast<std::size_t>(evaluated.front())].epsilon >= bound) {
+      // No unevaluated grasp can beat it: it is the next in epsilon order.
+      std::pop_heap(evaluated.begin(), evaluated.end(), by_epsilon);
+      const int r = evaluated.back();
+      evaluated.pop_back();
+      const double e = found[static_cast<std::size_t>(r)].epsilon;
+      if (kept.size() >= top_k && e < kth - kEpsilonTie) break;
+      if (!kept_index.IsNearKept(r)) {
+        kept_index.Keep(r);
+        kept.push_back(r);
+        if (kept.size() == top_k) kth = e;
+      }
+      continue;
+    }
+    if (pending.empty()) break;
+    if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
+    // Resolve the best pending bounds: refine them, and evaluate those whose
+    // refined bound still reaches what is already known to rank.
+    const double known = std::max(evaluated.empty() ? kNone : found[static_cast<std::size_t>(evaluated.front())].epsilon,
+                                  kept.size() >= top_k ? kth - kEpsilonTie : kNone);
+    batch.clear();
+    while (!pending.empty() && batch.size() < batch_size) {
+      std::pop_heap(pending.begin(), pending.end(), by_upper);
+      batch.push_back(pending.back());
+      pending.pop_back();
+    }
+    done.assign(batch.size(), 0);
+    const int workers = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), batch.size()));
+    RunWorkers(workers, [&](int w) {
+      Grasp& grasp = scratch[static_cast<std::size_t>(w)];
+      for (std::size_t j = static_cast<std::size_t>(w); j < batch.size(); j += static_cast<std::size_t>(workers)) {
+        Found& g = found[static_cast<std::size_t>(batch[j])];
+        FillGrasp(g, contacts, n, &grasp);
+        if (!g.refined) {
+          g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, input.length, kRefinedBoundIterations));
+          g.refined = true;
+          if (g.upper < known) continue;  // back to pending: others go first
+        }
+        g.epsilon = solvers[static_cast<std::size_t>(w)].CalcEpsilon(grasp);
+        done[j] = 1;
+      }
+    });
+    for (std::size_t j = 0; j < batch.size(); ++j) {
+      if (done[j]) {
+        evaluated.push_back(batch[j]);
+        std::push_heap(evaluated.begin(), evaluated.end(), by_epsilon);
+        ++stats.epsilons;
+      } else {
+        pending.push_back(batch[j]);
+        std::push_heap(pending.begin(), pending.end(), by_upper);
+      }
     }
   }
 
-  // min_mu for the top_k and for every grasp tied with the k-th, so that ties
-  // are broken correctly.
-  std::size_t scored = std::min(kept.size(), static_cast<std::size_t>(request.top_k));
-  if (scored > 0) {
-    const double last = found[static_cast<std::size_t>(kept[scored - 1])].epsilon;
-    while (scored < kept.size() &&
-           found[static_cast<std::size_t>(kept[scored])].epsilon >= last - kEpsilonTie) {
-      ++scored;
-    }
-  }
-  {
-    std::array<Contact, kMaxFingers> init{};
-    ForceClosureSolver& solver = solvers[0];
-    for (std::size_t i = 0; i < scored; ++i) {
-      Found& g = found[static_cast<std::size_t>(kept[i])];
-      for (int f = 0; f < n; ++f) init[static_cast<std::size_t>(f)] = contacts[static_cast<std::size_t>(g.sample[static_cast<std::size_t>(f)])];
-      const Grasp grasp(std::span<const Contact>(init.data(), static_cast<std::size_t>(n)));
-      g.min_mu = solver.CalcMinFriction(grasp);
-    }
+  // min_mu for the kept grasps (top_k and ties with the last).
+  const std::size_t scored = kept.size();
+  for (std::size_t i = 0; i < scored; ++i) {
+    Found& g = found[static_cast<std::size_t>(kept[i])];
+    FillGrasp(g, contacts, n, &scratch[0]);
+    g.min_mu = solvers[0].CalcMinFriction(scratch[0]);
   }
   // Tie groups: runs whose epsilon is within kEpsilonTie of the run's first.
   std::vector<std::pair<int, int>> order;  // (group, index into kept)
@@ -655,7 +854,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   stats.geometric = counts.geometric;
   stats.exact = counts.exact;
   stats.force_closure = counts.geometric + counts.exact;
-  stats.unique = static_cast<std::int64_t>(kept.size());
   assert(static_cast<std::size_t>(stats.force_closure) == found.size());
   stats.rank_ms = MsSince(rank_start);
   stats.total_ms = MsSince(start);

@@ -15,7 +15,9 @@
 //  3. the exact test (ForceClosureSolver) for the rest.
 // Method::kGeometric runs step 2 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
-// Epsilon is computed for force-closure sets only; min_mu for the returned ones.
+// Epsilon is computed only for force-closure sets whose cheap upper bound could
+// still place them among the top_k (internal::CalcEpsilonUpperBound), min_mu
+// only for the returned ones.
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
 // and results are merged in set order, so without a time budget the result
@@ -120,7 +122,12 @@ struct PlannedGrasp {
 struct PlanStats {
   std::int64_t sets{0}, cheap_rejected{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
   std::int64_t force_closure{0};  ///< geometric + exact
-  std::int64_t unique{0};  ///< force-closure grasps left after merging near-duplicates
+  /// Force-closure sets left after merging near-duplicates, counted in draw order
+  /// (the returned grasps are merged in quality order; the counts agree up to
+  /// the order-dependence of greedy merging).
+  std::int64_t unique{0};
+  /// Epsilons computed: only for sets whose cheap upper bound could still rank.
+  std::int64_t epsilons{0};
   /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
@@ -165,6 +172,13 @@ namespace internal {
 ///    line joining two point contacts.)
 /// A set is rejected when, for one phi, every cone is on the same closed side.
 bool IsCheaplyNotForceClosure(const Grasp& grasp);
+
+/// Cheap upper bound of the Ferrari-Canny epsilon of `grasp` (circular cones, so
+/// also a bound for linearised ones), torques divided by `characteristic_length`
+/// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
+/// at any u bounds it. h_W is minimised approximately from the best coordinate
+/// direction by `iterations` projected subgradient steps (~50 ns each).
+double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations);
 
 }  // namespace internal
 }  // namespace grasp

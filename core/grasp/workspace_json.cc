@@ -269,6 +269,7 @@ json PlanStatsToJson(const PlanStats& stats) {
           {"exact", stats.exact},
           {"force_closure", stats.force_closure},
           {"unique", stats.unique},
+          {"epsilons", stats.epsilons},
           {"sample_ms", stats.sample_ms},
           {"classify_ms", stats.classify_ms},
           {"rank_ms", stats.rank_ms},
