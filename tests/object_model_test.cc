@@ -16,6 +16,9 @@
 #include <thread>
 #include <vector>
 
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
@@ -414,15 +417,52 @@ TEST(ObjectModelRealMeshes, SphereWithHoleIsOpenWithAreaCentroid) {
   EXPECT_LT(sum, 0.0);
 }
 
-TEST(ObjectModelRealMeshes, MultiMeshScenesMergeEveryMeshWithItsTransform) {
-  // The glTF2 engine: 34 meshes under a node hierarchy with transforms.
-  const std::string path = kModels + "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb";
-  const auto model = ObjectModel::LoadMesh(path, LengthUnit::kMillimetre, {1000, 1});
+// Reference: assimp's own PreTransformVertices flattens the node tree; bounding box
+// and area of the result must match ours.
+void ExpectSameAsPreTransformed(const std::string& path, double unit_scale) {
+  Assimp::Importer importer;
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene = importer.ReadFile(
+      path, aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_PreTransformVertices);
+  ASSERT_NE(scene, nullptr) << importer.GetErrorString();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300);
+  Eigen::Vector3d hi = -lo;
+  double area = 0.0;
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh& mesh = *scene->mMeshes[m];
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+      if (mesh.mFaces[f].mNumIndices != 3) continue;
+      Eigen::Vector3d p[3];
+      for (int j = 0; j < 3; ++j) {
+        const aiVector3D& v = mesh.mVertices[mesh.mFaces[f].mIndices[j]];
+        p[j] = unit_scale * Eigen::Vector3d(v.x, v.y, v.z);
+        lo = lo.cwiseMin(p[j]);
+        hi = hi.cwiseMax(p[j]);
+      }
+      area += 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    }
+  }
+  const auto model = ObjectModel::LoadMesh(
+      path, unit_scale == 1.0 ? LengthUnit::kMetre : LengthUnit::kMillimetre, {100, 1});
   const ObjectReport& r = model->report();
   SCOPED_TRACE(Describe(r));
-  EXPECT_GT(r.triangles, 70000);
-  EXPECT_GT(r.area, 0.0);
+  const double size = (hi - lo).norm();
+  EXPECT_LT((r.bbox_min_O - lo).norm(), kFloatRelTol * size);
+  EXPECT_LT((r.bbox_max_O - hi).norm(), kFloatRelTol * size);
+  // Degenerate triangles add (almost) nothing to the reference's area.
+  EXPECT_NEAR(r.area, area, 1e-5 * area);
+}
+
+TEST(ObjectModelRealMeshes, MultiMeshScenesMergeEveryMeshWithItsTransform) {
+  // The glTF2 engine: 34 meshes under a node hierarchy with transforms.
+  const std::string engine = kModels + "glTF2/2CylinderEngine-glTF-Binary/2CylinderEngine.glb";
+  ExpectSameAsPreTransformed(engine, 0.001);
+  EXPECT_GT(ObjectModel::LoadMesh(engine, LengthUnit::kMillimetre, {1, 1})->report().triangles,
+            70000);
+  ExpectSameAsPreTransformed(kModels + "Collada/duck.dae", 1.0);
   // The spider: 19 separate OBJ groups, all kept.
+  ExpectSameAsPreTransformed(kModels + "OBJ/spider.obj", 1.0);
   const auto spider = ObjectModel::LoadMesh(kModels + "OBJ/spider.obj", LengthUnit::kMetre, {10, 1});
   EXPECT_EQ(spider->report().triangles + spider->report().degenerate_triangles_dropped, 1368);
 }

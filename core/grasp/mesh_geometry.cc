@@ -31,6 +31,9 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
   std::vector<Eigen::Vector3d>& vertices = *vertices_in;
   std::vector<Eigen::Vector3i>& triangles = *triangles_in;
   MeshAnalysis out;
+  assert(std::all_of(triangles.begin(), triangles.end(), [&](const Eigen::Vector3i& t) {
+    return t.minCoeff() >= 0 && static_cast<std::size_t>(t.maxCoeff()) < vertices.size();
+  }));
 
   // 1. Degenerate triangles.
   std::size_t kept = 0;
@@ -148,6 +151,7 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
       for (std::int32_t t : component) flip[static_cast<std::size_t>(t)] ^= 1;
     }
   }
+  assert(std::none_of(flip.begin(), flip.end(), [](std::int8_t f) { return f < 0; }));
   for (std::size_t t = 0; t < n_tri; ++t) {
     if (flip[t] != 0) {
       Rewind(&triangles[t]);

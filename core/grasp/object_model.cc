@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <charconv>
 #include <cmath>
 #include <cctype>
@@ -497,6 +498,7 @@ struct ObjectModelBuilder {
       const Eigen::Vector3d cross =
           (v[tris[t][1]] - v[tris[t][0]]).cross(v[tris[t][2]] - v[tris[t][0]]);
       const double twice_area = cross.norm();
+      assert(twice_area > 0.0);  // degenerate triangles were dropped
       normals[t] = cross / twice_area;
       total += 0.5 * twice_area;
       cumulative[t] = total;
