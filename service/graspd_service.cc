@@ -230,14 +230,14 @@ class ServiceImpl {
 
   void DrainRequests() {
     for (;;) {
-      const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take(16);
+      const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take();
       if (samples.empty()) break;
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data) TakePlanRequest(samples[i]);
       }
     }
     for (;;) {
-      const dds::LoanedSamples<graspd_ObjectRequest> samples = object_reader_.Take(16);
+      const dds::LoanedSamples<graspd_ObjectRequest> samples = object_reader_.Take();
       if (samples.empty()) break;
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data) TakeObjectRequest(samples[i]);

@@ -19,7 +19,7 @@ using std::chrono::milliseconds;
 
 constexpr milliseconds kMatchPoll{10};
 constexpr milliseconds kRetryPoll{50};
-constexpr int kMaxCatalogue = 4096;
+constexpr int kMaxCatalogue = 1024;  // objects read at once (all services together)
 
 class ClientImpl {
  public:
@@ -39,7 +39,7 @@ class ClientImpl {
         plan_reader_(participant_, plan_reply_topic_, dds::RequestReplyQos()),
         object_writer_(participant_, object_request_topic_, dds::RequestReplyQos()),
         object_reader_(participant_, object_reply_topic_, dds::RequestReplyQos()),
-        catalogue_reader_(participant_, catalogue_topic_, dds::CatalogueQos()),
+        catalogue_reader_(participant_, catalogue_topic_, dds::CatalogueQos(), kMaxCatalogue),
         status_reader_(participant_, status_topic_, dds::StatusReaderQos()),
         stop_(participant_),
         plan_ready_(plan_reader_),
@@ -99,7 +99,8 @@ class ClientImpl {
 
   std::vector<ObjectInfo> ReadCatalogue() const {
     std::vector<ObjectInfo> out;
-    const dds::LoanedSamples<graspd_ObjectInfo> samples = catalogue_reader_.ReadAlive(kMaxCatalogue);
+    catalogue_reader_.PurgeNotAlive();
+    const dds::LoanedSamples<graspd_ObjectInfo> samples = catalogue_reader_.ReadAlive();
     for (int i = 0; i < samples.size(); ++i) {
       if (!samples.info(i).valid_data) continue;
       try {
@@ -118,7 +119,8 @@ class ClientImpl {
     WaitForWriter(status_reader_, deadline);
     std::vector<ServiceInfo> out;
     for (;;) {
-      const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive(64);
+      status_reader_.PurgeNotAlive();
+      const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
       for (int i = 0; i < samples.size(); ++i) {
         if (!samples.info(i).valid_data) continue;
         try {
@@ -186,7 +188,7 @@ class ClientImpl {
   void Drain(const dds::Reader<Sample>& reader, Pending<Reply>& pending, Decode decode) {
     const Id16 me = client_id();
     for (;;) {
-      const dds::LoanedSamples<Sample> samples = reader.Take(16);
+      const dds::LoanedSamples<Sample> samples = reader.Take();
       if (samples.empty()) return;
       for (int i = 0; i < samples.size(); ++i) {
         if (!samples.info(i).valid_data) continue;

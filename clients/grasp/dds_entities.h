@@ -7,6 +7,7 @@
 // Errors of the C API are thrown as grasp::dds::DdsError naming the call and
 // Cyclone's return code text.
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cstdint>
@@ -144,10 +145,12 @@ class LoanedSamples {
   LoanedSamples() = default;
   /// Takes or reads up to `max_samples` samples whose states match `mask`
   /// (DDS_ANY_STATE, or e.g. DDS_ANY_SAMPLE_STATE | DDS_ANY_VIEW_STATE |
-  /// DDS_ALIVE_INSTANCE_STATE), by loan.
-  LoanedSamples(dds_entity_t reader, int max_samples, Access access, std::uint32_t mask)
-      : reader_(reader), ptrs_(static_cast<std::size_t>(max_samples), nullptr),
-        infos_(static_cast<std::size_t>(max_samples)) {
+  /// DDS_ALIVE_INSTANCE_STATE), by loan. `buffer_size` must be at least the
+  /// largest max_samples ever used on this reader: Cyclone 0.10 fills the pointer
+  /// array up to the size of the reader's cached loan, whatever bufsz says.
+  LoanedSamples(dds_entity_t reader, int buffer_size, int max_samples, Access access, std::uint32_t mask)
+      : reader_(reader), ptrs_(static_cast<std::size_t>(buffer_size), nullptr),
+        infos_(static_cast<std::size_t>(buffer_size)) {
     const auto max = static_cast<std::uint32_t>(max_samples);
     const dds_return_t n = access == Access::kTake
                                ? dds_take_mask(reader, ptrs_.data(), infos_.data(), max, max, mask)
@@ -195,24 +198,45 @@ class OwnedSample {
   T sample_{};
 };
 
+/// A reader taking and reading by loan. Cyclone 0.10 fills a loan's pointer array
+/// up to the size of the reader's cached loan, whatever bufsz says, so every loan
+/// of one reader uses the same array size, `loan_capacity`, fixed at construction.
 template <typename T>
 class Reader : public Entity {
  public:
   Reader() = default;
-  Reader(const Participant& participant, const Topic& topic, const Qos& qos)
+  Reader(const Participant& participant, const Topic& topic, const Qos& qos, int loan_capacity = 64)
       : Entity(Check(dds_create_reader(participant.handle(), topic.handle(), qos.get(), nullptr),
-                     "dds_create_reader")) {}
-  /// Takes up to `max_samples` samples in any state, by loan.
-  LoanedSamples<T> Take(int max_samples = 16) const {
-    return LoanedSamples<T>(handle(), max_samples, LoanedSamples<T>::Access::kTake, DDS_ANY_STATE);
+                     "dds_create_reader")),
+        loan_capacity_(loan_capacity) {}
+  int loan_capacity() const { return loan_capacity_; }
+  /// Takes up to min(max_samples, loan_capacity()) samples in any state.
+  LoanedSamples<T> Take(int max_samples = 1 << 30) const {
+    return LoanedSamples<T>(handle(), loan_capacity_, std::min(max_samples, loan_capacity_),
+                            LoanedSamples<T>::Access::kTake, DDS_ANY_STATE);
   }
-  /// Reads (leaving them in the reader) up to `max_samples` samples of alive instances.
-  LoanedSamples<T> ReadAlive(int max_samples) const {
-    return LoanedSamples<T>(handle(), max_samples, LoanedSamples<T>::Access::kRead,
+  /// Reads (leaving them in the reader) up to loan_capacity() samples of alive instances.
+  LoanedSamples<T> ReadAlive() const {
+    return LoanedSamples<T>(handle(), loan_capacity_, loan_capacity_, LoanedSamples<T>::Access::kRead,
                             DDS_ANY_SAMPLE_STATE | DDS_ANY_VIEW_STATE | DDS_ALIVE_INSTANCE_STATE);
+  }
+  /// Takes (and drops) the samples of disposed or writer-less instances, so a
+  /// reader that only ever reads does not keep them forever. @returns how many.
+  int PurgeNotAlive() const {
+    constexpr std::uint32_t kNotAlive = DDS_ANY_SAMPLE_STATE | DDS_ANY_VIEW_STATE |
+                                        DDS_NOT_ALIVE_DISPOSED_INSTANCE_STATE |
+                                        DDS_NOT_ALIVE_NO_WRITERS_INSTANCE_STATE;
+    int purged = 0;
+    for (;;) {
+      const LoanedSamples<T> samples(handle(), loan_capacity_, loan_capacity_, LoanedSamples<T>::Access::kTake,
+                                     kNotAlive);
+      if (samples.empty()) return purged;
+      purged += samples.size();
+    }
   }
   // No WaitForHistoricalData(): Cyclone 0.10's dds_reader_wait_for_historical_data
   // returns at once for transient-local readers, so it proves nothing.
+
   /// Number of writers currently matched.
   int MatchedWriters() const {
     dds_subscription_matched_status_t status{};
@@ -225,6 +249,9 @@ class Reader : public Entity {
     Check(dds_get_liveliness_changed_status(handle(), &status), "dds_get_liveliness_changed_status");
     return static_cast<int>(status.alive_count);
   }
+
+ private:
+  int loan_capacity_{64};
 };
 
 /// Participant GUIDs of the readers matched with `writer`.

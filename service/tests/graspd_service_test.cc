@@ -131,7 +131,7 @@ class RawClient {
   PlanReply Receive(std::uint64_t request_id) {
     const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
     while (std::chrono::steady_clock::now() < deadline) {
-      const dds::LoanedSamples<graspd_PlanReply> samples = reader_.Take(16);
+      const dds::LoanedSamples<graspd_PlanReply> samples = reader_.Take();
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == id()) {
           received_.push_back({samples[i].request_id, wire::DecodePlanReply(samples[i])});
