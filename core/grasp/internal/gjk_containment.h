@@ -32,9 +32,11 @@ struct GjkScratch {
   // along +-escape leaves the structured hyperplane of primitive wrenches it fell in.
   bool has_escape{false};
   Vector6d escape{Vector6d::Zero()};
-  // Modified Gram-Schmidt factors of the differences y_j - y_0.
+  // Gram-Schmidt factors of the differences y_j - y_0; the first `factored`
+  // columns are current (appending a point keeps them, removing one may not).
   std::array<Vector6d, kMaxPoints - 1> q_cols;
   double r[kMaxPoints - 1][kMaxPoints - 1];
+  int factored{0};
 };
 
 namespace gjk_detail {
@@ -51,8 +53,8 @@ inline bool SolveAffineMinNorm(GjkScratch* g, Vector6d* z) {
     return true;
   }
   // Factor D = [y_1 - y_0, ..., y_{m-1} - y_0] = Q R (Gram-Schmidt, twice for
-  // stability).
-  for (int j = 0; j < m - 1; ++j) {
+  // stability), continuing from the columns still current.
+  for (int j = g->factored; j < m - 1; ++j) {
     Vector6d d = g->y[static_cast<std::size_t>(j + 1)] - y0;
     const double d_norm = d.norm();
     for (int pass = 0; pass < 2; ++pass) {
@@ -68,10 +70,14 @@ inline bool SolveAffineMinNorm(GjkScratch* g, Vector6d* z) {
     }
     const double rjj = d.norm();
     // A direction this short relative to its edge is lost in rounding.
-    if (!(rjj > 1e-10 * d_norm) || !(d_norm > 0.0)) return false;
+    if (!(rjj > 1e-10 * d_norm) || !(d_norm > 0.0)) {
+      g->factored = j;
+      return false;
+    }
     g->r[j][j] = rjj;
     g->q_cols[static_cast<std::size_t>(j)] = d / rjj;
   }
+  g->factored = m - 1;
   // a = -R^{-1} Q^T y0
   double a[GjkScratch::kMaxPoints - 1];
   for (int i = m - 2; i >= 0; --i) {
@@ -130,6 +136,8 @@ inline void RemovePoint(GjkScratch* g, int i) {
   g->lambda[ii] = g->lambda[ll];
   g->alpha[ii] = g->alpha[ll];
   g->size = last;
+  // Column j holds y_{j+1} - y_0: those from point i on changed (all if y_0 did).
+  g->factored = std::min(g->factored, std::max(i - 1, 0));
 }
 
 }  // namespace gjk_detail
@@ -141,6 +149,7 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
                                    const Vector6d& start, int max_iterations,
                                    GjkScratch* g) {
   g->size = 1;
+  g->factored = 0;
   g->target = q;
   g->has_escape = false;
   g->y[0] = start - q;
