@@ -602,6 +602,24 @@ TEST(GeometricTest, PrintedThreePointConditionCanAcceptAnOpenPlane) {
   EXPECT_TRUE(InnerReference(grasp));
 }
 
+TEST(GeometricTest, ExactPlanarCheckAcceptsWhereConcurrencyFails) {
+  // Found by random search: in one plane the projected normal lines are far
+  // from concurrent, so the cheap concurrency construction fails, yet the fans
+  // close the plane; only the exact positive-span check accepts it.
+  const Grasp grasp = MakeGrasp(
+      {Vector3d(1.0523885181045485, 0.9265847570172725, 0.83799044954052104),
+       Vector3d(0.90816324168823548, -0.85387528183619765, -0.61597608553885164),
+       Vector3d(-1.3758795276386013, 0.97476462408992681, -0.98191166890407378),
+       Vector3d(-0.98727739175832019, -0.92607414763586504, 0.83824091649676036)},
+      {Vector3d(-0.49614637816226942, -0.64743475282081453, -0.57850411604094332),
+       Vector3d(-0.76083344605874914, 0.43302325822049265, 0.48334596843097499),
+       Vector3d(0.8207960985570083, -0.3617469702835846, 0.44207792761485054),
+       Vector3d(0.5108133615305146, 0.75470723837408282, -0.41168761704435697)},
+      0.65686655520104587);
+  EXPECT_TRUE(CalcGeometricForceClosure(grasp).force_closure);
+  EXPECT_TRUE(InnerReference(grasp));  // and it is force closure indeed
+}
+
 struct Tally {
   int sets = 0, antipodal = 0, geometric = 0, paper = 0;
   int paper_false_yes = 0;   // printed condition yes, confirmed no, outer reference no
