@@ -579,6 +579,19 @@ TEST(ForceClosureSolverTest, HotCallsDoNotAllocate) {
   }
 }
 
+TEST(ForceClosureSolverTest, DegenerateGraspsAreNotForceClosure) {
+  ForceClosureSolver solver;
+  // An empty grasp (default constructed) and contacts all at the reference point
+  // (no torques at all) are answered, not crashed on.
+  EXPECT_FALSE(solver.CalcForceClosure(Grasp()));
+  EXPECT_EQ(solver.CalcEpsilon(Grasp()), 0.0);
+  const Grasp at_origin = MakeGrasp({C(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), 1.0),
+                                     C(Eigen::Vector3d::Zero(), -Eigen::Vector3d::UnitX(), 1.0),
+                                     C(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY(), 1.0)});
+  EXPECT_FALSE(solver.CalcForceClosure(at_origin));
+  EXPECT_TRUE(std::isnan(solver.CalcMinFriction(at_origin)));
+}
+
 TEST(ForceClosureSolverTest, MovedSolverKeepsWorking) {
   ForceClosureSolver a(ForceClosureOptions{.cone_edges = 8});
   ForceClosureSolver b = std::move(a);
