@@ -111,8 +111,7 @@ struct ForceClosureScratch;
 /// Solver with preallocated per-worker scratch (about 2 MB, built once; ~40 us):
 /// construct one per thread and reuse it; its Calc* methods do not allocate.
 /// Not thread-safe; cheap to move (a moved-from solver must not be used).
-/// `grasp` arguments are assumed valid (they are
-/// when built through Grasp's constructor).
+/// `grasp` arguments are assumed valid (as built by Grasp's constructor).
 class ForceClosureSolver {
  public:
   /// @throws std::invalid_argument on bad options (see ValidateForceClosureOptions).
