@@ -223,6 +223,7 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
     w.epsilon = g.epsilon;
     w.min_mu = g.min_mu;
     w.geometric = g.geometric;
+    w.set_index = g.set;
     if (g.contacts.size() > static_cast<std::size_t>(graspd_MAX_FINGERS)) {
       throw std::invalid_argument("grasp " + std::to_string(i) + " has " + std::to_string(g.contacts.size()) +
                                   " contacts, more than " + std::to_string(graspd_MAX_FINGERS));
@@ -237,6 +238,7 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
       ToArray(c.p_PC, wc.p_PC);
       ToArray(c.n_P, wc.n_P);
       wc.triangle = c.triangle;
+      wc.sample = c.sample;
     }
     PointAt(w.contacts, contacts_[i]);
   }
@@ -244,6 +246,9 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
   const PlanStats& st = reply.result.stats;
   graspd_PlanStats& ws = sample_.stats;
   ws.sets = st.sets;
+  ws.cheap_rejected = st.cheap_rejected;
+  ws.force_closure = st.force_closure;
+  ws.epsilons = st.epsilons;
   ws.coplanar = st.coplanar;
   ws.antipodal = st.antipodal;
   ws.geometric = st.geometric;
@@ -270,6 +275,7 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
     g.epsilon = w.epsilon;
     g.min_mu = w.min_mu;
     g.geometric = w.geometric;
+    g.set = w.set_index;
     CheckSequence(w.contacts, graspd_MAX_FINGERS, "grasp contacts");
     g.contacts.resize(w.contacts._length);
     for (std::uint32_t j = 0; j < w.contacts._length; ++j) {
@@ -281,11 +287,15 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
       c.p_PC = FromArray(wc.p_PC);
       c.n_P = FromArray(wc.n_P);
       c.triangle = wc.triangle;
+      c.sample = wc.sample;
     }
   }
   const graspd_PlanStats& ws = s.stats;
   PlanStats& st = reply.result.stats;
   st.sets = ws.sets;
+  st.cheap_rejected = ws.cheap_rejected;
+  st.force_closure = ws.force_closure;
+  st.epsilons = ws.epsilons;
   st.coplanar = ws.coplanar;
   st.antipodal = ws.antipodal;
   st.geometric = ws.geometric;

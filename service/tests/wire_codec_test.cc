@@ -100,6 +100,7 @@ TEST(WireCodec, PlanReplyRoundTrips) {
     grasp.epsilon = 0.1 * g;
     grasp.min_mu = 0.2 + g;
     grasp.geometric = g == 1;
+    grasp.set = 1000 + g;
     for (int c = 0; c < 4; ++c) {
       PlannedContact contact;
       contact.finger = "f" + std::to_string(c);
@@ -108,12 +109,16 @@ TEST(WireCodec, PlanReplyRoundTrips) {
       contact.p_PC = Eigen::Vector3d(c, g, 2);
       contact.n_P = Eigen::Vector3d(1, 0, 0);
       contact.triangle = c - 1;
+      contact.sample = 10 * g + c;
       grasp.contacts.push_back(contact);
     }
     in.result.grasps.push_back(grasp);
   }
   in.result.stats.sets = 100;
   in.result.stats.exact = 9;
+  in.result.stats.cheap_rejected = 40;
+  in.result.stats.force_closure = 11;
+  in.result.stats.epsilons = 7;
   in.result.stats.total_ms = 12.5;
   in.queue_ms = 3;
   in.service_ms = 20;
@@ -125,15 +130,20 @@ TEST(WireCodec, PlanReplyRoundTrips) {
     EXPECT_EQ(out.result.grasps[g].rank, in.result.grasps[g].rank);
     EXPECT_EQ(out.result.grasps[g].min_mu, in.result.grasps[g].min_mu);
     EXPECT_EQ(out.result.grasps[g].geometric, in.result.grasps[g].geometric);
+    EXPECT_EQ(out.result.grasps[g].set, in.result.grasps[g].set);
     ASSERT_EQ(out.result.grasps[g].contacts.size(), 4u);
     for (std::size_t c = 0; c < 4; ++c) {
       EXPECT_EQ(out.result.grasps[g].contacts[c].finger, in.result.grasps[g].contacts[c].finger);
       EXPECT_EQ(out.result.grasps[g].contacts[c].p_PC, in.result.grasps[g].contacts[c].p_PC);
       EXPECT_EQ(out.result.grasps[g].contacts[c].triangle, in.result.grasps[g].contacts[c].triangle);
+      EXPECT_EQ(out.result.grasps[g].contacts[c].sample, in.result.grasps[g].contacts[c].sample);
     }
   }
   EXPECT_EQ(out.result.stats.sets, 100);
   EXPECT_EQ(out.result.stats.exact, 9);
+  EXPECT_EQ(out.result.stats.cheap_rejected, 40);
+  EXPECT_EQ(out.result.stats.force_closure, 11);
+  EXPECT_EQ(out.result.stats.epsilons, 7);
   EXPECT_EQ(out.queue_ms, 3);
   EXPECT_EQ(out.service_ms, 20);
 }
