@@ -6,6 +6,8 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -19,6 +21,7 @@
 #include <gtest/gtest.h>
 
 #include "grasp/client.h"
+#include "grasp/dds_entities.h"
 #include "grasp/force_closure.h"
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
@@ -374,6 +377,46 @@ TEST_F(GraspdTest, EveryBadRequestGetsItsStatusAndTheServiceKeepsServing) {
   ASSERT_FALSE(after.empty());
   ExpectExactlyOneReplyEach(spy, client, sent);
   EXPECT_TRUE(graspd->running());
+}
+
+// Raw samples, as a client that builds them itself (another language, another
+// vendor) sends them: graspd checks them on receipt.
+TEST_F(GraspdTest, RawRequestsAreCheckedOnReceipt) {
+  const auto graspd = StartWithDemoObjects();
+  ReplySpy raw(domain_);
+  ASSERT_TRUE(raw.WaitForService(kStartTimeout));
+  const PlanCall call = SmallCall("cylinder");
+  // Cyclone itself refuses to write a sequence beyond its IDL bound (six fingers)
+  // or an enum value outside the enumeration, so those can only come from another
+  // vendor's writer; they are not sent.
+  std::vector<graspd_FingerRegion> six;
+  EXPECT_THROW(raw.SendRawPlanRequest(100, call,
+                                      [&](graspd_PlanRequest& s) {
+                                        six.assign(s.fingers._buffer, s.fingers._buffer + s.fingers._length);
+                                        six.resize(6, six.back());
+                                        s.fingers._buffer = six.data();
+                                        s.fingers._length = s.fingers._maximum = 6;
+                                      }),
+               dds::DdsError);
+  EXPECT_THROW(raw.SendRawPlanRequest(101, call,
+                                      [](graspd_PlanRequest& s) { s.method = static_cast<graspd_PlanMethod>(7); }),
+               dds::DdsError);
+  // Quaternions of norm 1.01 (refused) and 1 + 1e-7 (within the 1e-6 tolerance).
+  raw.SendRawPlanRequest(1, call, [](graspd_PlanRequest& s) { s.X_PO.qw = 1.01; });
+  raw.SendRawPlanRequest(2, call, [](graspd_PlanRequest& s) { s.X_PO.qw = 1.0 + 1e-7; });
+  // A pose position that is not finite.
+  raw.SendRawPlanRequest(3, call, [](graspd_PlanRequest& s) {
+    s.X_PO.position[1] = std::numeric_limits<double>::infinity();
+  });
+  raw.SendRawPlanRequest(4, call, [](graspd_PlanRequest&) {});
+  raw.WaitForReplies(raw.id(), 4, kCallTimeout);
+  const auto replies = raw.RepliesTo(raw.id());
+  ASSERT_EQ(replies.size(), 4u);
+  for (const auto& [id, statuses] : replies) EXPECT_EQ(statuses.size(), 1u) << "request " << id;
+  EXPECT_EQ(replies.at(1), std::vector<ReplyStatus>{ReplyStatus::kBadRequest});
+  EXPECT_EQ(replies.at(2), std::vector<ReplyStatus>{ReplyStatus::kOk});
+  EXPECT_EQ(replies.at(3), std::vector<ReplyStatus>{ReplyStatus::kBadRequest});
+  EXPECT_EQ(replies.at(4), std::vector<ReplyStatus>{ReplyStatus::kOk});
 }
 
 TEST_F(GraspdTest, ClientStartedBeforeTheServiceIsServed) {

@@ -233,8 +233,10 @@ struct ReplySpy::Impl {
       : participant(static_cast<dds_domainid_t>(domain)),
         plan_topic(participant, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, dds::RequestReplyQos()),
         object_topic(participant, &graspd_ObjectReply_desc, graspd_TOPIC_OBJECT_REPLY, dds::RequestReplyQos()),
+        request_topic(participant, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST, dds::RequestReplyQos()),
         plan_reader(participant, plan_topic, dds::RequestReplyQos()),
-        object_reader(participant, object_topic, dds::RequestReplyQos()) {}
+        object_reader(participant, object_topic, dds::RequestReplyQos()),
+        request_writer(participant, request_topic, dds::RequestReplyQos()) {}
 
   template <typename Sample>
   void DrainReader(const dds::Reader<Sample>& reader) {
@@ -250,9 +252,10 @@ struct ReplySpy::Impl {
   }
 
   dds::Participant participant;
-  dds::Topic plan_topic, object_topic;
+  dds::Topic plan_topic, object_topic, request_topic;
   dds::Reader<graspd_PlanReply> plan_reader;
   dds::Reader<graspd_ObjectReply> object_reader;
+  dds::Writer<graspd_PlanRequest> request_writer;
   std::map<Key, std::vector<ReplyStatus>> replies;
 };
 
@@ -261,11 +264,22 @@ ReplySpy::~ReplySpy() = default;
 
 bool ReplySpy::WaitForService(std::chrono::milliseconds timeout) {
   const Clock::time_point deadline = Clock::now() + timeout;
-  while (impl_->plan_reader.MatchedWriters() == 0 || impl_->object_reader.MatchedWriters() == 0) {
+  while (impl_->plan_reader.MatchedWriters() == 0 || impl_->object_reader.MatchedWriters() == 0 ||
+         impl_->request_writer.MatchedReaders() == 0) {
     if (Clock::now() >= deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   return true;
+}
+
+Id16 ReplySpy::id() const { return impl_->participant.guid(); }
+
+void ReplySpy::SendRawPlanRequest(std::uint64_t request_id, const PlanCall& call,
+                                  const std::function<void(graspd_PlanRequest&)>& tamper) {
+  const wire::PlanRequestEncoder encoder(id(), request_id, call);
+  graspd_PlanRequest sample = encoder.sample();  // shallow: sequences point into the encoder
+  tamper(sample);
+  impl_->request_writer.Write(sample);
 }
 
 void ReplySpy::Drain() {

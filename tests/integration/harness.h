@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -19,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "graspd.h"
 #include "grasp/service_types.h"
 
 namespace grasp::testing {
@@ -110,6 +112,8 @@ std::string CubeStl(double size);
 /// Counts every PlanReply and ObjectReply on a domain, by (client id, request id),
 /// through its own participant. Create it before the requests it should see, and
 /// WaitForService() so that graspd's reply writers have matched it.
+/// It can also send raw plan requests, as a foreign client that ignores the IDL's
+/// bounds might, with its participant's GUID as client id.
 class ReplySpy {
  public:
   using Key = std::pair<Id16, std::uint64_t>;
@@ -118,8 +122,15 @@ class ReplySpy {
   ReplySpy(const ReplySpy&) = delete;
   ReplySpy& operator=(const ReplySpy&) = delete;
 
-  /// Waits until a plan-reply and an object-reply writer are matched.
+  /// Waits until a plan-reply and an object-reply writer, and a plan-request
+  /// reader, are matched.
   bool WaitForService(std::chrono::milliseconds timeout);
+  /// The client id of the raw requests.
+  Id16 id() const;
+  /// Encodes `call` as request `request_id`, lets `tamper` change the sample,
+  /// and writes it. @throws grasp::dds::DdsError when Cyclone refuses the sample.
+  void SendRawPlanRequest(std::uint64_t request_id, const PlanCall& call,
+                          const std::function<void(graspd_PlanRequest&)>& tamper);
   /// Takes what has arrived.
   void Drain();
   /// Drains until `client` has at least `expected` replies or `timeout` passes.
