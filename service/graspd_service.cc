@@ -98,8 +98,8 @@ bool IsPrimitiveSpec(const std::string& spec) {
 struct Outgoing {
   Id16 client{};
   std::uint64_t request_id{0};
-  std::shared_ptr<const PlanReply> plan;      // one of plan and object is set
-  std::shared_ptr<const ObjectReply> object;
+  std::shared_ptr<const PlanReply> plan;      // one of plan and object is set,
+  std::shared_ptr<const ObjectReply> object;  // or neither: the client has gone
   Clock::time_point since{};
 };
 
@@ -233,16 +233,34 @@ class ServiceImpl {
       const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take();
       if (samples.empty()) break;
       for (int i = 0; i < samples.size(); ++i) {
-        if (samples.info(i).valid_data) TakePlanRequest(samples[i]);
+        if (samples.info(i).valid_data) {
+          TakePlanRequest(samples[i]);
+        } else if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) {
+          ClientGone(wire::ToId16(samples[i].client_id));  // only the key is valid
+        }
       }
     }
     for (;;) {
       const dds::LoanedSamples<graspd_ObjectRequest> samples = object_reader_.Take();
       if (samples.empty()) break;
       for (int i = 0; i < samples.size(); ++i) {
-        if (samples.info(i).valid_data) TakeObjectRequest(samples[i]);
+        if (samples.info(i).valid_data) {
+          TakeObjectRequest(samples[i]);
+        } else if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) {
+          ClientGone(wire::ToId16(samples[i].client_id));
+        }
       }
     }
+  }
+
+  // A client's request writer went away: forget its replies and, after its last
+  // reply is sent, unregister its instances of the reply topics, so that a
+  // long-running service does not accumulate state for every client it served
+  // (each graspctl run is a new client).
+  void ClientGone(const Id16& client) {
+    plan_cache_.ForgetClient(client);
+    object_cache_.ForgetClient(client);
+    Push(Outgoing{client, 0, nullptr, nullptr, Clock::now()});
   }
 
   void TakePlanRequest(const graspd_PlanRequest& sample) {
@@ -579,6 +597,10 @@ class ServiceImpl {
       const Clock::time_point now = Clock::now();
       std::deque<Outgoing> still;
       for (Outgoing& o : waiting) {
+        if (!o.plan && !o.object) {
+          UnregisterClient(o.client);
+          continue;
+        }
         const bool matched = o.plan ? Contains(plan_matched, o.client) : Contains(object_matched, o.client);
         if (!matched && now - o.since < options_.reply_match_timeout) {
           still.push_back(std::move(o));
@@ -598,6 +620,16 @@ class ServiceImpl {
       }
       waiting.swap(still);
     }
+  }
+
+  void UnregisterClient(const Id16& client) const {
+    // Fails harmlessly for an instance never written (e.g. no plan reply sent).
+    graspd_PlanReply plan_key{};
+    wire::FromId16(client, plan_key.client_id);
+    dds_unregister_instance(plan_writer_.handle(), &plan_key);
+    graspd_ObjectReply object_key{};
+    wire::FromId16(client, object_key.client_id);
+    dds_unregister_instance(object_writer_.handle(), &object_key);
   }
 
   void StopReplier() {

@@ -27,8 +27,9 @@ struct ServiceOptions {
   std::filesystem::path model_root;  ///< files may be loaded from below it only; empty: none
   int default_sample_count{20000};   ///< surface samples of loaded objects
   int max_sample_count{200000};
-  int reply_cache_per_client{64};
-  int reply_cache_clients{1024};
+  /// Replies kept for retries: per client, and clients (a gone client's are dropped).
+  int reply_cache_per_client{16};
+  int reply_cache_clients{256};
   std::chrono::milliseconds reply_match_timeout{1000};
   std::chrono::milliseconds status_period{1000};
 };

@@ -56,6 +56,17 @@ class ReplyCache {
     if (it != clients_.end()) it->second.replies.erase(id);
   }
 
+  /// Drops a client's finished replies (it has gone); ids still in progress stay,
+  /// so a reply being computed is still sent once.
+  void ForgetClient(const Id16& client) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = clients_.find(client);
+    if (it == clients_.end()) return;
+    for (const std::uint64_t id : it->second.done) it->second.replies.erase(id);
+    it->second.done.clear();
+    if (it->second.replies.empty()) clients_.erase(it);
+  }
+
   int clients() const {
     std::lock_guard<std::mutex> lock(mutex_);
     return static_cast<int>(clients_.size());

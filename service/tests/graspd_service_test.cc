@@ -309,6 +309,22 @@ TEST_F(GraspdServiceTest, ClientRetriesWhileServingAreNotPlannedTwice) {
   EXPECT_EQ(services[0].errors, 0u);
 }
 
+TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
+  StartService();
+  for (int round = 0; round < 4; ++round) {
+    RawClient raw(domain_);
+    const wire::PlanRequestEncoder encoder(raw.id(), 1, SphereCall());
+    raw.Send(encoder.sample());
+    const PlanReply reply = raw.Receive(1);
+    EXPECT_EQ(reply.status, ReplyStatus::kOk) << "round " << round << ": " << reply.message;
+  }  // each raw client leaves: the service drops its replies and instances
+  std::this_thread::sleep_for(milliseconds(300));
+  const std::vector<ServiceInfo> services = client().Services(milliseconds(5000));
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(services[0].requests_served, 4u);
+  EXPECT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
+}
+
 TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   ServiceOptions options;
   options.threads = 1;

@@ -119,6 +119,20 @@ TEST(ReplyCacheTest, ForgetLetsAnIdRunAgain) {
   EXPECT_EQ(cache.Begin(Id16{1}, 7, &cached), ReplyCache<int>::State::kNew);
 }
 
+TEST(ReplyCacheTest, ForgetClientKeepsRequestsInProgress) {
+  ReplyCache<int> cache(4, 4);
+  std::shared_ptr<const int> cached;
+  const Id16 a{1};
+  ASSERT_EQ(cache.Begin(a, 1, &cached), ReplyCache<int>::State::kNew);
+  cache.Finish(a, 1, std::make_shared<const int>(1));
+  ASSERT_EQ(cache.Begin(a, 2, &cached), ReplyCache<int>::State::kNew);  // still running
+  cache.ForgetClient(a);
+  EXPECT_EQ(cache.Begin(a, 2, &cached), ReplyCache<int>::State::kInProgress);
+  EXPECT_EQ(cache.Begin(a, 1, &cached), ReplyCache<int>::State::kNew);
+  cache.ForgetClient(Id16{9});  // unknown: nothing happens
+  EXPECT_EQ(cache.clients(), 1);
+}
+
 TEST(WorkerPoolTest, FullQueueRefusesAtOnceAndShutdownRejectsQueued) {
   WorkerPool pool(1, 2);
   std::promise<void> release;
