@@ -109,13 +109,13 @@ class Graspd {
   pid_t pid_{-1};
 };
 
-grasp::PlanCall MakeCall(std::int64_t sets, std::uint64_t seed) {
+grasp::PlanCall MakeCall(std::int64_t sets, std::uint64_t seed, int top_k = 10) {
   grasp::PlanCall call;
   call.object = "cylinder";
   call.request.fingers = grasp::MakeUnconstrainedFingers(4);
   call.request.mu = 0.5;
   call.request.max_sets = sets;
-  call.request.top_k = 10;
+  call.request.top_k = top_k;
   call.request.seed = seed;
   call.request.threads = 1;  // as a graspd worker plans
   return call;
@@ -131,13 +131,15 @@ grasp::PlanReply CheckedPlan(grasp::Client& client, const grasp::PlanCall& call)
 
 struct Latency {
   double in_process_p50, dds_p50, dds_p99, service_p50, queue_p50;
+  double transport_p50;  ///< round trip minus graspd's receipt-to-reply, per request
 };
 
-Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, std::int64_t sets, int requests) {
-  std::vector<double> local, remote, service, queue;
+Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, std::int64_t sets, int top_k,
+                       int requests, std::size_t* grasps) {
+  std::vector<double> local, remote, service, queue, transport;
   for (int i = 0; i < requests; ++i) {
     // The same seed each time: the same work, so the spread is the transport's.
-    const grasp::PlanCall call = MakeCall(sets, 1);
+    const grasp::PlanCall call = MakeCall(sets, 1, top_k);
     Clock::time_point t0 = Clock::now();
     const grasp::PlanResult result = grasp::Plan(object, call.request);
     local.push_back(Ms(Clock::now() - t0));
@@ -145,13 +147,15 @@ Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, 
     const grasp::PlanReply reply = CheckedPlan(client, call);
     remote.push_back(Ms(Clock::now() - t0));
     service.push_back(reply.service_ms);
+    transport.push_back(remote.back() - reply.service_ms);
     queue.push_back(reply.queue_ms);
     if (reply.result.grasps.size() != result.grasps.size()) {
       throw std::runtime_error("graspd and the in-process planner disagree on the number of grasps");
     }
+    *grasps = reply.result.grasps.size();
   }
   return {Percentile(local, 0.5), Percentile(remote, 0.5), Percentile(remote, 0.99), Percentile(service, 0.5),
-          Percentile(queue, 0.5)};
+          Percentile(queue, 0.5), Percentile(transport, 0.5)};
 }
 
 /// Requests per second with `clients` clients each sending `per_client` requests
@@ -253,14 +257,20 @@ int main(int argc, char** argv) {
 
     std::printf("## Latency, one client, %d sequential requests each (p99 of %d samples is near the maximum)\n\n",
                 requests, requests);
-    std::printf("| request | in-process Plan p50 (ms) | DDS round trip p50 (ms) | p99 (ms) | graspd receipt-to-reply "
-                "p50 (ms) | queue p50 (ms) | DDS overhead p50 (ms) |\n");
-    std::printf("|---|---:|---:|---:|---:|---:|---:|\n");
-    for (const std::int64_t n : {std::int64_t{1}, sets}) {
-      const Latency l = MeasureLatency(client, *object, n, requests);
-      std::printf("| %lld set%s | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n", static_cast<long long>(n),
-                  n == 1 ? "" : "s", l.in_process_p50, l.dds_p50, l.dds_p99, l.service_p50, l.queue_p50,
-                  l.dds_p50 - l.in_process_p50);
+    std::printf("| request | grasps in reply | in-process Plan p50 (ms) | DDS round trip p50 (ms) | p99 (ms) | "
+                "graspd receipt-to-reply p50 (ms) | queue p50 (ms) | transport p50 (ms) | DDS - in-process p50 (ms) |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    struct Row {
+      std::int64_t sets;
+      int top_k;
+    };
+    // One set: almost pure round trip. Top 1 vs 10: what the reply's size costs.
+    for (const Row row : {Row{1, 10}, Row{sets, 1}, Row{sets, 10}}) {
+      std::size_t grasps = 0;
+      const Latency l = MeasureLatency(client, *object, row.sets, row.top_k, requests, &grasps);
+      std::printf("| %lld set%s, top %d | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
+                  static_cast<long long>(row.sets), row.sets == 1 ? "" : "s", row.top_k, grasps, l.in_process_p50,
+                  l.dds_p50, l.dds_p99, l.service_p50, l.queue_p50, l.transport_p50, l.dds_p50 - l.in_process_p50);
     }
 
     const int total = std::max(8, requests / 2 * 2);
@@ -274,7 +284,9 @@ int main(int argc, char** argv) {
       const double local = MeasureLocalThroughput(*object, clients, per_client, sets);
       std::printf("| %d | %.2f | %.2f | %.2f |\n", clients, dds, local, dds / local);
     }
-    std::printf("\nIn-process threads beyond the cores share them, as graspd's %d workers do.\n", workers);
+    std::printf("\nTransport: the client's round trip minus graspd's own receipt-to-reply time (DDS both ways,\n"
+                "the client's routing). In-process threads beyond the cores share them, as graspd's %d workers do.\n",
+                workers);
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "bench_dds: " << e.what() << "\n";
