@@ -7,6 +7,9 @@ foreach(test_source ${GRASP_UNIT_TESTS})
   target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${test_name} PRIVATE grasp_core GTest::gtest_main Qhull::qhull_r)
   set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  if(test_name MATCHES "_command_test$")
+    add_dependencies(${test_name} graspctl)  # these run the graspctl binary
+  endif()
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "GRASPD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()

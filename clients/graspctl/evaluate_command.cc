@@ -73,7 +73,7 @@ std::vector<grasp::Grasp> ParseGrasps(const std::string& text, std::optional<dou
   json doc;
   try {
     doc = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax errors and number overflow (1e999)
     throw std::invalid_argument(std::string("input is not valid JSON: ") + e.what());
   }
   if (!doc.is_object()) throw std::invalid_argument("input must be a JSON object");

@@ -1,0 +1,194 @@
+// graspctl evaluate, run as a separate process: its JSON, its options, and its
+// error messages and exit codes.
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "graspctl_runner.h"
+
+namespace grasp {
+namespace {
+
+using nlohmann::json;
+using testing::RunGraspctl;
+using testing::WriteTempFile;
+
+constexpr double kRadius = 0.5;
+
+// Four contacts at the vertices of a regular tetrahedron on a sphere, normals to
+// the centre: force closure with any friction.
+std::string TetrahedronGrasp(double scale = 1.0) {
+  const double a = kRadius / std::sqrt(3.0) * scale;
+  auto contact = [&](double x, double y, double z) {
+    return json{{"point", {x * a, y * a, z * a}}, {"normal", {-x, -y, -z}}};
+  };
+  return json::array({contact(1, 1, 1), contact(1, -1, -1), contact(-1, 1, -1), contact(-1, -1, 1)})
+      .dump();
+}
+
+// Three contacts on a sphere's equator, 120 degrees apart, their inward normals
+// tilted up by kTilt: nothing pushes down unless friction does, so the grasp closes
+// exactly when mu >= tan(kTilt).
+constexpr double kTilt = 20.0 * M_PI / 180.0;
+std::string TiltedEquatorGrasp(const std::string& extra = "") {
+  json contacts = json::array();
+  for (int k = 0; k < 3; ++k) {
+    const double phi = 2.0 * M_PI * k / 3.0;
+    json c = {{"point", {kRadius * std::cos(phi), kRadius * std::sin(phi), 0.0}},
+              {"normal", {-std::cos(phi) * std::cos(kTilt), -std::sin(phi) * std::cos(kTilt), std::sin(kTilt)}}};
+    if (!extra.empty()) c["mu"] = std::stod(extra);
+    contacts.push_back(c);
+  }
+  return contacts.dump();
+}
+
+std::string TwoAntipodal() {
+  return R"([{"point":[0,0,-0.5],"normal":[0,0,1]},{"point":[0,0,0.5],"normal":[0,0,-1]}])";
+}
+
+std::string Coplanar() {
+  return R"([{"point":[0.5,0,0],"normal":[-1,0,0]},{"point":[-0.5,0,0],"normal":[1,0,0]},
+             {"point":[0,0.5,0],"normal":[0,-1,0]},{"point":[0,-0.5,0],"normal":[0,1,0]}])";
+}
+
+json Evaluate(const std::string& document, const std::string& options = "") {
+  const auto path = WriteTempFile("evaluate_input.json", document);
+  const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + options);
+  EXPECT_EQ(run.status, 0) << run.err;
+  return json::parse(run.out);
+}
+
+TEST(EvaluateCommandTest, VerdictsQualityAndSummary) {
+  const json out = Evaluate(R"({"mu": 0.6, "grasps": [)" + TetrahedronGrasp() + "," + TwoAntipodal() + "," +
+                            Coplanar() + "," + TiltedEquatorGrasp() + "]}");
+  const json& g = out.at("grasps");
+  ASSERT_EQ(g.size(), 4u);
+  // Tetrahedron: the paper's test and the exact test agree; quality is reported.
+  EXPECT_TRUE(g[0].at("geometric").get<bool>());
+  EXPECT_TRUE(g[0].at("force_closure").get<bool>());
+  EXPECT_TRUE(g[0].at("antipodal").get<bool>());
+  EXPECT_FALSE(g[0].at("coplanar").get<bool>());
+  EXPECT_TRUE(g[0].at("rejected_by").is_null());
+  EXPECT_GT(g[0].at("epsilon").get<double>(), 0.0);
+  EXPECT_LT(g[0].at("min_mu").get<double>(), 0.6);
+  // Two antipodal contacts never close in 3-D; the paper's test needs four.
+  EXPECT_FALSE(g[1].at("geometric").get<bool>());
+  EXPECT_EQ(g[1].at("rejected_by"), "not_four_contacts");
+  EXPECT_FALSE(g[1].at("force_closure").get<bool>());
+  EXPECT_TRUE(g[1].at("epsilon").is_null());
+  EXPECT_TRUE(g[1].at("min_mu").is_null());
+  // Coplanar: the paper's construction gives up, which says nothing of closure.
+  EXPECT_TRUE(g[2].at("coplanar").get<bool>());
+  EXPECT_EQ(g[2].at("rejected_by"), "coplanar");
+  EXPECT_FALSE(g[2].at("geometric").get<bool>());
+
+  const json& s = out.at("summary");
+  EXPECT_EQ(s.at("grasps"), 4);
+  int antipodal = 0, geometric = 0, closed = 0;
+  for (const json& r : g) {
+    antipodal += r.at("antipodal").get<bool>();
+    geometric += r.at("geometric").get<bool>();
+    closed += r.at("force_closure").get<bool>();
+  }
+  EXPECT_EQ(s.at("antipodal"), antipodal);
+  EXPECT_EQ(s.at("geometric"), geometric);
+  EXPECT_EQ(s.at("force_closure"), closed);
+  EXPECT_GE(s.at("classify_ns").get<std::int64_t>(), 0);
+  EXPECT_GE(s.at("quality_ns").get<std::int64_t>(), 0);
+}
+
+TEST(EvaluateCommandTest, MinMuIsTheClosingThreshold) {
+  const std::string doc = R"({"mu": 1.0, "grasps": [)" + TiltedEquatorGrasp() + "]}";
+  const json out = Evaluate(doc);
+  ASSERT_TRUE(out.at("grasps")[0].at("force_closure").get<bool>());
+  const double min_mu = out.at("grasps")[0].at("min_mu").get<double>();
+  constexpr double kMinMuTolerance = 1e-3;  // relative; min_mu is bisected to 1e-4
+  EXPECT_NEAR(min_mu, std::tan(kTilt), kMinMuTolerance * std::tan(kTilt));
+  // The threshold must hold for the circular cone to within 1% of mu.
+  constexpr double kAbove = 1.01, kBelow = 0.99;
+  EXPECT_TRUE(Evaluate(doc, "--mu " + std::to_string(min_mu * kAbove)).at("grasps")[0].at("force_closure").get<bool>());
+  EXPECT_FALSE(Evaluate(doc, "--mu " + std::to_string(min_mu * kBelow)).at("grasps")[0].at("force_closure").get<bool>());
+}
+
+TEST(EvaluateCommandTest, FrictionPrecedence) {
+  // Per contact mu 0.8 beats the top-level 0.01; --mu 0.01 beats both.
+  const std::string doc = R"({"mu": 0.01, "grasps": [)" + TiltedEquatorGrasp("0.8") + "]}";
+  EXPECT_TRUE(Evaluate(doc).at("grasps")[0].at("force_closure").get<bool>());
+  EXPECT_FALSE(Evaluate(doc, "--mu 0.01").at("grasps")[0].at("force_closure").get<bool>());
+}
+
+TEST(EvaluateCommandTest, MethodsThreadsAndNoQuality) {
+  std::string doc = R"({"mu": 0.5, "grasps": [)";
+  for (int i = 0; i < 40; ++i) doc += (i ? "," : "") + (i % 2 ? TiltedEquatorGrasp() : TetrahedronGrasp(1.0 + 0.01 * i));
+  doc += "]}";
+  const json all = Evaluate(doc);
+  const json exact = Evaluate(doc, "--method exact");
+  const json geometric = Evaluate(doc, "--method geometric --no-quality");
+  const json threaded = Evaluate(doc, "--threads 2 --cone-edges 32");
+  for (std::size_t i = 0; i < all.at("grasps").size(); ++i) {
+    EXPECT_TRUE(exact.at("grasps")[i].at("geometric").is_null());
+    EXPECT_EQ(exact.at("grasps")[i].at("force_closure"), all.at("grasps")[i].at("force_closure"));
+    EXPECT_TRUE(geometric.at("grasps")[i].at("force_closure").is_null());
+    EXPECT_TRUE(geometric.at("grasps")[i].at("epsilon").is_null());
+    EXPECT_EQ(geometric.at("grasps")[i].at("geometric"), all.at("grasps")[i].at("geometric"));
+    EXPECT_EQ(threaded.at("grasps")[i].at("force_closure"), all.at("grasps")[i].at("force_closure"));
+  }
+  EXPECT_TRUE(exact.at("summary").at("geometric").is_null());
+  EXPECT_TRUE(geometric.at("summary").at("quality_ns").is_null());
+  EXPECT_EQ(threaded.at("summary").at("cone_edges"), 32);
+}
+
+TEST(EvaluateCommandTest, ReadsStandardInput) {
+  const auto path = WriteTempFile("evaluate_stdin.json", R"({"mu": 0.6, "grasps": [)" + TetrahedronGrasp() + "]}");
+  const testing::CommandRun run = RunGraspctl("evaluate --input -", path.string());
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_TRUE(json::parse(run.out).at("grasps")[0].at("force_closure").get<bool>());
+}
+
+struct BadInput {
+  std::string document;
+  std::string options;
+  std::string expected;  // a piece of the message on stderr
+};
+
+TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
+  const std::string good = TetrahedronGrasp();
+  const BadInput cases[] = {
+      {R"({"mu": 0.6, "grasps": [)" + good + R"(, [{"point":[0,0,1],"normal":[0,0,0]},{"point":[0,0,-1],"normal":[0,0,1]}]]})",
+       "", "grasp 1, contact 0: normal"},
+      {R"({"mu": -1, "grasps": [)" + good + "]}", "", "grasp 0, contact 0: mu -1"},
+      {R"({"mu": 0.6, "grasps": [[{"point":[0,0,1],"normal":[0,0,-1]}]]})", "", "grasp 0: has 1 contacts"},
+      {R"({"mu": 0.6, "grasps": [[{"normal":[0,0,-1]},{"point":[0,0,-1],"normal":[0,0,1]}]]})", "",
+       "grasp 0, contact 0: missing \"point\""},
+      {R"({"mu": 0.6, "grasps": [[{"point":[0,0],"normal":[0,0,-1]},{"point":[0,0,-1],"normal":[0,0,1]}]]})", "",
+       "grasp 0, contact 0: \"point\" must be an array of 3 numbers"},
+      {R"({"mu": 0.6, "grasps": [[{"point":[0,0,1e999],"normal":[0,0,-1]},{"point":[0,0,-1],"normal":[0,0,1]}]]})",
+       "", "1e999"},
+      {R"({"grasps": [)" + good + "]}", "", "grasp 0, contact 0: no friction coefficient"},
+      {R"({"mu": 0.6, "grasps": [)", "", "not valid JSON"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--cone-edges 2", "cone_edges"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--threads 0", "threads"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--method fastest", "--method"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--mu nan", "--mu"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--bogus 1", "unknown option --bogus"},
+  };
+  for (const BadInput& c : cases) {
+    const auto path = WriteTempFile("evaluate_bad.json", c.document);
+    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c.options);
+    EXPECT_EQ(run.status, 2) << c.expected << "\n" << run.err;
+    EXPECT_NE(run.err.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << run.err;
+    EXPECT_TRUE(run.out.empty()) << run.out;
+  }
+  const testing::CommandRun missing = RunGraspctl("evaluate --input /nonexistent/grasps.json");
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_NE(missing.err.find("/nonexistent/grasps.json"), std::string::npos) << missing.err;
+  const testing::CommandRun no_input = RunGraspctl("evaluate");
+  EXPECT_EQ(no_input.status, 2);
+  EXPECT_NE(no_input.err.find("--input"), std::string::npos) << no_input.err;
+}
+
+}  // namespace
+}  // namespace grasp
