@@ -122,7 +122,10 @@ TEST(EvaluateCommandTest, FrictionPrecedence) {
 
 TEST(EvaluateCommandTest, MethodsThreadsAndNoQuality) {
   std::string doc = R"({"mu": 0.5, "grasps": [)";
-  for (int i = 0; i < 40; ++i) doc += (i ? "," : "") + (i % 2 ? TiltedEquatorGrasp() : TetrahedronGrasp(1.0 + 0.01 * i));
+  for (int i = 0; i < 40; ++i) {
+    if (i > 0) doc += ",";
+    doc += i % 2 ? TiltedEquatorGrasp() : TetrahedronGrasp(1.0 + 0.01 * i);
+  }
   doc += "]}";
   const json all = Evaluate(doc);
   const json exact = Evaluate(doc, "--method exact");
