@@ -6,6 +6,8 @@
 // usage or bad local input (an unreadable workspace or mesh file).
 // With --json, the result (or {"status", "message"} on a refusal) is one JSON
 // object on stdout; human-readable text otherwise. Errors always go to stderr too.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
