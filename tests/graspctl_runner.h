@@ -41,7 +41,11 @@ inline CommandRun RunGraspctl(const std::string& arguments, const std::string& s
   }
   const std::filesystem::path dir = ::testing::TempDir();
   const std::filesystem::path out = dir / "graspctl.out", err = dir / "graspctl.err";
-  std::string command = "'" + binary.string() + "' " + arguments;
+  // Appended piece by piece: GCC 12 warns (falsely, -Wrestrict) on "'" + string.
+  std::string command = "'";
+  command += binary.string();
+  command += "' ";
+  command += arguments;
   if (!stdin_path.empty()) command += " <'" + stdin_path + "'";
   command += " >'" + out.string() + "' 2>'" + err.string() + "'";
   const int raw = std::system(command.c_str());
