@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "grasp/dds_entities.h"
 #include "model_paths.h"
 #include "reply_cache.h"
 #include "service_config.h"
@@ -217,6 +218,32 @@ TEST(GraspdConfigTest, LimitsAreValidated) {
   options = ServiceOptions{};
   options.limits.default_deadline_ms = options.limits.max_deadline_ms * 2;
   EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(options); }).find("limits.default_deadline_ms"), std::string::npos);
+}
+
+// Without CYCLONEDDS_URI the project's loopback configuration is found from the
+// executable's place (<build>/tests/../../deploy); a user's choice is kept. Each
+// runs in a fresh child process, since the first call decides for the process.
+TEST(DdsConfigTest, UnsetUriFindsTheProjectsLoopbackConfig) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        unsetenv("CYCLONEDDS_URI");
+        const std::string uri = dds::EnsureDdsConfig();
+        const char* env = std::getenv("CYCLONEDDS_URI");
+        std::fprintf(stderr, "%s\n", uri.c_str());
+        std::exit(env != nullptr && uri == env && uri.rfind("file:///", 0) == 0 ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "/deploy/cyclonedds-loopback\\.xml");
+}
+
+TEST(DdsConfigTest, UserUriIsKept) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        setenv("CYCLONEDDS_URI", "file:///etc/site/cyclonedds.xml", 1);
+        std::exit(dds::EnsureDdsConfig() == "file:///etc/site/cyclonedds.xml" ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
 }
 
 }  // namespace
