@@ -21,6 +21,9 @@ install(FILES ${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml
 # Tests of the service's parts and of graspd with grasp::Client in one process
 # (the multi-process tests are in tests/integration).
 if(GRASPD_BUILD_TESTS)
+  # This directory is added before the top level enables testing; enable it here
+  # too, or CTest would not see these tests.
+  enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
   file(GLOB GRASPD_SERVICE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cc)
