@@ -570,6 +570,10 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
       const double fine = internal::CalcEpsilonUpperBound(grasp, kLength, 150);
       EXPECT_GE(fine, epsilon) << "trial " << trial << " edges " << edges;
       EXPECT_LE(fine, coarse);
+      // Stopping early (below a threshold) still gives a valid bound.
+      const double early = internal::CalcEpsilonUpperBound(grasp, kLength, 150, 2.0 * epsilon);
+      EXPECT_GE(early, epsilon);
+      EXPECT_GE(early, fine);
       ratio_sum += fine / epsilon;
     }
     ASSERT_GT(closed, 50) << "edges " << edges;

@@ -31,13 +31,14 @@ constexpr double kEpsilonTie = 1e-9;
 constexpr double kOneSidedMargin = 1e-12;
 constexpr int kMaxThreads = 1024;
 // Projected subgradient descent of the support function for the epsilon upper
-// bound: initial step, and iterations of the coarse bound (every force-closure
-// set) and of the refined one (only sets whose coarse bound could rank), tuned
-// on the paper's sphere case: ~4 us and ~12 us for four contacts, leaving ~12%
-// and ~5% of the force-closure sets above the 10th best epsilon.
+// bound: initial step, iterations of the coarse bound every force-closure set
+// gets, and cap of the refinement (~80 ns an iteration for four contacts),
+// tuned on the paper's sphere case: at the cap about 5% of the force-closure
+// sets are still above the 10th best epsilon. Most refinements stop far
+// earlier, as soon as the bound falls below the epsilon it would have to beat.
 constexpr double kUpperBoundStep = 1.0;
-constexpr int kCoarseBoundIterations = 40;
-constexpr int kRefinedBoundIterations = 150;
+constexpr int kCoarseBoundIterations = 10;
+constexpr int kBoundIterations = 150;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
@@ -236,8 +237,7 @@ void RunWorkers(int threads, Fn&& fn) {
 struct Found {
   std::int64_t set{0};
   std::array<std::int32_t, kMaxFingers> sample{};
-  double upper{0.0};    // cheap upper bound of epsilon
-  bool refined{false};  // upper comes from the refined bound
+  double upper{std::numeric_limits<double>::infinity()};  // upper bound of epsilon
   double epsilon{-1.0};  // computed lazily, only for grasps that may rank
   double min_mu{std::numeric_limits<double>::quiet_NaN()};
   bool geometric{false};
@@ -265,7 +265,6 @@ struct SearchInput {
   const std::vector<std::vector<std::int32_t>>* candidates{nullptr};
   const std::vector<Contact>* contacts{nullptr};  // per sample, about the centroid
   std::uint64_t seed_base{0};
-  double length{1.0};  // L of the wrench model
   Clock::time_point start;
 };
 
@@ -352,7 +351,6 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       found.set = s;
       found.sample = pick;
       found.geometric = geometric;
-      found.upper = internal::CalcEpsilonUpperBound(grasp, in.length, kCoarseBoundIterations);
       out->found.push_back(found);
     }
   }
@@ -551,7 +549,8 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp) {
   return false;
 }
 
-double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations) {
+double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
+                             double stop_below) {
   using Vector6d = Eigen::Matrix<double, 6, 1>;
   const int n = grasp.size();
   const double inv_length = 1.0 / characteristic_length;
@@ -607,15 +606,15 @@ double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, i
       u = e;
     }
   }
-  for (int it = 0; it < iterations; ++it) {
+  // Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
+  const auto padded = [](double h) { return h * (1.0 + 1e-9) + 1e-12; };
+  for (int it = 0; it < iterations && padded(upper) >= stop_below; ++it) {
     const double h = support(u, &w);
     upper = std::min(upper, h);
     const Vector6d tangent = w - w.dot(u) * u;
     u = (u - (kUpperBoundStep / (1.0 + 0.2 * it)) * tangent).normalized();
   }
-  upper = std::min(upper, support(u, &w));
-  // Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
-  return upper * (1.0 + 1e-9) + 1e-12;
+  return padded(std::min(upper, support(u, &w)));
 }
 
 }  // namespace internal
@@ -668,7 +667,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   input.contacts = &contacts;
   std::uint64_t seed_state = request.seed;
   input.seed_base = SplitMix64(&seed_state);
-  input.length = solver_options.characteristic_length;
   input.start = start;
   std::atomic<std::int64_t> next_chunk{0};
   std::atomic<bool> stop{false};
@@ -707,6 +705,67 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       }
     }
   }
+  // Screening. (1) A coarse bound for every set. (2) In order of coarse bound,
+  // each worker (taking every threads-th set) keeps the top_k epsilons it has
+  // seen; a set whose bound is below its top_k-th cannot rank there and is left
+  // pending; otherwise its bound is refined until it falls below that, or up to
+  // the cap, and then the set is evaluated. The best candidates come first, so
+  // the threshold rises fast and most sets need no more than the coarse bound.
+  // The thresholds depend on the thread count, which changes only how much is
+  // evaluated: the ranking below is exact for any valid bounds.
+  const std::size_t top_k = static_cast<std::size_t>(request.top_k);
+  std::vector<Grasp> scratch;
+  for (int w = 0; w < threads; ++w) scratch.push_back(MakeScratchGrasp(n));
+  const double length = solver_options.characteristic_length;
+  {
+    const int workers = static_cast<int>(std::max<std::size_t>(
+        1, std::min<std::size_t>(static_cast<std::size_t>(threads), found.size() / 64)));
+    RunWorkers(workers, [&](int w) {
+      Grasp& grasp = scratch[static_cast<std::size_t>(w)];
+      for (std::size_t r = static_cast<std::size_t>(w); r < found.size(); r += static_cast<std::size_t>(workers)) {
+        FillGrasp(found[r], contacts, n, &grasp);
+        found[r].upper = internal::CalcEpsilonUpperBound(grasp, length, kCoarseBoundIterations);
+      }
+    });
+    std::vector<int> by_coarse(found.size());
+    for (std::size_t r = 0; r < found.size(); ++r) by_coarse[r] = static_cast<int>(r);
+    std::sort(by_coarse.begin(), by_coarse.end(), [&](int a, int b) {
+      const Found& fa = found[static_cast<std::size_t>(a)];
+      const Found& fb = found[static_cast<std::size_t>(b)];
+      if (fa.upper != fb.upper) return fa.upper > fb.upper;
+      return fa.set < fb.set;
+    });
+    std::vector<std::int64_t> evaluations(static_cast<std::size_t>(workers), 0);
+    RunWorkers(workers, [&](int w) {
+      std::vector<double> best;  // min-heap of this worker's top_k epsilons
+      best.reserve(top_k);
+      Grasp& grasp = scratch[static_cast<std::size_t>(w)];
+      ForceClosureSolver& solver = solvers[static_cast<std::size_t>(w)];
+      for (std::size_t i = static_cast<std::size_t>(w); i < by_coarse.size(); i += static_cast<std::size_t>(workers)) {
+        Found& g = found[static_cast<std::size_t>(by_coarse[i])];
+        const bool full = best.size() >= top_k;
+        if (full && g.upper < best.front()) continue;
+        FillGrasp(g, contacts, n, &grasp);
+        if (full) {
+          g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
+                                                                      best.front()));
+          if (g.upper < best.front()) continue;
+        }
+        g.epsilon = solver.CalcEpsilon(grasp);
+        ++evaluations[static_cast<std::size_t>(w)];
+        if (!full) {
+          best.push_back(g.epsilon);
+          std::push_heap(best.begin(), best.end(), std::greater<double>());
+        } else if (g.epsilon > best.front()) {
+          std::pop_heap(best.begin(), best.end(), std::greater<double>());
+          best.back() = g.epsilon;
+          std::push_heap(best.begin(), best.end(), std::greater<double>());
+        }
+      }
+    });
+    for (const std::int64_t e : evaluations) stats.epsilons += e;
+  }
+
   // Unevaluated grasps in a max-heap by bound, evaluated ones by epsilon.
   const auto by_upper = [&](int a, int b) {
     const Found& fa = found[static_cast<std::size_t>(a)];
@@ -720,21 +779,19 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     if (fa.epsilon != fb.epsilon) return fa.epsilon < fb.epsilon;
     return fa.set > fb.set;
   };
-  std::vector<int> pending(found.size());
-  for (std::size_t r = 0; r < found.size(); ++r) pending[r] = static_cast<int>(r);
+  std::vector<int> pending, evaluated;
+  for (std::size_t r = 0; r < found.size(); ++r) {
+    (found[r].epsilon >= 0.0 ? evaluated : pending).push_back(static_cast<int>(r));
+  }
   std::make_heap(pending.begin(), pending.end(), by_upper);
-  std::vector<int> evaluated;
+  std::make_heap(evaluated.begin(), evaluated.end(), by_epsilon);
   std::vector<int> kept;
   DuplicateIndex kept_index(found, samples, n, tolerance);
-  const std::size_t top_k = static_cast<std::size_t>(request.top_k);
   // One grasp at a time on one thread; on several, batches big enough to pay
   // for starting the threads.
   const std::size_t batch_size = threads == 1 ? 1 : static_cast<std::size_t>(8 * threads);
   double kth = 0.0;  // epsilon of the top_k-th kept grasp
-  std::vector<Grasp> scratch;
-  for (int w = 0; w < threads; ++w) scratch.push_back(MakeScratchGrasp(n));
   std::vector<int> batch;
-  std::vector<char> done;
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   for (;;) {
     const double bound = pending.empty() ? kNone : found[static_cast<std::size_t>(pending.front())].upper;
@@ -754,42 +811,27 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     if (pending.empty()) break;
     if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
-    // Resolve the best pending bounds: refine them, and evaluate those whose
-    // refined bound still reaches what is already known to rank.
-    const double known = std::max(evaluated.empty() ? kNone : found[static_cast<std::size_t>(evaluated.front())].epsilon,
-                                  kept.size() >= top_k ? kth - kEpsilonTie : kNone);
+    // Evaluate the best pending bounds (already pushed to the cap).
     batch.clear();
     while (!pending.empty() && batch.size() < batch_size) {
       std::pop_heap(pending.begin(), pending.end(), by_upper);
       batch.push_back(pending.back());
       pending.pop_back();
     }
-    done.assign(batch.size(), 0);
     const int workers = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), batch.size()));
     RunWorkers(workers, [&](int w) {
       Grasp& grasp = scratch[static_cast<std::size_t>(w)];
       for (std::size_t j = static_cast<std::size_t>(w); j < batch.size(); j += static_cast<std::size_t>(workers)) {
         Found& g = found[static_cast<std::size_t>(batch[j])];
         FillGrasp(g, contacts, n, &grasp);
-        if (!g.refined) {
-          g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, input.length, kRefinedBoundIterations));
-          g.refined = true;
-          if (g.upper < known) continue;  // back to pending: others go first
-        }
         g.epsilon = solvers[static_cast<std::size_t>(w)].CalcEpsilon(grasp);
-        done[j] = 1;
       }
     });
-    for (std::size_t j = 0; j < batch.size(); ++j) {
-      if (done[j]) {
-        evaluated.push_back(batch[j]);
-        std::push_heap(evaluated.begin(), evaluated.end(), by_epsilon);
-        ++stats.epsilons;
-      } else {
-        pending.push_back(batch[j]);
-        std::push_heap(pending.begin(), pending.end(), by_upper);
-      }
+    for (const int r : batch) {
+      evaluated.push_back(r);
+      std::push_heap(evaluated.begin(), evaluated.end(), by_epsilon);
     }
+    stats.epsilons += static_cast<std::int64_t>(batch.size());
   }
 
   // min_mu for the kept grasps (top_k and ties with the last).

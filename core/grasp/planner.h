@@ -15,9 +15,9 @@
 //  3. the exact test (ForceClosureSolver) for the rest.
 // Method::kGeometric runs step 2 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
-// Epsilon is computed only for force-closure sets whose cheap upper bound could
-// still place them among the top_k (internal::CalcEpsilonUpperBound), min_mu
-// only for the returned ones.
+// Epsilon is computed only for force-closure sets whose cheap upper bound
+// (internal::CalcEpsilonUpperBound) could still place them among the top_k,
+// min_mu only for the returned ones (and ties with the last).
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
 // and results are merged in set order, so without a time budget the result
@@ -26,6 +26,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -177,8 +178,10 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp);
 /// also a bound for linearised ones), torques divided by `characteristic_length`
 /// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
 /// at any u bounds it. h_W is minimised approximately from the best coordinate
-/// direction by `iterations` projected subgradient steps (~50 ns each).
-double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations);
+/// direction by at most `iterations` projected subgradient steps (~80 ns each for
+/// four contacts), stopping early once the bound is below `stop_below`.
+double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
+                             double stop_below = -std::numeric_limits<double>::infinity());
 
 }  // namespace internal
 }  // namespace grasp
