@@ -390,15 +390,18 @@ class CellTable {
 
 // Near-duplicate test against the grasps kept so far: two grasps are near
 // duplicates when every finger's contacts are within `tolerance`. Kept grasps
-// are hashed by the grid cell of their thumb contact (cell = tolerance), so a
-// query looks at the 27 neighbouring cells only.
+// are hashed by the grid cell (cell = tolerance) of their contact of
+// `key_finger`, so a query looks at the 27 neighbouring cells only; the finger
+// with the widest region spreads the grasps best (a thumb confined to a small
+// cap would put thousands of grasps into a few cells).
 class DuplicateIndex {
  public:
   DuplicateIndex(const std::vector<Found>& found, const std::vector<SurfaceSample>& samples,
-                 int fingers, double tolerance)
+                 int fingers, int key_finger, double tolerance)
       : found_(found),
         samples_(samples),
         fingers_(fingers),
+        key_finger_(key_finger),
         tolerance2_(tolerance * tolerance),
         cell_size_(tolerance > 0.0 ? tolerance : 1.0),
         table_(found.size()),
@@ -432,7 +435,7 @@ class DuplicateIndex {
     return samples_[static_cast<std::size_t>(s)].p_OS;
   }
   Eigen::Vector3i CellOf(int r) const {
-    return (Point(r, 0) / cell_size_).array().floor().cast<int>();
+    return (Point(r, key_finger_) / cell_size_).array().floor().cast<int>();
   }
   bool Near(int a, int b) const {
     for (int f = 0; f < fingers_; ++f) {
@@ -443,7 +446,7 @@ class DuplicateIndex {
 
   const std::vector<Found>& found_;
   const std::vector<SurfaceSample>& samples_;
-  int fingers_;
+  int fingers_, key_finger_;
   double tolerance2_, cell_size_;
   CellTable table_;
   std::vector<int> next_;
@@ -695,9 +698,15 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   std::sort(found.begin(), found.end(),
             [](const Found& a, const Found& b) { return a.set < b.set; });
   const double tolerance = kDuplicateFraction * report.characteristic_length;
+  int key_finger = 0;
+  for (int f = 1; f < n; ++f) {
+    if (candidates[static_cast<std::size_t>(f)].size() > candidates[static_cast<std::size_t>(key_finger)].size()) {
+      key_finger = f;
+    }
+  }
   {
     // unique: the same merging in draw order, which needs no epsilon.
-    DuplicateIndex index(found, samples, n, tolerance);
+    DuplicateIndex index(found, samples, n, key_finger, tolerance);
     for (std::size_t r = 0; r < found.size(); ++r) {
       if (!index.IsNearKept(static_cast<int>(r))) {
         index.Keep(static_cast<int>(r));
@@ -786,7 +795,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   std::make_heap(pending.begin(), pending.end(), by_upper);
   std::make_heap(evaluated.begin(), evaluated.end(), by_epsilon);
   std::vector<int> kept;
-  DuplicateIndex kept_index(found, samples, n, tolerance);
+  DuplicateIndex kept_index(found, samples, n, key_finger, tolerance);
   // One grasp at a time on one thread; on several, batches big enough to pay
   // for starting the threads.
   const std::size_t batch_size = threads == 1 ? 1 : static_cast<std::size_t>(8 * threads);
