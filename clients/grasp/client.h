@@ -70,7 +70,8 @@ class Client {
   /// @throws TimeoutError, std::invalid_argument (see above).
   PlanReply Plan(const PlanCall& call, std::chrono::milliseconds timeout);
 
-  /// Plan() on another thread; the future holds the reply or the exception.
+  /// Plan() on another thread; the future holds the reply or the exception. The
+  /// Client must outlive the future (wait for it before destroying the Client).
   std::future<PlanReply> PlanAsync(const PlanCall& call, std::chrono::milliseconds timeout);
 
   /// Sends a load or unload request and waits for its reply.
