@@ -188,12 +188,26 @@ std::vector<std::vector<std::int32_t>> BuildCandidates(const ObjectModel& object
   const Eigen::Matrix3d R_PO = request.X_PO.linear();
   const Eigen::Vector3d p_PO = request.X_PO.translation();
   std::vector<std::vector<std::int32_t>> candidates(request.fingers.size());
-  for (std::size_t s = 0; s < samples.size(); ++s) {
-    const Eigen::Vector3d p_PS = R_PO * samples[s].p_OS + p_PO;
-    const Eigen::Vector3d n_P = R_PO * samples[s].n_O;
-    for (std::size_t f = 0; f < request.fingers.size(); ++f) {
-      if (RegionContains(request.fingers[f], p_PS, n_P)) {
-        candidates[f].push_back(static_cast<std::int32_t>(s));
+  // Unconstrained fingers take every sample without a test (the common case).
+  std::vector<std::size_t> tested;
+  for (std::size_t f = 0; f < request.fingers.size(); ++f) {
+    const FingerRegion& region = request.fingers[f];
+    if (region.shape == FingerRegion::Shape::kAnywhere && !region.has_approach) {
+      candidates[f].resize(samples.size());
+      for (std::size_t s = 0; s < samples.size(); ++s) candidates[f][s] = static_cast<std::int32_t>(s);
+    } else {
+      candidates[f].reserve(samples.size());
+      tested.push_back(f);
+    }
+  }
+  if (!tested.empty()) {
+    for (std::size_t s = 0; s < samples.size(); ++s) {
+      const Eigen::Vector3d p_PS = R_PO * samples[s].p_OS + p_PO;
+      const Eigen::Vector3d n_P = R_PO * samples[s].n_O;
+      for (const std::size_t f : tested) {
+        if (RegionContains(request.fingers[f], p_PS, n_P)) {
+          candidates[f].push_back(static_cast<std::int32_t>(s));
+        }
       }
     }
   }
@@ -233,6 +247,22 @@ void RunWorkers(int threads, Fn&& fn) {
   if (error) std::rethrow_exception(error);
 }
 
+// Contacts made from the object's samples on the fly (about the centroid, with
+// the request's mu): cheaper than a per-plan table of every sample's contact,
+// whose first touch of ~1 MB cost more than the whole candidate stage.
+// Samples are valid by ObjectModel's contract (unit inward normals).
+struct ContactSource {
+  const std::vector<SurfaceSample>* samples{nullptr};
+  Eigen::Vector3d p_OCentroid{Eigen::Vector3d::Zero()};
+  double mu{0.5};
+  void Fill(std::int32_t s, Contact* c) const {
+    const SurfaceSample& sample = (*samples)[static_cast<std::size_t>(s)];
+    c->p_OC = sample.p_OS - p_OCentroid;
+    c->n_O = sample.n_O;
+    c->mu = mu;
+  }
+};
+
 // A force-closure set found by the search.
 struct Found {
   std::int64_t set{0};
@@ -263,7 +293,7 @@ constexpr std::array<std::array<int, 4>, 4> kThumbSubsets = {
 struct SearchInput {
   const PlanRequest* request{nullptr};
   const std::vector<std::vector<std::int32_t>>* candidates{nullptr};
-  const std::vector<Contact>* contacts{nullptr};  // per sample, about the centroid
+  ContactSource contacts;
   std::uint64_t seed_base{0};
   Clock::time_point start;
 };
@@ -278,7 +308,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
                   std::atomic<bool>* stop, WorkerOutput* out) {
   const PlanRequest& request = *in.request;
   const int n = static_cast<int>(request.fingers.size());
-  const std::vector<Contact>& contacts = *in.contacts;
+  const ContactSource& contacts = in.contacts;
   const auto& candidates = *in.candidates;
   const bool exact = request.method == Method::kExact;
   const bool has_time_budget = request.time_budget_ms > 0.0;
@@ -286,7 +316,9 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
   // Grasps are built once and overwritten in place: the Grasp constructor
   // validates and formats messages, which would allocate per set.
   std::array<Contact, kMaxFingers> init{};
-  for (int f = 0; f < n; ++f) init[static_cast<std::size_t>(f)] = contacts[static_cast<std::size_t>(candidates[static_cast<std::size_t>(f)][0])];
+  for (int f = 0; f < n; ++f) {
+    contacts.Fill(candidates[static_cast<std::size_t>(f)][0], &init[static_cast<std::size_t>(f)]);
+  }
   Grasp grasp(std::span<const Contact>(init.data(), static_cast<std::size_t>(n)));
   Grasp four(std::span<const Contact>(init.data(), 4));
   std::array<std::int32_t, kMaxFingers> pick{};
@@ -309,7 +341,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         const std::vector<std::int32_t>& list = candidates[static_cast<std::size_t>(f)];
         const std::int32_t sample = list[SplitMix64(&state) % list.size()];
         pick[static_cast<std::size_t>(f)] = sample;
-        grasp[f] = contacts[static_cast<std::size_t>(sample)];
+        contacts.Fill(sample, &grasp[f]);
       }
       ++counts.sets;
       if (exact && internal::IsCheaplyNotForceClosure(grasp)) {
@@ -458,10 +490,8 @@ Grasp MakeScratchGrasp(int n) {
   return Grasp(std::span<const Contact>(init.data(), static_cast<std::size_t>(n)));
 }
 
-void FillGrasp(const Found& g, const std::vector<Contact>& contacts, int n, Grasp* grasp) {
-  for (int f = 0; f < n; ++f) {
-    (*grasp)[f] = contacts[static_cast<std::size_t>(g.sample[static_cast<std::size_t>(f)])];
-  }
+void FillGrasp(const Found& g, const ContactSource& contacts, int n, Grasp* grasp) {
+  for (int f = 0; f < n; ++f) contacts.Fill(g.sample[static_cast<std::size_t>(f)], &(*grasp)[f]);
 }
 
 }  // namespace
@@ -635,21 +665,13 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const int n = static_cast<int>(request.fingers.size());
   const ObjectReport& report = object.report();
 
-  // Stage 1: candidate lists and per-sample contacts about the centroid.
+  // Stage 1: candidate lists.
   const std::vector<std::vector<std::int32_t>> candidates = BuildCandidates(object, request);
   const std::vector<SurfaceSample>& samples = object.samples();
-  std::vector<Contact> contacts(samples.size());
-  for (const std::vector<std::int32_t>& list : candidates) {
-    for (const std::int32_t s : list) {
-      const SurfaceSample& sample = samples[static_cast<std::size_t>(s)];
-      // Built directly: samples are valid by ObjectModel's contract and mu was
-      // checked, and MakeContact's message argument would allocate per sample.
-      Contact& c = contacts[static_cast<std::size_t>(s)];
-      c.p_OC = sample.p_OS - report.p_OCentroid;
-      c.n_O = sample.n_O.normalized();
-      c.mu = request.mu;
-    }
-  }
+  ContactSource contacts;
+  contacts.samples = &samples;
+  contacts.p_OCentroid = report.p_OCentroid;
+  contacts.mu = request.mu;
   stats.sample_ms = MsSince(start);
 
   // Stage 2: draw and classify, in parallel; quality of force-closure sets.
@@ -667,7 +689,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   SearchInput input;
   input.request = &request;
   input.candidates = &candidates;
-  input.contacts = &contacts;
+  input.contacts = contacts;
   std::uint64_t seed_state = request.seed;
   input.seed_base = SplitMix64(&seed_state);
   input.start = start;
@@ -890,7 +912,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       PlannedContact& c = planned.contacts[static_cast<std::size_t>(f)];
       c.finger = request.fingers[static_cast<std::size_t>(f)].finger;
       c.p_OC = sample.p_OS;
-      c.n_O = contacts[static_cast<std::size_t>(s)].n_O;
+      c.n_O = sample.n_O;
       c.p_PC = request.X_PO * sample.p_OS;
       c.n_P = R_PO * c.n_O;
       c.triangle = sample.triangle;
