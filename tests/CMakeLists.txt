@@ -13,4 +13,7 @@ foreach(test_source ${GRASP_UNIT_TESTS})
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60
                        PROPERTIES ENVIRONMENT "GRASPD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endforeach()
+if(TARGET graspd_service)
+  add_subdirectory(service)
+endif()
 add_subdirectory(integration)
