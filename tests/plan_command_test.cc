@@ -4,6 +4,7 @@
 #include "grasp/workspace_json.h"
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -186,19 +187,26 @@ CommandRun RunGraspctl(const std::string& arguments) {
     ADD_FAILURE() << "graspctl not found at " << binary << " (build the graspctl target or set GRASPCTL)";
     return run;
   }
+  // CTest runs tests in parallel processes: the names must not collide.
+  static int calls = 0;
+  const std::string stem = "plan_command_test." + std::to_string(::getpid()) + "." + std::to_string(calls++);
   const std::filesystem::path dir = testing::TempDir();
-  const std::filesystem::path out = dir / "graspctl.out", err = dir / "graspctl.err";
+  const std::filesystem::path out = dir / (stem + ".out"), err = dir / (stem + ".err");
   const std::string command = "'" + binary.string() + "' " + arguments + " >'" + out.string() + "' 2>'" +
                               err.string() + "'";
   const int raw = std::system(command.c_str());
   run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
   run.out = Slurp(out);
   run.err = Slurp(err);
+  std::error_code ignored;
+  std::filesystem::remove(out, ignored);
+  std::filesystem::remove(err, ignored);
   return run;
 }
 
 std::filesystem::path WriteTemp(const std::string& name, const std::string& text) {
-  const std::filesystem::path path = std::filesystem::path(testing::TempDir()) / name;
+  const std::filesystem::path path =
+      std::filesystem::path(testing::TempDir()) / ("plan_command_test." + std::to_string(::getpid()) + "." + name);
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }
