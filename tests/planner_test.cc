@@ -553,7 +553,7 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
     options.cone_edges = edges;
     options.characteristic_length = kLength;
     ForceClosureSolver solver(options);
-    int closed = 0;
+    int closed = 0, aimed_below = 0;
     double ratio_sum = 0.0;
     for (int trial = 0; trial < 400; ++trial) {
       const int n = 3 + trial % 3;
@@ -570,13 +570,17 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
       const double fine = internal::CalcEpsilonUpperBound(grasp, kLength, 150);
       EXPECT_GE(fine, epsilon) << "trial " << trial << " edges " << edges;
       EXPECT_LE(fine, coarse);
-      // Stopping early (below a threshold) still gives a valid bound.
+      // Aiming at a level (Polyak steps, stopping below it) still gives a valid
+      // bound, and one below the level when epsilon is well below it.
       const double early = internal::CalcEpsilonUpperBound(grasp, kLength, 150, 2.0 * epsilon);
       EXPECT_GE(early, epsilon);
-      EXPECT_GE(early, fine);
+      aimed_below += early < 2.0 * epsilon ? 1 : 0;
       ratio_sum += fine / epsilon;
     }
     ASSERT_GT(closed, 50) << "edges " << edges;
+    if (edges == 0) {
+      EXPECT_GT(aimed_below, closed / 2);
+    }
     // With exact cones, on average within a small factor of epsilon (about 1.5
     // here); linearised cones have a smaller W than the circles the bound uses.
     if (edges == 0) {

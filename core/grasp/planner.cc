@@ -645,7 +645,11 @@ double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, i
     const double h = support(u, &w);
     upper = std::min(upper, h);
     const Vector6d tangent = w - w.dot(u) * u;
-    u = (u - (kUpperBoundStep / (1.0 + 0.2 * it)) * tangent).normalized();
+    double step = kUpperBoundStep / (1.0 + 0.2 * it);
+    // With a target level, Polyak's step (h - target)/|g|^2 aims straight at it.
+    const double t2 = tangent.squaredNorm();
+    if (std::isfinite(stop_below) && t2 > 0.0) step = std::max(step, (h - stop_below) / t2);
+    u = (u - step * tangent).normalized();
   }
   return padded(std::min(upper, support(u, &w)));
 }

@@ -179,7 +179,8 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp);
 /// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
 /// at any u bounds it. h_W is minimised approximately from the best coordinate
 /// direction by at most `iterations` projected subgradient steps (~80 ns each for
-/// four contacts), stopping early once the bound is below `stop_below`.
+/// four contacts). With a finite `stop_below` the steps are at least Polyak's
+/// toward that level, and the descent stops once the bound is below it.
 double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
                              double stop_below = -std::numeric_limits<double>::infinity());
 
