@@ -2,6 +2,7 @@
 // Runs build/bin/graspctl (or $GRASPCTL) as a separate process for CLI tests,
 // capturing its exit status, stdout and stderr.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -39,8 +40,10 @@ inline CommandRun RunGraspctl(const std::string& arguments, const std::string& s
     ADD_FAILURE() << "graspctl not found at " << binary << " (build it or set GRASPCTL)";
     return run;
   }
+  // Per-process names: CTest runs test cases as parallel processes sharing TempDir.
   const std::filesystem::path dir = ::testing::TempDir();
-  const std::filesystem::path out = dir / "graspctl.out", err = dir / "graspctl.err";
+  const std::string stem = "graspctl." + std::to_string(::getpid());
+  const std::filesystem::path out = dir / (stem + ".out"), err = dir / (stem + ".err");
   // Appended piece by piece: GCC 12 warns (falsely, -Wrestrict) on "'" + string.
   std::string command = "'";
   command += binary.string();
@@ -56,7 +59,8 @@ inline CommandRun RunGraspctl(const std::string& arguments, const std::string& s
 }
 
 inline std::filesystem::path WriteTempFile(const std::string& name, const std::string& text) {
-  const std::filesystem::path path = std::filesystem::path(::testing::TempDir()) / name;
+  const std::filesystem::path path =
+      std::filesystem::path(::testing::TempDir()) / (std::to_string(::getpid()) + "." + name);
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }
