@@ -1,6 +1,7 @@
 // The workspace/plan JSON layer (in-process) and `graspctl plan --local` (the
 // built binary, found next to this test: BUILD/tests/.. -> BUILD/bin/graspctl, or
 // through the GRASPCTL environment variable).
+#include "graspctl_runner.h"
 #include "grasp/workspace_json.h"
 
 #include <sys/wait.h>
@@ -163,52 +164,10 @@ TEST(WorkspaceJsonTest, PlanResultJsonHasTheDocumentedFields) {
 // ---------------------------------------------------------------------------
 // The binary.
 
-std::filesystem::path Graspctl() {
-  if (const char* env = std::getenv("GRASPCTL")) return env;
-  std::error_code error;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", error);
-  return self.parent_path().parent_path() / "bin" / "graspctl";
-}
-
-struct CommandRun {
-  int status{-1};
-  std::string out, err;
-};
-
-std::string Slurp(const std::filesystem::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(file), {});
-}
-
-CommandRun RunGraspctl(const std::string& arguments) {
-  const std::filesystem::path binary = Graspctl();
-  CommandRun run;
-  if (!std::filesystem::exists(binary)) {
-    ADD_FAILURE() << "graspctl not found at " << binary << " (build the graspctl target or set GRASPCTL)";
-    return run;
-  }
-  // CTest runs tests in parallel processes: the names must not collide.
-  static int calls = 0;
-  const std::string stem = "plan_command_test." + std::to_string(::getpid()) + "." + std::to_string(calls++);
-  const std::filesystem::path dir = testing::TempDir();
-  const std::filesystem::path out = dir / (stem + ".out"), err = dir / (stem + ".err");
-  const std::string command = "'" + binary.string() + "' " + arguments + " >'" + out.string() + "' 2>'" +
-                              err.string() + "'";
-  const int raw = std::system(command.c_str());
-  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  run.out = Slurp(out);
-  run.err = Slurp(err);
-  std::error_code ignored;
-  std::filesystem::remove(out, ignored);
-  std::filesystem::remove(err, ignored);
-  return run;
-}
-
+using testing::CommandRun;
+using testing::RunGraspctl;
 std::filesystem::path WriteTemp(const std::string& name, const std::string& text) {
-  const std::filesystem::path path =
-      std::filesystem::path(testing::TempDir()) / ("plan_command_test." + std::to_string(::getpid()) + "." + name);
-  std::ofstream(path, std::ios::binary) << text;
-  return path;
+  return testing::WriteTempFile(name, text);
 }
 
 Vector3d ToVector(const json& a) { return Vector3d(a[0].get<double>(), a[1].get<double>(), a[2].get<double>()); }
