@@ -144,6 +144,12 @@ TEST(EvaluateCommandTest, MethodsThreadsAndNoQuality) {
   EXPECT_EQ(threaded.at("summary").at("cone_edges"), 32);
 }
 
+TEST(EvaluateCommandTest, HugeButValidNormalsAreNormalised) {
+  const json out = Evaluate(R"({"mu": 0.5, "grasps": [[{"point":[1,0,0],"normal":[-1e200,0,0]},
+                                                       {"point":[-1,0,0],"normal":[1e-200,0,0]}]]})");
+  EXPECT_FALSE(out.at("grasps")[0].at("force_closure").get<bool>());  // two contacts never close
+}
+
 TEST(EvaluateCommandTest, ReadsStandardInput) {
   const auto path = WriteTempFile("evaluate_stdin.json", R"({"mu": 0.6, "grasps": [)" + TetrahedronGrasp() + "]}");
   const testing::CommandRun run = RunGraspctl("evaluate --input -", path.string());
@@ -163,6 +169,10 @@ TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
       {R"({"mu": 0.6, "grasps": [)" + good + R"(, [{"point":[0,0,1],"normal":[0,0,0]},{"point":[0,0,-1],"normal":[0,0,1]}]]})",
        "", "grasp 1, contact 0: normal"},
       {R"({"mu": -1, "grasps": [)" + good + "]}", "", "grasp 0, contact 0: mu -1"},
+      // Beyond kMaxFriction the cone is numerically a half-space: refused, not misjudged.
+      {R"({"mu": 2e12, "grasps": [)" + good + "]}", "", "grasp 0, contact 0: mu 2e+12 is not a friction coefficient in (0, 1000]"},
+      {R"({"mu": 0.6, "grasps": [[{"point":[1e308,0,0],"normal":[-1,0,0]},{"point":[-1,0,0],"normal":[1,0,0]}]]})", "",
+       "grasp 0, contact 0: point [1e+308, 0, 0] is farther than 1e+06 m"},
       {R"({"mu": 0.6, "grasps": [[{"point":[0,0,1],"normal":[0,0,-1]}]]})", "", "grasp 0: has 1 contacts"},
       {R"({"mu": 0.6, "grasps": [[{"normal":[0,0,-1]},{"point":[0,0,-1],"normal":[0,0,1]}]]})", "",
        "grasp 0, contact 0: missing \"point\""},

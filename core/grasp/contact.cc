@@ -1,5 +1,7 @@
 #include "grasp/contact.h"
 
+#include "grasp/internal/error_format.h"
+
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -12,12 +14,7 @@ constexpr double kMinNormalLength = 1e-12;
 // Normals stored in a Contact are unit to within this.
 constexpr double kUnitTolerance = 1e-9;
 
-std::string FormatVector(const Eigen::Vector3d& v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
-  return out.str();
-}
+using internal::FormatVector;
 
 void CheckFinite(const Eigen::Vector3d& v, const std::string& what, const char* field) {
   if (!v.allFinite()) {
@@ -26,26 +23,36 @@ void CheckFinite(const Eigen::Vector3d& v, const std::string& what, const char* 
   }
 }
 
-void CheckFriction(double mu, const std::string& what) {
-  if (!std::isfinite(mu) || !(mu > 0.0)) {
-    std::ostringstream out;
-    out << what << ": mu " << mu << " is not a finite friction coefficient > 0";
-    throw std::invalid_argument(out.str());
+void CheckReach(const Eigen::Vector3d& p, const std::string& what) {
+  if (p.lpNorm<Eigen::Infinity>() > kMaxCoordinate) {
+    throw std::invalid_argument(what + ": point " + FormatVector(p) + " is farther than " +
+                                internal::FormatNumber(kMaxCoordinate) +
+                                " m from the reference point");
   }
 }
 
 }  // namespace
 
+void ValidateFriction(double mu, const std::string& what) {
+  if (!std::isfinite(mu) || !(mu > 0.0) || mu > kMaxFriction) {
+    throw std::invalid_argument(what + ": mu " + internal::FormatNumber(mu) +
+                                " is not a friction coefficient in (0, " +
+                                internal::FormatNumber(kMaxFriction) + "]");
+  }
+}
+
 Contact MakeContact(const Eigen::Vector3d& p_OC, const Eigen::Vector3d& normal_O, double mu,
                     const std::string& what) {
   CheckFinite(p_OC, what, "point");
   CheckFinite(normal_O, what, "normal");
-  const double length = normal_O.norm();
+  CheckReach(p_OC, what);
+  // stableNorm: a normal like [-1e200, 0, 0] is valid and must not overflow.
+  const double length = normal_O.stableNorm();
   if (!(length > kMinNormalLength) || !std::isfinite(length)) {
     throw std::invalid_argument(what + ": normal " + FormatVector(normal_O) +
                                 " is zero or too short to give a direction");
   }
-  CheckFriction(mu, what);
+  ValidateFriction(mu, what);
   Contact contact;
   contact.p_OC = p_OC;
   contact.n_O = normal_O / length;
@@ -56,11 +63,12 @@ Contact MakeContact(const Eigen::Vector3d& p_OC, const Eigen::Vector3d& normal_O
 void ValidateContact(const Contact& contact, const std::string& what) {
   CheckFinite(contact.p_OC, what, "point");
   CheckFinite(contact.n_O, what, "normal");
+  CheckReach(contact.p_OC, what);
   if (std::abs(contact.n_O.norm() - 1.0) > kUnitTolerance) {
     throw std::invalid_argument(what + ": normal " + FormatVector(contact.n_O) +
                                 " is not of unit length (build contacts with MakeContact)");
   }
-  CheckFriction(contact.mu, what);
+  ValidateFriction(contact.mu, what);
 }
 
 Grasp::Grasp(std::span<const Contact> contacts, const std::string& what) {
@@ -77,7 +85,7 @@ Grasp::Grasp(std::span<const Contact> contacts, const std::string& what) {
 }
 
 Grasp Grasp::WithFriction(double mu) const {
-  CheckFriction(mu, "friction override");
+  ValidateFriction(mu, "friction override");
   Grasp copy = *this;
   for (int i = 0; i < size_; ++i) copy.contacts_[static_cast<std::size_t>(i)].mu = mu;
   return copy;

@@ -21,6 +21,16 @@ namespace grasp {
 
 /// Largest number of contacts any test in the core accepts.
 inline constexpr int kMaxContacts = 8;
+/// Largest friction coefficient accepted. Beyond it the cone is numerically a
+/// half-space (cos(atan(mu)) < 1e-3) and no physical contact behaves so.
+inline constexpr double kMaxFriction = 1000.0;
+/// Largest contact distance from the reference point accepted, in metres; it keeps
+/// every product the tests form far from overflow.
+inline constexpr double kMaxCoordinate = 1e6;
+
+/// @throws std::invalid_argument naming `what` unless mu is finite, > 0 and
+/// <= kMaxFriction.
+void ValidateFriction(double mu, const std::string& what);
 
 /// One point contact with friction. Construct through MakeContact() to get a
 /// validated, normalised contact; the fields are public for cheap reads.
@@ -30,11 +40,11 @@ struct Contact {
   double mu{0.5};                                 ///< friction coefficient
 };
 
-/// Builds a contact from a position, an inward normal of any non-zero length
+/// Builds a contact from a position, an inward normal of any non-zero finite length
 /// (normalised here) and a friction coefficient.
 /// @throws std::invalid_argument naming `what` (e.g. "grasp 3, contact 1") and the
-///         field when a coordinate is NaN or infinite, the normal is zero, or mu is
-///         not finite and > 0.
+///         field when a coordinate is NaN or infinite, the point is farther than
+///         kMaxCoordinate, the normal is zero, or mu is not in (0, kMaxFriction].
 Contact MakeContact(const Eigen::Vector3d& p_OC, const Eigen::Vector3d& normal_O,
                     double mu, const std::string& what = "contact");
 

@@ -27,6 +27,7 @@
 
 #include <Eigen/Geometry>
 
+#include "grasp/internal/error_format.h"
 #include "grasp/mesh_geometry.h"
 
 namespace grasp {
@@ -42,17 +43,8 @@ constexpr double kMinRelVolume = 1e-12;
 // assimp messages copied into a report, at most (a broken file can log thousands).
 constexpr std::size_t kMaxAssimpMessages = 8;
 
-std::string FormatDouble(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
-}
-
-std::string FormatVector(const Eigen::Vector3d& v) {
-  return "[" + FormatDouble(v.x()) + ", " + FormatDouble(v.y()) + ", " + FormatDouble(v.z()) +
-         "]";
-}
+using internal::FormatVector;
+std::string FormatDouble(double value) { return internal::FormatNumber(value); }
 
 void CheckSampling(const SamplingOptions& sampling, const std::string& source) {
   if (sampling.count < 0 || sampling.count > kMaxSurfaceSamples) {

@@ -1,4 +1,5 @@
 #include "grasp/planner.h"
+#include "grasp/internal/error_format.h"
 
 #include <algorithm>
 #include <array>
@@ -52,16 +53,8 @@ double MsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-std::string Format(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
-}
-
-std::string FormatVector(const Eigen::Vector3d& v) {
-  return "[" + Format(v.x()) + ", " + Format(v.y()) + ", " + Format(v.z()) + "]";
-}
+using internal::FormatVector;
+std::string Format(double value) { return internal::FormatNumber(value); }
 
 std::string FingerWhat(const FingerRegion& region, std::size_t index) {
   return "finger " + std::to_string(index) + " '" + region.finger + "'";
@@ -78,10 +71,7 @@ std::uint64_t SplitMix64(std::uint64_t* state) {
 }
 
 void CheckFields(const PlanRequest& request) {
-  if (!std::isfinite(request.mu) || !(request.mu > 0.0)) {
-    throw std::invalid_argument("plan request: mu " + Format(request.mu) +
-                                " is not a finite friction coefficient > 0");
-  }
+  ValidateFriction(request.mu, "plan request");
   const int count = static_cast<int>(request.fingers.size());
   if (count < kMinFingers || count > kMaxFingers) {
     throw std::invalid_argument("plan request: fingers: " + std::to_string(count) +

@@ -1,4 +1,5 @@
 #include "grasp/workspace_json.h"
+#include "grasp/internal/error_format.h"
 
 #include <cmath>
 #include <initializer_list>
@@ -11,12 +12,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string Format(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
-}
+std::string Format(double value) { return internal::FormatNumber(value); }
 
 [[noreturn]] void Fail(const std::string& where, const std::string& message) {
   throw std::invalid_argument("workspace: " + where + message);
