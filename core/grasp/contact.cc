@@ -3,14 +3,15 @@
 #include "grasp/internal/error_format.h"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
 namespace grasp {
 namespace {
 
-// A normal shorter than this cannot be given a direction reliably.
-constexpr double kMinNormalLength = 1e-12;
+// Below the smallest normal double, dividing by the length loses the direction.
+constexpr double kMinNormalLength = std::numeric_limits<double>::min();
 // Normals stored in a Contact are unit to within this.
 constexpr double kUnitTolerance = 1e-9;
 
