@@ -334,10 +334,8 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         contacts.Fill(sample, &grasp[f]);
       }
       ++counts.sets;
-      if (exact && internal::IsCheaplyNotForceClosure(grasp)) {
-        ++counts.cheap_rejected;
-        continue;
-      }
+      // The paper's test runs first (it is the cheaper one), so the coplanar and
+      // antipodal counts are the same whichever method is asked for.
       bool geometric = false;
       if (n == 4) {
         const GeometricResult r = CalcGeometricForceClosure(grasp, request.geometric);
@@ -365,6 +363,10 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       if (geometric) {
         ++counts.geometric;
       } else if (exact) {
+        if (internal::IsCheaplyNotForceClosure(grasp)) {
+          ++counts.cheap_rejected;
+          continue;
+        }
         closure = solver->CalcForceClosure(grasp);
         counts.exact += closure ? 1 : 0;
       }

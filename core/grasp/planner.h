@@ -115,10 +115,10 @@ struct PlannedGrasp {
 };
 
 /// Per-stage counts. Stages form a funnel under Method::kExact:
-/// sets -> cheap_rejected -> (paper's test: coplanar, antipodal, geometric yes)
-/// -> exact yes among the sets the paper's test did not accept. So
-/// force_closure = geometric + exact. Under kGeometric nothing is cheaply
-/// rejected and exact is 0. coplanar/antipodal are counted for four and five
+/// sets -> (paper's test: coplanar, antipodal, geometric yes) -> cheap_rejected
+/// among the rest -> exact yes among the rest. So force_closure = geometric +
+/// exact, and coplanar/antipodal do not depend on the method. Under kGeometric
+/// nothing is cheaply rejected and exact is 0. coplanar/antipodal are counted for four and five
 /// fingers only (five: all points coplanar / some thumb subset antipodal).
 struct PlanStats {
   std::int64_t sets{0}, cheap_rejected{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
