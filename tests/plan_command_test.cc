@@ -273,12 +273,12 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --workspace '" + far_region.string() + "'",
        "finger 'index' region contains no surface sample"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --workspace /nonexistent.json", "/nonexistent.json"},
+      {"plan --local --object /usr/share/assimp/models/invalid/empty.obj --mu 0.5", "empty.obj"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.arguments);
     const CommandRun run = RunGraspctl(c.arguments);
-    // A missing mesh file is an operation failure (1) for assimp, bad input otherwise.
-    EXPECT_TRUE(run.status == 2 || (run.status == 1 && c.needle == "/nonexistent/mesh.stl")) << run.status;
+    EXPECT_EQ(run.status, 2);
     EXPECT_NE(run.err.find(c.needle), std::string::npos) << run.err;
   }
   const CommandRun help = RunGraspctl("plan --local --help");

@@ -197,7 +197,13 @@ int RunPlanLocal(Args args) {
     sampling.seed = static_cast<std::uint64_t>(*seed);
   }
 
-  const std::shared_ptr<const grasp::ObjectModel> object = grasp::ObjectModel::FromSpec(*spec, sampling);
+  // Locally an unreadable or broken mesh is bad input (exit 2), like a bad spec.
+  std::shared_ptr<const grasp::ObjectModel> object;
+  try {
+    object = grasp::ObjectModel::FromSpec(*spec, sampling);
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(e.what());
+  }
   const grasp::PlanResult result = grasp::Plan(*object, request);
 
   if (parser.Has("json")) {

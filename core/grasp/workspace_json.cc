@@ -190,7 +190,7 @@ Workspace ParseWorkspaceText(const std::string& text, const std::string& source)
   json document;
   try {
     document = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax errors and number overflow (1e400)
     throw std::invalid_argument("workspace: " + source + " is not valid JSON: " + e.what());
   }
   return ParseWorkspace(document);
