@@ -19,6 +19,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Share of a time budget the search may use; the rest is left for ranking what
+// it found (upper bounds for every force-closure set, then epsilons).
+constexpr double kSearchShareOfBudget = 0.5;
+
 // Sets per work item. Workers claim items in order and check the clock between
 // items, so this is also the period of the time-budget check.
 constexpr std::int64_t kChunkSets = 256;
@@ -317,7 +321,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
   Counts& counts = out->counts;
   for (;;) {
     if (stop->load(std::memory_order_relaxed)) break;
-    if (has_time_budget && MsSince(in.start) >= request.time_budget_ms) {
+    if (has_time_budget && MsSince(in.start) >= kSearchShareOfBudget * request.time_budget_ms) {
       stop->store(true, std::memory_order_relaxed);
       break;
     }
@@ -713,6 +717,11 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   // exceeds its epsilon. The pass stops after top_k kept grasps and those tied
   // with the last (for the min_mu tie-break).
   const Clock::time_point rank_start = Clock::now();
+  // The time budget covers ranking too: once spent, grasps whose epsilon is not
+  // yet known are left out of the ranking rather than delaying the answer.
+  const auto over_budget = [&] {
+    return request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms;
+  };
   std::sort(found.begin(), found.end(),
             [](const Found& a, const Found& b) { return a.set < b.set; });
   const double tolerance = kDuplicateFraction * report.characteristic_length;
@@ -772,6 +781,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         Found& g = found[static_cast<std::size_t>(by_coarse[i])];
         const bool full = best.size() >= top_k;
         if (full && g.upper < best.front()) continue;
+        if (full && over_budget()) break;  // always rank a first top_k
         FillGrasp(g, contacts, n, &grasp);
         if (full) {
           g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
@@ -838,6 +848,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     if (pending.empty()) break;
     if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
+    if (kept.size() + evaluated.size() >= top_k && over_budget()) {
+      pending.clear();  // rank what is evaluated
+      continue;
+    }
     // Evaluate the best pending bounds (already pushed to the cap).
     batch.clear();
     while (!pending.empty() && batch.size() < batch_size) {

@@ -81,9 +81,12 @@ struct PlanRequest {
   std::vector<FingerRegion> fingers;  ///< thumb first, 2..5 fingers
   double mu{0.5};                     ///< friction coefficient, finite, > 0
   std::int64_t max_sets{10000};       ///< budget of contact sets drawn (> 0)
-  /// Wall-time budget of the search, from the start of Plan(); <= 0 means none
-  /// (NaN is an error). It is checked every few hundred sets per worker; ranking
-  /// the sets found still runs after it expires.
+  /// Wall-time budget of the search and the ranking, from the start of Plan();
+  /// <= 0 means none (NaN is an error). The search draws sets for at most half of
+  /// it (checked every few hundred sets per worker), leaving the rest for ranking;
+  /// once it is spent, grasps whose epsilon is not yet computed are left out of
+  /// the ranking, except that a first top_k are always evaluated, so a budget
+  /// that found grasps always returns some.
   double time_budget_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
