@@ -11,7 +11,8 @@ if(TARGET graspd_types)
   # Where an installed graspd finds its loopback DDS configuration.
   include(GNUInstallDirs)
   target_compile_definitions(grasp_client PRIVATE
-    GRASPD_INSTALL_DDS_CONFIG="${CMAKE_INSTALL_FULL_DATADIR}/graspd/cyclonedds-loopback.xml")
+    GRASPD_INSTALL_DDS_CONFIG="${CMAKE_INSTALL_FULL_DATADIR}/graspd/cyclonedds-loopback.xml"
+    GRASPD_SOURCE_DDS_CONFIG="${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml")
 endif()
 
 # graspctl: one binary, one source file per verb family (see graspctl/commands.h).

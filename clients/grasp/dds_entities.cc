@@ -34,6 +34,9 @@ std::string FindAndSetConfig() {
 #ifdef GRASPD_INSTALL_DDS_CONFIG
   candidates.emplace_back(GRASPD_INSTALL_DDS_CONFIG);
 #endif
+#ifdef GRASPD_SOURCE_DDS_CONFIG
+  candidates.emplace_back(GRASPD_SOURCE_DDS_CONFIG);  // a build folder outside the source tree
+#endif
   std::string searched;
   for (const fs::path& candidate : candidates) {
     const fs::path canonical = fs::weakly_canonical(candidate, ec);
