@@ -21,6 +21,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "plan_table.h"
 
 #if __has_include("grasp/client.h")
 #include <nlohmann/json.hpp>
@@ -142,12 +143,6 @@ json ObjectInfoToJson(const grasp::ObjectInfo& info) {
   return j;
 }
 
-std::string FormatPoint(const Eigen::Vector3d& v) {
-  char buffer[96];
-  std::snprintf(buffer, sizeof(buffer), "[%9.5f, %9.5f, %9.5f]", v.x(), v.y(), v.z());
-  return buffer;
-}
-
 std::string FormatVector(const Eigen::Vector3d& v, int precision = 4) {
   std::ostringstream out;
   out.setf(std::ios::fixed);
@@ -167,44 +162,6 @@ void PrintObject(const grasp::ObjectInfo& info) {
             << r.characteristic_length << " m\n"
             << "  bbox " << FormatVector(r.bbox_min_O) << " .. " << FormatVector(r.bbox_max_O) << " m\n";
   for (const std::string& w : r.warnings) std::cout << "  warning: " << w << "\n";
-}
-
-// The ranked table, laid out as plan --local's (plan_command.cc), plus graspd's times.
-void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanCall& call, const grasp::PlanReply& reply) {
-  const grasp::PlanRequest& request = call.request;
-  const grasp::PlanResult& result = reply.result;
-  std::printf("object %s (%s", report.name.c_str(), report.kind.empty() ? "?" : report.kind.c_str());
-  if (report.kind == "mesh") std::printf(", %lld triangles", static_cast<long long>(report.triangles));
-  std::printf("): centroid %s m, L %.5g m\n", FormatPoint(report.p_OCentroid).c_str(), report.characteristic_length);
-  for (const std::string& warning : report.warnings) std::printf("warning: %s\n", warning.c_str());
-  std::printf("mu %.4g, %zu fingers, method %s, seed %llu, on graspd\n", request.mu, request.fingers.size(),
-              grasp::MethodName(request.method), static_cast<unsigned long long>(request.seed));
-  if (result.grasps.empty()) {
-    std::printf("no force-closure grasp found\n");
-  } else {
-    std::printf("%4s  %-10s %-10s %-5s  %-8s %-33s %s\n", "rank", "epsilon", "min_mu", "paper", "finger",
-                "point (planning frame, m)", "inward normal");
-  }
-  for (const grasp::PlannedGrasp& g : result.grasps) {
-    for (std::size_t c = 0; c < g.contacts.size(); ++c) {
-      const grasp::PlannedContact& k = g.contacts[c];
-      if (c == 0) {
-        std::printf("%4d  %-10.6f %-10.4g %-5s  ", g.rank, g.epsilon, g.min_mu, g.geometric ? "yes" : "no");
-      } else {
-        std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
-      }
-      std::printf("%-8s %-33s %s\n", k.finger.c_str(), FormatPoint(k.p_PC).c_str(), FormatPoint(k.n_P).c_str());
-    }
-  }
-  const grasp::PlanStats& s = result.stats;
-  // The wire carries no cheap-rejected count.
-  std::printf("sets %lld: coplanar %lld, antipodal %lld, geometric yes %lld, exact yes %lld, force closure %lld, "
-              "unique %lld\n",
-              static_cast<long long>(s.sets), static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),
-              static_cast<long long>(s.geometric), static_cast<long long>(s.exact),
-              static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
-  std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f; graspd queue %.2f, receipt to reply %.2f\n",
-              s.sample_ms, s.classify_ms, s.rank_ms, s.total_ms, reply.queue_ms, reply.service_ms);
 }
 
 }  // namespace
@@ -299,7 +256,11 @@ int RunPlanOnline(Args args) {
                       {"domain", options.domain_id}};
     std::cout << out.dump(2) << "\n";
   } else {
-    PrintPlanTable(report, call, reply);
+    // The wire carries no cheap-rejected count; graspd's own times close the line.
+    char times[96];
+    std::snprintf(times, sizeof(times), "; graspd queue %.2f, receipt to reply %.2f", reply.queue_ms,
+                  reply.service_ms);
+    PrintPlanTable(report, call.request, reply.result, {"on graspd", false, times});
   }
   return 0;
 }

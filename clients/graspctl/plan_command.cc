@@ -21,6 +21,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "plan_table.h"
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
 #include "grasp/workspace_json.h"
@@ -80,53 +81,6 @@ std::int64_t PositiveInt(const ArgParser& parser, const char* name, std::int64_t
 bool IsPrimitiveSpec(const std::string& spec) {
   return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 ||
          spec.rfind("box:", 0) == 0;
-}
-
-std::string FormatPoint(const Eigen::Vector3d& v) {
-  char buffer[96];
-  std::snprintf(buffer, sizeof(buffer), "[%9.5f, %9.5f, %9.5f]", v.x(), v.y(), v.z());
-  return buffer;
-}
-
-void PrintTable(const grasp::ObjectReport& report, const grasp::PlanRequest& request,
-                const grasp::PlanResult& result) {
-  std::printf("object %s (%s", report.name.c_str(), report.kind.c_str());
-  if (report.kind == "mesh") std::printf(", %lld triangles", static_cast<long long>(report.triangles));
-  std::printf("): centroid %s m, L %.5g m\n", FormatPoint(report.p_OCentroid).c_str(),
-              report.characteristic_length);
-  for (const std::string& warning : report.warnings) std::printf("warning: %s\n", warning.c_str());
-  std::printf("mu %.4g, %zu fingers, method %s, seed %llu, threads %d\n", request.mu,
-              request.fingers.size(), grasp::MethodName(request.method),
-              static_cast<unsigned long long>(request.seed), request.threads);
-  if (result.grasps.empty()) {
-    std::printf("no force-closure grasp found\n");
-  } else {
-    std::printf("%4s  %-10s %-10s %-5s  %-8s %-33s %s\n", "rank", "epsilon", "min_mu", "paper",
-                "finger", "point (planning frame, m)", "inward normal");
-  }
-  for (const grasp::PlannedGrasp& g : result.grasps) {
-    for (std::size_t c = 0; c < g.contacts.size(); ++c) {
-      const grasp::PlannedContact& contact = g.contacts[c];
-      if (c == 0) {
-        std::printf("%4d  %-10.6f %-10.4g %-5s  ", g.rank, g.epsilon, g.min_mu,
-                    g.geometric ? "yes" : "no");
-      } else {
-        std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
-      }
-      std::printf("%-8s %-33s %s\n", contact.finger.c_str(), FormatPoint(contact.p_PC).c_str(),
-                  FormatPoint(contact.n_P).c_str());
-    }
-  }
-  const grasp::PlanStats& s = result.stats;
-  std::printf(
-      "sets %lld: cheap-rejected %lld, coplanar %lld, antipodal %lld, geometric yes %lld, exact yes "
-      "%lld, force closure %lld, unique %lld\n",
-      static_cast<long long>(s.sets), static_cast<long long>(s.cheap_rejected),
-      static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),
-      static_cast<long long>(s.geometric), static_cast<long long>(s.exact),
-      static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
-  std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f\n", s.sample_ms,
-              s.classify_ms, s.rank_ms, s.total_ms);
 }
 
 int RunPlanLocal(Args args) {
@@ -220,7 +174,7 @@ int RunPlanLocal(Args args) {
                       {"samples", sampling.count}};
     std::cout << out.dump(2) << "\n";
   } else {
-    PrintTable(object->report(), request, result);
+    PrintPlanTable(object->report(), request, result, {"threads " + std::to_string(request.threads), true, ""});
   }
   return 0;
 }
