@@ -246,7 +246,8 @@ TEST(PlanCommandTest, MeshFileWithScaleAndTextOutput) {
                                "' --scale mm --mu 0.8 --candidates 500 --top 2 --samples 3000");
   ASSERT_EQ(text.status, 0) << text.err;
   EXPECT_NE(text.out.find("rank"), std::string::npos) << text.out;
-  EXPECT_NE(text.out.find("sets 500: cheap-rejected"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("sets 500: coplanar"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("cheap-rejected"), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("L 0.4 m"), std::string::npos) << text.out;
 }
 

@@ -242,7 +242,6 @@ int RunPlanOnline(Args args) {
   }
   if (as_json) {
     json out = grasp::PlanResultToJson(reply.result, report);
-    out["stats"]["cheap_rejected"] = nullptr;  // not reported over DDS
     out["request"] = {{"mu", r.mu},
                       {"fingers", r.fingers.size()},
                       {"method", grasp::MethodName(r.method)},
@@ -256,11 +255,11 @@ int RunPlanOnline(Args args) {
                       {"domain", options.domain_id}};
     std::cout << out.dump(2) << "\n";
   } else {
-    // The wire carries no cheap-rejected count; graspd's own times close the line.
+    // graspd's own times close the line.
     char times[96];
     std::snprintf(times, sizeof(times), "; graspd queue %.2f, receipt to reply %.2f", reply.queue_ms,
                   reply.service_ms);
-    PrintPlanTable(report, call.request, reply.result, {"on graspd", false, times});
+    PrintPlanTable(report, call.request, reply.result, {"on graspd", times});
   }
   return 0;
 }

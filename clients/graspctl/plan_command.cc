@@ -174,7 +174,7 @@ int RunPlanLocal(Args args) {
                       {"samples", sampling.count}};
     std::cout << out.dump(2) << "\n";
   } else {
-    PrintPlanTable(object->report(), request, result, {"threads " + std::to_string(request.threads), true, ""});
+    PrintPlanTable(object->report(), request, result, {"threads " + std::to_string(request.threads), ""});
   }
   return 0;
 }

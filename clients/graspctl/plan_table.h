@@ -14,9 +14,8 @@ namespace graspctl {
 std::string FormatPoint(const Eigen::Vector3d& v);
 
 struct PlanTableContext {
-  std::string where;                ///< e.g. "threads 2" or "on graspd"
-  bool cheap_rejected_known{true};  ///< false when the count is not available
-  std::string time_suffix;          ///< appended to the time line (e.g. graspd's times)
+  std::string where;        ///< e.g. "threads 2" or "on graspd"
+  std::string time_suffix;  ///< appended to the time line (e.g. graspd's times)
 };
 
 /// Prints the object line, the request line, one row per contact of each grasp,
