@@ -26,21 +26,13 @@ class ClientImpl {
   explicit ClientImpl(const ClientOptions& options)
       : options_(options),
         participant_(static_cast<dds_domainid_t>(options.domain_id)),
-        plan_request_topic_(participant_, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST,
-                            dds::RequestReplyQos()),
-        plan_reply_topic_(participant_, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, dds::RequestReplyQos()),
-        object_request_topic_(participant_, &graspd_ObjectRequest_desc, graspd_TOPIC_OBJECT_REQUEST,
-                              dds::RequestReplyQos()),
-        object_reply_topic_(participant_, &graspd_ObjectReply_desc, graspd_TOPIC_OBJECT_REPLY,
-                            dds::RequestReplyQos()),
-        catalogue_topic_(participant_, &graspd_ObjectInfo_desc, graspd_TOPIC_CATALOGUE, dds::CatalogueQos()),
-        status_topic_(participant_, &graspd_ServiceStatus_desc, graspd_TOPIC_STATUS, dds::StatusReaderQos()),
-        plan_writer_(participant_, plan_request_topic_, dds::RequestReplyQos()),
-        plan_reader_(participant_, plan_reply_topic_, dds::RequestReplyQos()),
-        object_writer_(participant_, object_request_topic_, dds::RequestReplyQos()),
-        object_reader_(participant_, object_reply_topic_, dds::RequestReplyQos()),
-        catalogue_reader_(participant_, catalogue_topic_, dds::CatalogueQos(), kMaxCatalogue),
-        status_reader_(participant_, status_topic_, dds::StatusReaderQos()),
+        topics_(participant_),
+        plan_writer_(participant_, topics_.plan_request, dds::RequestReplyQos()),
+        plan_reader_(participant_, topics_.plan_reply, dds::RequestReplyQos()),
+        object_writer_(participant_, topics_.object_request, dds::RequestReplyQos()),
+        object_reader_(participant_, topics_.object_reply, dds::RequestReplyQos()),
+        catalogue_reader_(participant_, topics_.catalogue, dds::CatalogueQos(), kMaxCatalogue),
+        status_reader_(participant_, topics_.status, dds::StatusReaderQos()),
         stop_(participant_),
         plan_ready_(plan_reader_),
         object_ready_(object_reader_),
@@ -226,8 +218,7 @@ class ClientImpl {
 
   ClientOptions options_;
   dds::Participant participant_;
-  dds::Topic plan_request_topic_, plan_reply_topic_, object_request_topic_, object_reply_topic_,
-      catalogue_topic_, status_topic_;
+  dds::GraspdTopics topics_;
   dds::Writer<graspd_PlanRequest> plan_writer_;
   dds::Reader<graspd_PlanReply> plan_reader_;
   dds::Writer<graspd_ObjectRequest> object_writer_;

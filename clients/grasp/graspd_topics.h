@@ -4,6 +4,7 @@
 
 #include <chrono>
 
+#include "graspd.h"
 #include "grasp/dds_entities.h"
 
 namespace grasp::dds {
@@ -29,5 +30,20 @@ inline Qos StatusWriterQos() {
   return Qos().Reliable().TransientLocal().KeepLast(1).AutomaticLiveliness(kServiceLease);
 }
 inline Qos StatusReaderQos() { return Qos().Reliable().TransientLocal().KeepLast(1); }
+
+/// graspd's six topics on one participant, created alike by the service and by
+/// clients (names and types from idl/graspd.idl, the QoS above).
+struct GraspdTopics {
+  explicit GraspdTopics(const Participant& participant)
+      : plan_request(participant, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST, RequestReplyQos()),
+        plan_reply(participant, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, RequestReplyQos()),
+        object_request(participant, &graspd_ObjectRequest_desc, graspd_TOPIC_OBJECT_REQUEST,
+                       RequestReplyQos()),
+        object_reply(participant, &graspd_ObjectReply_desc, graspd_TOPIC_OBJECT_REPLY, RequestReplyQos()),
+        catalogue(participant, &graspd_ObjectInfo_desc, graspd_TOPIC_CATALOGUE, CatalogueQos()),
+        status(participant, &graspd_ServiceStatus_desc, graspd_TOPIC_STATUS, StatusReaderQos()) {}
+
+  Topic plan_request, plan_reply, object_request, object_reply, catalogue, status;
+};
 
 }  // namespace grasp::dds
