@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "grasp/planner.h"
+#include "expect_invalid.h"
 
 namespace grasp {
 namespace {
@@ -33,16 +34,7 @@ constexpr double kTol = 1e-12;
 // The CLI prints JSON numbers with full precision; frames agree to rounding.
 constexpr double kFrameTol = 1e-9;
 
-template <typename Fn>
-void ExpectInvalid(Fn&& fn, const std::string& needle) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception; expected one mentioning '" << needle << "'";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message: " << e.what() << "\nexpected to contain: " << needle;
-  }
-}
+using testing::ExpectInvalid;
 
 constexpr const char* kExample = R"({
   "pose": {"position": [0.1, 0.2, 0.3], "orientation": [0.7071067811865476, 0, 0, 0.7071067811865476]},

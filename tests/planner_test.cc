@@ -18,6 +18,7 @@
 
 #include "grasp/force_closure.h"
 #include "grasp/object_model.h"
+#include "expect_invalid.h"
 
 // Counts heap allocations so that a test can show that the per-set loop does
 // not allocate (the count must not grow with the number of sets).
@@ -131,16 +132,7 @@ void ExpectValidGrasps(const ObjectModel& object, const PlanRequest& request,
   }
 }
 
-template <typename Fn>
-void ExpectInvalid(Fn&& fn, const std::string& needle) {
-  try {
-    fn();
-    ADD_FAILURE() << "no exception; expected one mentioning '" << needle << "'";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
-        << "message: " << e.what() << "\nexpected to contain: " << needle;
-  }
-}
+using testing::ExpectInvalid;
 
 // A closed icosphere of radius r as OBJ text, outward winding (the loader
 // orients triangles itself).
