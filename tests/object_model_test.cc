@@ -900,3 +900,71 @@ TEST(ObjectModelSpecs, PathsMayContainColons) {
 
 }  // namespace
 }  // namespace grasp
+
+namespace grasp {
+
+// ---------------------------------------------------------------------------
+// Files a mesh refers to are confined to the mesh's own folder (and to nothing
+// for meshes from memory): an upload must not read other files or block on one.
+
+namespace confinement {
+
+// One triangle whose vertex buffer is the file `uri`.
+std::string TriangleGltf(const std::string& uri) {
+  return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+    "meshes":[{"primitives":[{"attributes":{"POSITION":0},"mode":4}]}],
+    "buffers":[{"uri":")" + uri + R"(","byteLength":36}],
+    "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",
+                  "min":[0,0,0],"max":[1,1,0]}]})";
+}
+
+void WriteTriangleBuffer(const std::filesystem::path& path) {
+  const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(xyz), sizeof(xyz));
+}
+
+}  // namespace confinement
+
+TEST(ObjectModelConfinement, ReferencesStayInTheMeshFolder) {
+  const std::filesystem::path base = std::filesystem::path(::testing::TempDir()) /
+                                     ("confinement." + std::to_string(::getpid()));
+  std::filesystem::create_directories(base / "models");
+  confinement::WriteTriangleBuffer(base / "models" / "inside.bin");
+  confinement::WriteTriangleBuffer(base / "outside.bin");
+  std::ofstream(base / "models" / "good.gltf") << confinement::TriangleGltf("inside.bin");
+  std::ofstream(base / "models" / "escape.gltf") << confinement::TriangleGltf("../outside.bin");
+  std::ofstream(base / "models" / "absolute.gltf")
+      << confinement::TriangleGltf((base / "outside.bin").string());
+
+  const auto good = ObjectModel::LoadMesh((base / "models" / "good.gltf").string(), LengthUnit::kMetre);
+  EXPECT_EQ(good->report().triangles, 1);
+  EXPECT_THROW(ObjectModel::LoadMesh((base / "models" / "escape.gltf").string(), LengthUnit::kMetre),
+               std::exception);
+  EXPECT_THROW(ObjectModel::LoadMesh((base / "models" / "absolute.gltf").string(), LengthUnit::kMetre),
+               std::exception);
+  // From memory, not even a file beside the caller may be read.
+  EXPECT_THROW(ObjectModel::LoadMeshFromMemory(confinement::TriangleGltf((base / "outside.bin").string()),
+                                               "gltf", LengthUnit::kMetre),
+               std::exception);
+  std::filesystem::remove_all(base);
+}
+
+TEST(ObjectModelConfinement, PlyHeaderCountsMustFitTheBytes) {
+  const std::string bomb =
+      "ply\nformat ascii 1.0\nelement vertex 2000000000\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2000000000\nproperty list uchar int vertex_indices\n"
+      "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  try {
+    ObjectModel::LoadMeshFromMemory(bomb, "ply", LengthUnit::kMetre);
+    FAIL() << "a PLY header declaring 2e9 vertices in " << bomb.size() << " bytes was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("PLY header declares"), std::string::npos) << e.what();
+  }
+  const std::string honest =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_EQ(ObjectModel::LoadMeshFromMemory(honest, "ply", LengthUnit::kMetre)->report().triangles, 1);
+}
+
+}  // namespace grasp

@@ -19,6 +19,7 @@
 #include <unordered_map>
 #include <utility>
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
 #include <assimp/Logger.hpp>
@@ -123,6 +124,37 @@ void ConfigureImporter(Assimp::Importer* importer) {
           aiComponent_TEXTURES | aiComponent_LIGHTS | aiComponent_CAMERAS);
 }
 
+// Files a mesh refers to (glTF buffers, OBJ material libraries, ...) are opened
+// through this: only regular files inside `root` (the mesh file's own folder) are
+// readable, and nothing at all for meshes from memory. Without it an uploaded
+// mesh could make the loader read any file, or block forever on a FIFO.
+class ConfinedIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit ConfinedIOSystem(std::filesystem::path root) : root_(std::move(root)) {}
+
+  bool Exists(const char* file) const override {
+    return Allowed(file) && Assimp::DefaultIOSystem::Exists(file);
+  }
+  Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+    if (mode == nullptr || std::string_view(mode).find_first_of("wa+") != std::string_view::npos) {
+      return nullptr;
+    }
+    return Allowed(file) ? Assimp::DefaultIOSystem::Open(file, mode) : nullptr;
+  }
+
+ private:
+  bool Allowed(const char* file) const {
+    if (root_.empty() || file == nullptr) return false;
+    std::error_code error;
+    const std::filesystem::path path = std::filesystem::weakly_canonical(file, error);
+    if (error || !std::filesystem::is_regular_file(path, error)) return false;
+    const std::filesystem::path relative = path.lexically_relative(root_);
+    return !relative.empty() && *relative.begin() != "..";
+  }
+
+  std::filesystem::path root_;  // canonical; empty: nothing may be opened
+};
+
 // ValidateDataStructure runs first and rejects malformed scenes (faces without
 // indices, out-of-range indices) that would otherwise trip assertions inside
 // assimp's later steps. No FixInfacingNormals: orientation is ours.
@@ -166,6 +198,33 @@ void CheckOffHeader(std::string_view head, std::uintmax_t total_bytes, const std
                              std::to_string(counts[0]) + " vertices and " +
                              std::to_string(counts[1]) + " faces, more than its " +
                              std::to_string(total_bytes) + " bytes can hold");
+  }
+}
+
+// assimp's PLY reader likewise reserves for the header's element counts: a
+// 250-byte file declaring 2e9 vertices costs tens of GB. Refuse such headers.
+void CheckPlyHeader(std::string_view head, std::uintmax_t total_bytes, const std::string& source) {
+  if (!head.starts_with("ply")) return;
+  std::uint64_t declared = 0;
+  std::size_t at = 0;
+  while (at < head.size()) {
+    const std::size_t end = std::min(head.find('\n', at), head.size());
+    const std::string_view line = head.substr(at, end - at);
+    at = end + 1;
+    if (line.starts_with("end_header")) break;
+    if (!line.starts_with("element ")) continue;
+    const std::size_t last_space = line.find_last_of(' ');
+    std::string_view digits = line.substr(last_space + 1);
+    while (!digits.empty() && (digits.back() == '\r' || digits.back() == ' ')) digits.remove_suffix(1);
+    std::uint64_t count = 0;
+    const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), count);
+    if (ec != std::errc() || ptr != digits.data() + digits.size()) continue;
+    declared += count;
+    if (declared > total_bytes) {
+      throw std::runtime_error("cannot load mesh '" + source + "': PLY header declares " +
+                               std::to_string(declared) + " or more elements, more than its " +
+                               std::to_string(total_bytes) + " bytes can hold");
+    }
   }
 }
 
@@ -554,10 +613,13 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path
     in.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
     CheckOffHeader(head, std::filesystem::file_size(path, error), path);
+    CheckPlyHeader(head, std::filesystem::file_size(path, error), path);
   }
   std::vector<std::string> messages;
   Assimp::Importer importer;
   ConfigureImporter(&importer);
+  importer.SetIOHandler(new ConfinedIOSystem(
+      std::filesystem::weakly_canonical(std::filesystem::absolute(path), error).parent_path()));
   const aiScene* scene = nullptr;
   {
     ScopedAssimpCapture capture(&messages);
@@ -576,9 +638,11 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
     throw std::runtime_error("cannot load mesh '" + source + "': no bytes");
   }
   CheckOffHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
+  CheckPlyHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
   std::vector<std::string> messages;
   Assimp::Importer importer;
   ConfigureImporter(&importer);
+  importer.SetIOHandler(new ConfinedIOSystem({}));  // a mesh from memory refers to nothing
   const aiScene* scene = nullptr;
   {
     ScopedAssimpCapture capture(&messages);
