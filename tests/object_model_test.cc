@@ -967,4 +967,19 @@ TEST(ObjectModelConfinement, PlyHeaderCountsMustFitTheBytes) {
   EXPECT_EQ(ObjectModel::LoadMeshFromMemory(honest, "ply", LengthUnit::kMetre)->report().triangles, 1);
 }
 
+TEST(ObjectModelConfinement, ZipArchivesAreRefusedFromMemory) {
+  const std::string path = "/usr/share/assimp/models/3MF/box.3mf";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " not installed";
+  std::ifstream file(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(file)), {});
+  try {
+    ObjectModel::LoadMeshFromMemory(bytes, "3mf", LengthUnit::kMetre);
+    FAIL() << "a zip archive was accepted from memory";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("zip-based formats"), std::string::npos) << e.what();
+  }
+  // From disk the same file loads.
+  EXPECT_GT(ObjectModel::LoadMesh(path, LengthUnit::kMetre)->report().triangles, 0);
+}
+
 }  // namespace grasp

@@ -639,6 +639,13 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
   }
   CheckOffHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
   CheckPlyHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
+  // A zip archive (3MF, AMF, ZAE) can expand a few hundred KB into GB while it is
+  // parsed, with no size to check first; bytes from a request are not trusted so.
+  if (std::string_view(bytes).starts_with(std::string_view("PK\x03\x04", 4))) {
+    throw std::runtime_error("cannot load mesh '" + source +
+                             "': zip-based formats (3MF, AMF, ZAE) are not accepted from memory, "
+                             "since their expansion cannot be bounded; load the file from disk");
+  }
   std::vector<std::string> messages;
   Assimp::Importer importer;
   ConfigureImporter(&importer);
