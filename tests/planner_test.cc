@@ -486,19 +486,22 @@ TEST(PlannerTest, AllocationsDoNotGrowWithSets) {
   EXPECT_LT(large - small, 200) << "small " << small << " large " << large;
 }
 
+// A unit vector uniform on the sphere (rejection from the cube).
+Vector3d RandomUnit(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  Vector3d v;
+  do {
+    v = Vector3d(uniform(rng), uniform(rng), uniform(rng));
+  } while (v.norm() < 1e-3 || v.norm() > 1.0);
+  return v.normalized();
+}
+
 // Property test of the cheap rejection against the exact test: it must never
 // reject a force-closure grasp, and it must reject something.
 TEST(PlannerTest, CheapRejectionIsNecessary) {
   std::mt19937_64 rng(2024);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   std::uniform_real_distribution<double> friction(0.1, 1.2);
-  const auto random_unit = [&] {
-    Vector3d v;
-    do {
-      v = Vector3d(uniform(rng), uniform(rng), uniform(rng));
-    } while (v.norm() < 1e-3 || v.norm() > 1.0);
-    return Vector3d(v.normalized());
-  };
+  const auto random_unit = [&] { return RandomUnit(rng); };
   ForceClosureSolver solver;
   int rejected = 0, closure = 0;
   for (int trial = 0; trial < 3000; ++trial) {
@@ -533,13 +536,7 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
   constexpr double kLength = 0.7;
   std::mt19937_64 rng(99);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  const auto random_unit = [&] {
-    Vector3d v;
-    do {
-      v = Vector3d(uniform(rng), uniform(rng), uniform(rng));
-    } while (v.norm() < 1e-3 || v.norm() > 1.0);
-    return Vector3d(v.normalized());
-  };
+  const auto random_unit = [&] { return RandomUnit(rng); };
   for (const int edges : {0, 8}) {
     ForceClosureOptions options;
     options.cone_edges = edges;
