@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -11,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -466,6 +468,47 @@ TEST(PlannerTest, TimeBudgetStopsTheSearch) {
   const PlanResult result = Plan(*sphere, request);
   EXPECT_LT(result.stats.sets, request.max_sets);
   ExpectValidGrasps(*sphere, request, result);
+}
+
+TEST(PlannerTest, CancelBeforeStartDrawsNothing) {
+  const auto sphere = Sphere(500);
+  PlanRequest request = FourAnywhere();
+  const std::atomic<bool> cancel{true};
+  request.cancel = &cancel;
+  const PlanResult result = Plan(*sphere, request);
+  EXPECT_TRUE(result.stats.cancelled);
+  EXPECT_EQ(result.stats.sets, 0);
+  EXPECT_TRUE(result.grasps.empty());
+}
+
+TEST(PlannerTest, CancelFromAnotherThreadStopsAnUnboundedPlan) {
+  const auto sphere = Sphere(500);
+  // No time budget and a set budget never reached: only the cancel ends it (a
+  // broken cancel shows as this test's CTest timeout).
+  PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);
+  request.threads = 2;
+  std::atomic<bool> cancel{false};
+  request.cancel = &cancel;
+  std::thread canceller([&cancel] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    cancel.store(true);
+  });
+  const PlanResult result = Plan(*sphere, request);
+  canceller.join();
+  EXPECT_TRUE(result.stats.cancelled);
+  EXPECT_GT(result.stats.sets, 0);
+  EXPECT_LT(result.stats.sets, request.max_sets);
+  ExpectValidGrasps(*sphere, request, result);
+}
+
+TEST(PlannerTest, UncancelledPlanSaysSo) {
+  const auto sphere = Sphere(500);
+  PlanRequest request = FourAnywhere(0.5, 500);
+  const std::atomic<bool> cancel{false};
+  request.cancel = &cancel;
+  const PlanResult result = Plan(*sphere, request);
+  EXPECT_FALSE(result.stats.cancelled);
+  EXPECT_EQ(result.stats.sets, 500);
 }
 
 TEST(PlannerTest, AllocationsDoNotGrowWithSets) {

@@ -321,6 +321,10 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
   Counts& counts = out->counts;
   for (;;) {
     if (stop->load(std::memory_order_relaxed)) break;
+    if (request.cancel != nullptr && request.cancel->load(std::memory_order_relaxed)) {
+      stop->store(true, std::memory_order_relaxed);
+      break;
+    }
     if (has_time_budget && MsSince(in.start) >= kSearchShareOfBudget * request.time_budget_ms) {
       stop->store(true, std::memory_order_relaxed);
       break;
@@ -719,6 +723,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const Clock::time_point rank_start = Clock::now();
   // The time budget covers ranking too: once spent, grasps whose epsilon is not
   // yet known are left out of the ranking rather than delaying the answer.
+  const auto cancelled = [&] {
+    return request.cancel != nullptr && request.cancel->load(std::memory_order_relaxed);
+  };
   const auto over_budget = [&] {
     return request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms;
   };
@@ -781,7 +788,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         Found& g = found[static_cast<std::size_t>(by_coarse[i])];
         const bool full = best.size() >= top_k;
         if (full && g.upper < best.front()) continue;
-        if (full && over_budget()) break;  // always rank a first top_k
+        if ((full && over_budget()) || cancelled()) break;  // always rank a first top_k
         FillGrasp(g, contacts, n, &grasp);
         if (full) {
           g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
@@ -848,7 +855,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     if (pending.empty()) break;
     if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
-    if (kept.size() + evaluated.size() >= top_k && over_budget()) {
+    if ((kept.size() + evaluated.size() >= top_k && over_budget()) || cancelled()) {
       pending.clear();  // rank what is evaluated
       continue;
     }
@@ -938,6 +945,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   stats.exact = counts.exact;
   stats.force_closure = counts.geometric + counts.exact;
   assert(static_cast<std::size_t>(stats.force_closure) == found.size());
+  stats.cancelled = cancelled();
   stats.rank_ms = MsSince(rank_start);
   stats.total_ms = MsSince(start);
   return result;

@@ -24,6 +24,7 @@
 // depends only on (object, request minus threads). With a time budget the number
 // of sets drawn, hence the result, depends on the machine's speed.
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <limits>
@@ -96,6 +97,12 @@ struct PlanRequest {
   /// characteristic_length <= 0 means the object's (ObjectReport).
   ForceClosureOptions exact;
   GeometricOptions geometric;         ///< options of the paper's test
+  /// Optional cancellation: when non-null and set (by any thread), the search
+  /// stops at its next check (every few hundred sets per worker) and the ranking
+  /// stops as a spent time budget does, so Plan() returns soon with what it has
+  /// (possibly no grasps; PlanStats::cancelled says so). Not owned; must outlive
+  /// the call.
+  const std::atomic<bool>* cancel{nullptr};
 };
 
 struct PlannedContact {
@@ -135,6 +142,9 @@ struct PlanStats {
   /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
+  /// PlanRequest::cancel was set when Plan() returned: counts and grasps may be
+  /// partial.
+  bool cancelled{false};
 };
 
 struct PlanResult {
