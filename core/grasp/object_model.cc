@@ -42,16 +42,13 @@ constexpr double kDegenerateRelArea = 1e-12;
 // diagonal cubed (a doubly covered sheet, say) has no usable volume centroid.
 constexpr double kMinRelVolume = 1e-12;
 // assimp messages copied into a report, at most (a broken file can log thousands).
-constexpr std::size_t kMaxAssimpMessages = 8;
+constexpr std::size_t kMaxAssimpMessages = kMaxMeshSoupWarnings;
 
 using internal::FormatVector;
 std::string FormatDouble(double value) { return internal::FormatNumber(value); }
 
 void CheckSampling(const SamplingOptions& sampling, const std::string& source) {
-  if (sampling.count < 0 || sampling.count > kMaxSurfaceSamples) {
-    throw std::invalid_argument(source + ": sample count " + std::to_string(sampling.count) +
-                                " is not in 0.." + std::to_string(kMaxSurfaceSamples));
-  }
+  CheckSamplingOptions(sampling, source);
 }
 
 void CheckDimension(double value, const char* primitive, const char* key) {
@@ -229,8 +226,9 @@ void CheckPlyHeader(std::string_view head, std::uintmax_t total_bytes, const std
 }
 
 // ---------------------------------------------------------------------------------
-// Gathering the scene: triangles of every mesh instance, node transforms applied,
-// vertices welded by exact position across the whole scene.
+// Gathering the scene: triangles of every mesh instance, node transforms applied.
+// Vertices are welded later, by FromMeshSoup, so that a soup from another process
+// goes through the same checks and the same weld.
 
 struct PositionHash {
   std::size_t operator()(const std::array<double, 3>& p) const {
@@ -256,14 +254,13 @@ Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
   return out;
 }
 
-GatheredMesh GatherScene(const aiScene& scene, double scale, const std::string& source) {
-  GatheredMesh out;
-  std::unordered_map<std::array<double, 3>, int, PositionHash> index_of;
-  std::vector<int> local_to_global;
+// Each mesh instance contributes the vertices its triangles use, in order of first
+// use; so welding in triangle order numbers vertices as a weld during the walk would.
+void GatherScene(const aiScene& scene, double scale, const std::string& source, MeshSoup* out) {
+  std::vector<int> local_to_soup;
   std::size_t total_faces = 0;
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) total_faces += scene.mMeshes[m]->mNumFaces;
-  out.triangles.reserve(total_faces);
-  index_of.reserve(total_faces);
+  out->triangles.reserve(total_faces);
 
   // Iterative walk: deep node chains must not overflow the stack.
   std::vector<std::pair<const aiNode*, Eigen::Matrix4d>> stack;
@@ -287,7 +284,7 @@ GatheredMesh GatherScene(const aiScene& scene, double scale, const std::string& 
       const unsigned mesh_index = node->mMeshes[k];
       if (mesh_index >= scene.mNumMeshes) continue;  // validated by assimp already
       const aiMesh& mesh = *scene.mMeshes[mesh_index];
-      local_to_global.assign(mesh.mNumVertices, -1);
+      local_to_soup.assign(mesh.mNumVertices, -1);
       for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
         const aiFace& face = mesh.mFaces[f];
         if (face.mNumIndices != 3) continue;  // points and lines are not surfaces
@@ -300,7 +297,7 @@ GatheredMesh GatherScene(const aiScene& scene, double scale, const std::string& 
                                      " indexes vertex " + std::to_string(v) + " of " +
                                      std::to_string(mesh.mNumVertices));
           }
-          if (local_to_global[v] < 0) {
+          if (local_to_soup[v] < 0) {
             const aiVector3D& a = mesh.mVertices[v];
             const Eigen::Vector3d p_file(a.x, a.y, a.z);
             if (!p_file.allFinite()) {
@@ -309,25 +306,81 @@ GatheredMesh GatherScene(const aiScene& scene, double scale, const std::string& 
                   std::to_string(mesh_index) + " ('" + mesh.mName.C_Str() + "') is " +
                   FormatVector(p_file) + ", a NaN or infinite coordinate");
             }
-            Eigen::Vector3d p_O = scale * (R * p_file + t);
-            for (int d = 0; d < 3; ++d) p_O[d] += 0.0;  // -0.0 -> +0.0 for the weld key
+            const Eigen::Vector3d p_O = scale * (R * p_file + t);
             if (!p_O.allFinite()) {
               throw std::invalid_argument("mesh '" + source + "': vertex " + std::to_string(v) +
                                           " of mesh " + std::to_string(mesh_index) +
                                           " overflows after its node transform");
             }
-            const std::array<double, 3> key{p_O.x(), p_O.y(), p_O.z()};
-            auto [it, inserted] = index_of.try_emplace(key, static_cast<int>(out.vertices.size()));
-            if (inserted) out.vertices.push_back(p_O);
-            local_to_global[v] = it->second;
+            if (out->vertices.size() >= static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+              throw std::runtime_error("mesh '" + source + "' has more than " +
+                                       std::to_string(std::numeric_limits<int>::max()) +
+                                       " vertex instances");
+            }
+            local_to_soup[v] = static_cast<int>(out->vertices.size());
+            out->vertices.push_back(p_O);
           }
-          tri[j] = local_to_global[v];
+          tri[j] = local_to_soup[v];
         }
         if (mirrored) std::swap(tri[1], tri[2]);
-        out.triangles.push_back(tri);
+        out->triangles.push_back(tri);
       }
     }
   }
+}
+
+// Checks an untrusted soup and welds its vertices by exact position (in order of
+// first use by a triangle), which drops vertices no triangle uses.
+GatheredMesh WeldSoup(MeshSoup* soup, const std::string& source) {
+  constexpr std::size_t kMaxCount = static_cast<std::size_t>(std::numeric_limits<int>::max());
+  if (soup->vertices.size() > kMaxCount || soup->triangles.size() > kMaxCount) {
+    throw std::invalid_argument("mesh '" + source + "': " + std::to_string(soup->vertices.size()) +
+                                " vertices and " + std::to_string(soup->triangles.size()) +
+                                " triangles; at most " + std::to_string(kMaxCount) + " of each");
+  }
+  if (soup->warnings.size() > kMaxMeshSoupWarnings) {
+    throw std::invalid_argument("mesh '" + source + "': " + std::to_string(soup->warnings.size()) +
+                                " warnings; at most " + std::to_string(kMaxMeshSoupWarnings));
+  }
+  for (std::size_t i = 0; i < soup->vertices.size(); ++i) {
+    if (!soup->vertices[i].allFinite()) {
+      throw std::invalid_argument("mesh '" + source + "': soup vertex " + std::to_string(i) +
+                                  " is " + FormatVector(soup->vertices[i]) +
+                                  ", a NaN or infinite coordinate");
+    }
+  }
+  const int vertex_count = static_cast<int>(soup->vertices.size());
+  for (std::size_t t = 0; t < soup->triangles.size(); ++t) {
+    for (int j = 0; j < 3; ++j) {
+      const int v = soup->triangles[t][j];
+      if (v < 0 || v >= vertex_count) {
+        throw std::invalid_argument("mesh '" + source + "': soup triangle " + std::to_string(t) +
+                                    " indexes vertex " + std::to_string(v) + " of " +
+                                    std::to_string(vertex_count));
+      }
+    }
+  }
+  GatheredMesh out;
+  std::unordered_map<std::array<double, 3>, int, PositionHash> index_of;
+  index_of.reserve(soup->triangles.size());
+  std::vector<int> soup_to_welded(soup->vertices.size(), -1);
+  out.triangles = std::move(soup->triangles);
+  for (Eigen::Vector3i& tri : out.triangles) {
+    for (int j = 0; j < 3; ++j) {
+      int& welded = soup_to_welded[static_cast<std::size_t>(tri[j])];
+      if (welded < 0) {
+        Eigen::Vector3d p_O = soup->vertices[static_cast<std::size_t>(tri[j])];
+        for (int d = 0; d < 3; ++d) p_O[d] += 0.0;  // -0.0 -> +0.0 for the weld key
+        const std::array<double, 3> key{p_O.x(), p_O.y(), p_O.z()};
+        auto [it, inserted] = index_of.try_emplace(key, static_cast<int>(out.vertices.size()));
+        if (inserted) out.vertices.push_back(p_O);
+        welded = it->second;
+      }
+      tri[j] = welded;
+    }
+  }
+  soup->vertices.clear();
+  soup->vertices.shrink_to_fit();
   return out;
 }
 
@@ -571,34 +624,49 @@ struct ObjectModelBuilder {
     }
   }
 
-  static std::shared_ptr<const ObjectModel> LoadScene(Assimp::Importer* importer,
-                                                      const aiScene* scene,
-                                                      const std::string& source,
-                                                      LengthUnit unit,
-                                                      const SamplingOptions& sampling,
-                                                      const std::string& name,
-                                                      std::vector<std::string> messages) {
-    if (scene == nullptr) {
-      std::string message =
-          "cannot load mesh '" + source + "': assimp: " + importer->GetErrorString();
-      throw std::runtime_error(message);
-    }
-    if ((scene->mFlags & AI_SCENE_FLAGS_VALIDATION_WARNING) != 0 && messages.empty()) {
-      messages.push_back("assimp: the scene has validation warnings");
-    }
-    GatheredMesh gathered = GatherScene(*scene, MetresPer(unit), source);
-    importer->FreeScene();
-    return FromGathered(std::move(gathered), source, name, sampling, std::move(messages));
+  static std::shared_ptr<const ObjectModel> FromSoup(MeshSoup soup, const std::string& source,
+                                                     const SamplingOptions& sampling,
+                                                     const std::string& name) {
+    CheckSampling(sampling, source);
+    GatheredMesh gathered = WeldSoup(&soup, source);
+    return FromGathered(std::move(gathered), source, name, sampling, std::move(soup.warnings));
   }
 };
 
 }  // namespace internal
 
+namespace {
+
+MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const std::string& source,
+                       LengthUnit unit, std::vector<std::string> messages) {
+  if (scene == nullptr) {
+    std::string message =
+        "cannot load mesh '" + source + "': assimp: " + importer->GetErrorString();
+    throw std::runtime_error(message);
+  }
+  if ((scene->mFlags & AI_SCENE_FLAGS_VALIDATION_WARNING) != 0 && messages.empty()) {
+    messages.push_back("assimp: the scene has validation warnings");
+  }
+  MeshSoup soup;
+  GatherScene(*scene, MetresPer(unit), source, &soup);
+  importer->FreeScene();
+  soup.warnings = std::move(messages);
+  return soup;
+}
+
+}  // namespace
+
 // ---------------------------------------------------------------------------------
-std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path, LengthUnit unit,
-                                                         const SamplingOptions& sampling,
-                                                         const std::string& name) {
-  CheckSampling(sampling, path);
+std::string MemoryMeshSource(const std::string& format_hint) { return "<memory>." + format_hint; }
+
+void CheckSamplingOptions(const SamplingOptions& sampling, const std::string& source) {
+  if (sampling.count < 0 || sampling.count > kMaxSurfaceSamples) {
+    throw std::invalid_argument(source + ": sample count " + std::to_string(sampling.count) +
+                                " is not in 0.." + std::to_string(kMaxSurfaceSamples));
+  }
+}
+
+MeshSoup ReadMeshSoup(const std::string& path, LengthUnit unit) {
   std::error_code error;
   const std::filesystem::file_status status = std::filesystem::status(path, error);
   if (!std::filesystem::exists(status)) {
@@ -625,15 +693,12 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path
     ScopedAssimpCapture capture(&messages);
     scene = importer.ReadFile(path, kImportFlags);
   }
-  return internal::ObjectModelBuilder::LoadScene(&importer, scene, path, unit, sampling, name,
-                                                 std::move(messages));
+  return SoupFromScene(&importer, scene, path, unit, std::move(messages));
 }
 
-std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
-    const std::string& bytes, const std::string& format_hint, LengthUnit unit,
-    const SamplingOptions& sampling, const std::string& name) {
-  const std::string source = "<memory>." + format_hint;
-  CheckSampling(sampling, source);
+MeshSoup ReadMeshSoupFromMemory(const std::string& bytes, const std::string& format_hint,
+                                LengthUnit unit) {
+  const std::string source = MemoryMeshSource(format_hint);
   if (bytes.empty()) {
     throw std::runtime_error("cannot load mesh '" + source + "': no bytes");
   }
@@ -656,8 +721,29 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
     scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), kImportFlags,
                                         format_hint.c_str());
   }
-  return internal::ObjectModelBuilder::LoadScene(&importer, scene, source, unit, sampling, name,
-                                                 std::move(messages));
+  return SoupFromScene(&importer, scene, source, unit, std::move(messages));
+}
+
+std::shared_ptr<const ObjectModel> ObjectModel::FromMeshSoup(MeshSoup soup,
+                                                             const std::string& source,
+                                                             const SamplingOptions& sampling,
+                                                             const std::string& name) {
+  return internal::ObjectModelBuilder::FromSoup(std::move(soup), source, sampling, name);
+}
+
+std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path, LengthUnit unit,
+                                                         const SamplingOptions& sampling,
+                                                         const std::string& name) {
+  CheckSampling(sampling, path);
+  return FromMeshSoup(ReadMeshSoup(path, unit), path, sampling, name);
+}
+
+std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
+    const std::string& bytes, const std::string& format_hint, LengthUnit unit,
+    const SamplingOptions& sampling, const std::string& name) {
+  const std::string source = MemoryMeshSource(format_hint);
+  CheckSampling(sampling, source);
+  return FromMeshSoup(ReadMeshSoupFromMemory(bytes, format_hint, unit), source, sampling, name);
 }
 
 // ---------------------------------------------------------------------------------

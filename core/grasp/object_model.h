@@ -9,6 +9,7 @@
 // axis is z, the box's edges are along x, y, z). The centroid is reported in O,
 // never subtracted from the geometry.
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -71,6 +72,42 @@ struct SamplingOptions {
 /// Upper bound on SamplingOptions::count (a guard against absurd allocations).
 inline constexpr int kMaxSurfaceSamples = 50'000'000;
 
+/// The assimp stage of a mesh load, before any cleaning: every triangle of every
+/// mesh instance in the scene, with its node transforms and the unit scale applied.
+/// It is what ReadMeshSoup produces and ObjectModel::FromMeshSoup consumes, so that
+/// the parse (which may crash on hostile input) can run in another process.
+struct MeshSoup {
+  /// Vertices in frame O, metres. Not welded: one position may appear several
+  /// times (once per mesh instance that uses it).
+  std::vector<Eigen::Vector3d> vertices;
+  /// Indices into `vertices`, in the file's winding (a mirroring node transform's
+  /// reversal already undone).
+  std::vector<Eigen::Vector3i> triangles;
+  /// assimp's warnings and errors, prefixed "assimp: ", at most kMaxMeshSoupWarnings.
+  std::vector<std::string> warnings;
+};
+
+/// Upper bound on MeshSoup::warnings (a broken file can log thousands).
+inline constexpr std::size_t kMaxMeshSoupWarnings = 8;
+
+/// The source name LoadMeshFromMemory reports for a mesh in memory: "<memory>.HINT".
+std::string MemoryMeshSource(const std::string& format_hint);
+
+/// @throws std::invalid_argument naming `source` for a SamplingOptions::count
+///         outside 0..kMaxSurfaceSamples (the check every factory makes first).
+void CheckSamplingOptions(const SamplingOptions& sampling, const std::string& source);
+
+/// Reads a mesh file with assimp into a soup: the file checks and the parse of
+/// ObjectModel::LoadMesh, which is ReadMeshSoup followed by FromMeshSoup.
+/// @throws as LoadMesh does for a missing, unreadable, unsupported or malformed
+///         file and for NaN or infinite coordinates (but not for "no triangles",
+///         which FromMeshSoup finds after dropping degenerate triangles).
+MeshSoup ReadMeshSoup(const std::string& path, LengthUnit unit);
+/// Same, from bytes in memory, as LoadMeshFromMemory (errors name
+/// MemoryMeshSource(format_hint)).
+MeshSoup ReadMeshSoupFromMemory(const std::string& bytes, const std::string& format_hint,
+                                LengthUnit unit);
+
 class ObjectModel {
  public:
   const ObjectReport& report() const { return report_; }
@@ -101,6 +138,17 @@ class ObjectModel {
   static std::shared_ptr<const ObjectModel> LoadMeshFromMemory(
       const std::string& bytes, const std::string& format_hint, LengthUnit unit,
       const SamplingOptions& sampling = {}, const std::string& name = "");
+  /// Builds a mesh model from a soup (from ReadMeshSoup, possibly in another
+  /// process, so it is not trusted): welds vertices by exact position, then cleans,
+  /// orients, reports and samples as LoadMesh does. `source` names the mesh in the
+  /// report and in errors; the soup's warnings open the report's warnings.
+  /// @throws std::invalid_argument naming `source` for a bad sample count, more
+  ///         than 2^31 - 1 vertices or triangles, a NaN or infinite vertex, a
+  ///         triangle index outside the vertices, more than kMaxMeshSoupWarnings
+  ///         warnings, or no triangles left after dropping degenerate ones.
+  static std::shared_ptr<const ObjectModel> FromMeshSoup(MeshSoup soup, const std::string& source,
+                                                         const SamplingOptions& sampling = {},
+                                                         const std::string& name = "");
   /// Analytic primitives centred on O (cylinder axis z; box edges along x, y, z;
   /// `size` holds the full edge lengths). Metres.
   /// @throws std::invalid_argument for a dimension that is not finite and > 0.
