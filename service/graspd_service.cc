@@ -19,6 +19,7 @@
 #include "grasp/wire_codec.h"
 #include "model_paths.h"
 #include "reply_cache.h"
+#include "reply_instances.h"
 #include "worker_pool.h"
 
 #ifndef GRASPD_VERSION
@@ -98,8 +99,8 @@ bool IsPrimitiveSpec(const std::string& spec) {
 struct Outgoing {
   Id16 client{};
   std::uint64_t request_id{0};
-  std::shared_ptr<const PlanReply> plan;      // one of plan and object is set,
-  std::shared_ptr<const ObjectReply> object;  // or neither: the client has gone
+  std::shared_ptr<const PlanReply> plan;      // one of plan and object is set
+  std::shared_ptr<const ObjectReply> object;
   Clock::time_point since{};
 };
 
@@ -193,9 +194,10 @@ class ServiceImpl {
     }
     Log("stopping");
     shutting_down_ = true;
+    cancel_plans_ = true;  // running plans stop at their next check and answer SHUTTING_DOWN
     PublishStatus();
     DrainRequests();    // answered SHUTTING_DOWN
-    pool_.Shutdown();   // queued: SHUTTING_DOWN; running: finish and answer
+    pool_.Shutdown();   // queued: SHUTTING_DOWN; running: cancelled (plans) or finished (loads), answered
     DrainRequests();
     StopReplier();      // flushes every reply
     PublishStatus();
@@ -245,14 +247,15 @@ class ServiceImpl {
     }
   }
 
-  // A client's request writer went away: forget its replies and, after its last
-  // reply is sent, unregister its instances of the reply topics, so that a
-  // long-running service does not accumulate state for every client it served
-  // (each graspctl run is a new client).
+  // A client's request writer went away: forget its replies, skip the replies
+  // still being computed for it, and unregister its instances of the reply topics
+  // once none is pending, so that neither the service nor the readers of the
+  // reply topics accumulate state for every client served (each graspctl run is
+  // a new client).
   void ClientGone(const Id16& client) {
     plan_cache_.ForgetClient(client);
     object_cache_.ForgetClient(client);
-    Push(Outgoing{client, 0, nullptr, nullptr, Clock::now()});
+    if (reply_instances_.Left(client)) UnregisterClient(client);
   }
 
   void TakePlanRequest(const graspd_PlanRequest& sample) {
@@ -261,11 +264,13 @@ class ServiceImpl {
     std::shared_ptr<const PlanReply> cached;
     switch (plan_cache_.Begin(client, id, &cached)) {
       case ReplyCache<PlanReply>::State::kDone:
+        reply_instances_.Expect(client);
         Push(Outgoing{client, id, cached, nullptr, Clock::now()});  // a retry: same reply again
         return;
       case ReplyCache<PlanReply>::State::kInProgress:
         return;  // a retry of a request being served: its reply is on the way
       case ReplyCache<PlanReply>::State::kNew:
+        reply_instances_.Expect(client);  // FinishPlan() follows exactly once
         break;
     }
     const Clock::time_point received = Clock::now();
@@ -336,11 +341,13 @@ class ServiceImpl {
     std::shared_ptr<const ObjectReply> cached;
     switch (object_cache_.Begin(client, id, &cached)) {
       case ReplyCache<ObjectReply>::State::kDone:
+        reply_instances_.Expect(client);
         Push(Outgoing{client, id, nullptr, cached, Clock::now()});
         return;
       case ReplyCache<ObjectReply>::State::kInProgress:
         return;
       case ReplyCache<ObjectReply>::State::kNew:
+        reply_instances_.Expect(client);  // FinishObject() follows exactly once
         break;
     }
     if (shutting_down_) {
@@ -426,8 +433,17 @@ class ServiceImpl {
         request.time_budget_ms =
             request.time_budget_ms > 0 ? std::min(request.time_budget_ms, remaining_ms) : remaining_ms;
         request.threads = 1;  // parallelism is across requests
+        request.cancel = &cancel_plans_;
         reply.result = Plan(model, request);
-        reply.status = ReplyStatus::kOk;
+        if (reply.result.stats.cancelled) {
+          // Stopped by a shutdown: partial grasps are not an answer to the request.
+          const double ran_ms = MsBetween(start, Clock::now());
+          reply.result.grasps.clear();
+          reply.status = ReplyStatus::kShuttingDown;
+          reply.message = "planning cancelled after " + Format(ran_ms) + " ms: the service is shutting down";
+        } else {
+          reply.status = ReplyStatus::kOk;
+        }
       } catch (const std::invalid_argument& e) {
         reply = MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what());
       } catch (const std::exception& e) {
@@ -589,8 +605,8 @@ class ServiceImpl {
       const Clock::time_point now = Clock::now();
       std::deque<Outgoing> still;
       for (Outgoing& o : waiting) {
-        if (!o.plan && !o.object) {
-          UnregisterClient(o.client);
+        if (reply_instances_.Gone(o.client)) {  // nobody to read it
+          if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
           continue;
         }
         const bool matched = o.plan ? Contains(plan_matched, o.client) : Contains(object_matched, o.client);
@@ -609,6 +625,8 @@ class ServiceImpl {
         } catch (const std::exception& e) {
           Log("reply " + std::to_string(o.request_id) + " to " + dds::ToHex(o.client) + " not sent: " + e.what());
         }
+        // After the write: a client that left meanwhile is unregistered now.
+        if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
       }
       waiting.swap(still);
     }
@@ -684,7 +702,9 @@ class ServiceImpl {
 
   ReplyCache<PlanReply> plan_cache_;
   ReplyCache<ObjectReply> object_cache_;
+  ReplyInstances reply_instances_;
   std::atomic<bool> shutting_down_{false};
+  std::atomic<bool> cancel_plans_{false};  // PlanRequest::cancel of every plan
   std::atomic<std::uint64_t> served_{0}, errors_{0}, busy_{0};
 
   std::mutex outbox_mutex_;

@@ -57,9 +57,10 @@ class Service {
   void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model,
                  const std::string& source = "");
 
-  /// Serves until RequestStop(), then shuts down: requests still queued are
-  /// answered SHUTTING_DOWN, running ones finish and are answered, later ones are
-  /// answered SHUTTING_DOWN, and the replies are flushed.
+  /// Serves until RequestStop(), then shuts down: running plans are cancelled
+  /// (PlanRequest::cancel) and answered SHUTTING_DOWN at once, requests still
+  /// queued or arriving later are answered SHUTTING_DOWN, running loads finish and
+  /// are answered, and the replies are flushed.
   void Run();
 
   /// Makes Run() return; thread-safe (not async-signal-safe: call it from a

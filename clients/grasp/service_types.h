@@ -81,7 +81,7 @@ struct ServiceLimits {
   std::int64_t max_sets{1000000};
   double max_time_budget_ms{30000};
   double default_deadline_ms{10000};
-  double max_deadline_ms{60000};  ///< also bounds how long a shutdown waits for running plans
+  double max_deadline_ms{60000};
   int max_top_k{64};
   std::int64_t max_mesh_bytes{16 * 1024 * 1024};
   int max_objects{256};

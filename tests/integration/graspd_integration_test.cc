@@ -496,6 +496,37 @@ TEST_F(GraspdTest, SigtermWithRequestsInFlightAnswersEachOnceAndExitsZero) {
   ExpectExactlyOneReplyEach(spy, client, kRequests);
 }
 
+TEST_F(GraspdTest, SigtermCancelsALongPlanAndAnswersItAtOnce) {
+  const auto graspd = StartWithDemoObjects({"--threads", "1"});
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
+  ASSERT_FALSE(services.empty());
+  PlanCall endless = SmallCall("cylinder");
+  endless.request.max_sets = services[0].limits.max_sets;
+  endless.request.time_budget_ms = services[0].limits.max_time_budget_ms;  // 30 s by default
+  endless.deadline_ms = services[0].limits.max_deadline_ms;
+  ASSERT_GE(endless.request.time_budget_ms, 20000.0) << "the test needs a plan far longer than its limits below";
+  std::future<PlanReply> pending = client.PlanAsync(endless, kCallTimeout);
+  ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
+  const Clock::time_point signalled = Clock::now();
+  graspd->Signal(SIGTERM);
+  // Limits far below the plan's budget: a shutdown that waited for the plan fails them.
+  constexpr milliseconds kPrompt = seconds(8);
+  ASSERT_EQ(pending.wait_for(kPrompt), std::future_status::ready) << "the running plan was not cancelled";
+  const PlanReply reply = pending.get();
+  EXPECT_EQ(reply.status, ReplyStatus::kShuttingDown) << reply.message;
+  EXPECT_NE(reply.message.find("planning cancelled after"), std::string::npos) << reply.message;
+  EXPECT_TRUE(reply.result.grasps.empty());
+  const std::optional<int> status = graspd->WaitExit(kPrompt - std::chrono::duration_cast<milliseconds>(Clock::now() - signalled));
+  ASSERT_TRUE(status.has_value()) << "graspd still running after SIGTERM";
+  ASSERT_TRUE(WIFEXITED(*status)) << "wait status " << *status;
+  EXPECT_EQ(WEXITSTATUS(*status), 0);
+  ExpectExactlyOneReplyEach(spy, client, 1);
+}
+
 TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
   const auto graspd = StartWithDemoObjects();
   {

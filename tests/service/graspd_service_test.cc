@@ -4,6 +4,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -325,6 +326,54 @@ TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
   EXPECT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
 }
 
+// Waits until the service's status counts `served` OK replies.
+bool WaitForServed(Client& client, std::uint64_t served) {
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::vector<ServiceInfo> services = client.Services(milliseconds(1000));
+    if (!services.empty() && services[0].requests_served >= served) return true;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  return false;
+}
+
+TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
+  StartService();
+  // Every client's reply reader sees every reply: an instance the service never
+  // unregisters stays alive in such a reader for good. This one observes.
+  dds::Participant observer(domain_);
+  dds::Topic topic(observer, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, dds::RequestReplyQos());
+  dds::Reader<graspd_PlanReply> replies(observer, topic, dds::RequestReplyQos());
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  const auto match_deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (replies.MatchedWriters() == 0 && std::chrono::steady_clock::now() < match_deadline) {
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  std::vector<Id16> departed;
+  for (int round = 0; round < 3; ++round) {
+    auto raw = std::make_unique<RawClient>(domain_);
+    departed.push_back(raw->id());
+    PlanCall slow = SphereCall(1000000);
+    slow.request.time_budget_ms = 400;
+    const wire::PlanRequestEncoder encoder(raw->id(), 1, slow);
+    raw->Send(encoder.sample());
+    WaitForInFlight();
+    raw.reset();  // leaves while its plan runs
+    ASSERT_TRUE(WaitForServed(client(), static_cast<std::uint64_t>(round + 1))) << "round " << round;
+  }
+  // A client that stays keeps its instance: the observer does see instances.
+  ASSERT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
+  std::this_thread::sleep_for(milliseconds(1500));  // beyond the service's reply_match_timeout
+  replies.PurgeNotAlive();
+  std::vector<Id16> alive;
+  const dds::LoanedSamples<graspd_PlanReply> samples = replies.ReadAlive();
+  for (int i = 0; i < samples.size(); ++i) alive.push_back(wire::ToId16(samples[i].client_id));
+  EXPECT_NE(std::find(alive.begin(), alive.end(), client().client_id()), alive.end());
+  for (const Id16& id : departed) {
+    EXPECT_EQ(std::find(alive.begin(), alive.end(), id), alive.end()) << "leaked instance of " << dds::ToHex(id);
+  }
+}
+
 TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   ServiceOptions options;
   options.threads = 1;
@@ -377,23 +426,26 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   PlanCall slow = SphereCall(1000000);
-  slow.request.time_budget_ms = 1000;
+  slow.request.time_budget_ms = 8000;  // far longer than the test waits before stopping
   std::vector<std::future<PlanReply>> replies;
   replies.push_back(client().PlanAsync(slow, kCallTimeout));
   WaitForInFlight();
   for (int i = 0; i < 3; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
   std::this_thread::sleep_for(milliseconds(100));  // queued (or not yet arrived: answered SHUTTING_DOWN too)
   StopService();  // returns only after every reply is sent
-  int ok = 0, shutting_down = 0;
+  int shutting_down = 0, cancelled = 0;
   for (auto& f : replies) {
     ASSERT_EQ(f.wait_for(kCallTimeout), std::future_status::ready);
     const PlanReply reply = f.get();
-    if (reply.status == ReplyStatus::kOk) ++ok;
     if (reply.status == ReplyStatus::kShuttingDown) ++shutting_down;
+    if (reply.message.find("planning cancelled after") != std::string::npos) {
+      ++cancelled;
+      EXPECT_TRUE(reply.result.grasps.empty()) << "a cancelled plan's partial grasps are not sent";
+    }
   }
-  EXPECT_GE(ok, 1);
-  EXPECT_GE(shutting_down, 1);
-  EXPECT_EQ(ok + shutting_down, 4);
+  // The running plan is cancelled rather than waited for; the queued ones are rejected.
+  EXPECT_EQ(shutting_down, 4);
+  EXPECT_EQ(cancelled, 1);
 }
 
 TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {

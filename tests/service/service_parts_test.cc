@@ -14,6 +14,7 @@
 #include "grasp/dds_entities.h"
 #include "model_paths.h"
 #include "reply_cache.h"
+#include "reply_instances.h"
 #include "service_config.h"
 #include "worker_pool.h"
 
@@ -132,6 +133,26 @@ TEST(ReplyCacheTest, ForgetClientKeepsRequestsInProgress) {
   EXPECT_EQ(cache.Begin(a, 1, &cached), ReplyCache<int>::State::kNew);
   cache.ForgetClient(Id16{9});  // unknown: nothing happens
   EXPECT_EQ(cache.clients(), 1);
+}
+
+TEST(ReplyInstancesTest, ADepartedClientIsUnregisteredAfterItsLastReplyOnly) {
+  ReplyInstances instances;
+  const Id16 a{1}, b{2};
+  instances.Expect(a);
+  instances.Expect(a);
+  EXPECT_FALSE(instances.Left(a)) << "replies are pending: not yet";
+  EXPECT_TRUE(instances.Gone(a));
+  EXPECT_FALSE(instances.Done(a));
+  EXPECT_TRUE(instances.Done(a)) << "the last pending reply unregisters";
+  EXPECT_FALSE(instances.Gone(a));
+  EXPECT_EQ(instances.clients(), 0);
+  // A client that stays is never unregistered, and is forgotten when idle.
+  instances.Expect(b);
+  EXPECT_FALSE(instances.Gone(b));
+  EXPECT_FALSE(instances.Done(b));
+  EXPECT_EQ(instances.clients(), 0);
+  EXPECT_TRUE(instances.Left(b)) << "no reply pending: unregister at once";
+  EXPECT_FALSE(instances.Done(Id16{9})) << "unbalanced Done() is harmless";
 }
 
 TEST(WorkerPoolTest, FullQueueRefusesAtOnceAndShutdownRejectsQueued) {
