@@ -17,3 +17,14 @@ install(TARGETS graspd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/deploy/cyclonedds-loopback.xml
               ${PROJECT_SOURCE_DIR}/deploy/cyclonedds-lan.example.xml
         DESTINATION ${CMAKE_INSTALL_DATADIR}/graspd)
+
+# Meshes from requests are parsed by assimp in a child process (mesh_sandbox.h);
+# graspd-mesh-parser is that child, installed next to graspd, where graspd looks.
+add_library(graspd_mesh_sandbox STATIC mesh_sandbox.cc mesh_parser_protocol.cc)
+target_include_directories(graspd_mesh_sandbox PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(graspd_mesh_sandbox PUBLIC grasp_core)
+add_executable(graspd-mesh-parser mesh_parser_main.cc mesh_parser_protocol.cc)
+target_link_libraries(graspd-mesh-parser PRIVATE grasp_core)
+target_link_libraries(graspd_service PUBLIC graspd_mesh_sandbox)
+add_dependencies(graspd graspd-mesh-parser)
+install(TARGETS graspd-mesh-parser RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
