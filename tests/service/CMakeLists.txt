@@ -8,3 +8,9 @@ foreach(test_source ${GRASPD_SERVICE_TESTS})
   set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endforeach()
+# mesh_sandbox_test starts the real mesh parser, found by its path in the build.
+if(TARGET mesh_sandbox_test)
+  add_dependencies(mesh_sandbox_test graspd-mesh-parser)
+  target_compile_definitions(mesh_sandbox_test PRIVATE
+                             GRASPD_MESH_PARSER_PATH="$<TARGET_FILE:graspd-mesh-parser>")
+endif()
