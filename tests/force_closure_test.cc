@@ -506,6 +506,41 @@ TEST(ForceClosureEpsilonTest, ExactConesBracketedAndRotationInvariant) {
   EXPECT_GT(compared, 30);
 }
 
+TEST(ForceClosureEpsilonTest, UnlessBelowProvesOrComputesEpsilon) {
+  // Thresholds around the true epsilon: below it the answer must be a bound under
+  // the threshold (and above the true value); above it, CalcEpsilon's value.
+  constexpr double kBoundSlack = 1e-9;
+  std::mt19937_64 rng(23);
+  int proved = 0, computed = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.4);
+    ForceClosureSolver solver;
+    const GraspQuality q = solver.CalcQuality(g);
+    if (q.epsilon == 0.0) continue;
+    for (const double factor : {0.5, 0.999, 1.05, 2.0}) {
+      const double threshold = factor * q.epsilon;
+      bool below = true;
+      const double value = solver.CalcEpsilonUnlessBelow(g, threshold, &below);
+      if (below) {
+        ++proved;
+        EXPECT_LT(value, threshold) << trial;
+        EXPECT_GE(value, q.epsilon * (1 - kEpsilonRelTolExact) - kBoundSlack) << trial;
+        // Only a threshold above the lower bound can be proved.
+        EXPECT_GT(factor, 1.0 - kEpsilonRelTolExact) << trial;
+      } else {
+        ++computed;
+        EXPECT_EQ(value, q.epsilon) << trial << " " << factor;
+      }
+    }
+    // Without a threshold it is CalcEpsilon.
+    bool below = true;
+    EXPECT_EQ(solver.CalcEpsilonUnlessBelow(g, 0.0, &below), q.epsilon);
+    EXPECT_FALSE(below);
+  }
+  EXPECT_GT(proved, 50);
+  EXPECT_GT(computed, 50);
+}
+
 TEST(ForceClosureEpsilonTest, CharacteristicLengthScalesTorques) {
   // A longer L shrinks torques; epsilon can only fall or stay.
   const Grasp g = SphereGrasp(TetrahedronDirections(), 0.05, 0.5);

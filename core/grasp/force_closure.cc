@@ -34,6 +34,8 @@ constexpr double kCentroidAtOrigin = 1e-12;
 // nesting depth.
 constexpr double kEscapeStep = 0.1;
 constexpr int kMaxEscapes = 2;
+// Cap of expanding-polytope iterations per epsilon (far above what 1e-3 needs).
+constexpr int kMaxEpaIterations = 4000;
 
 // Runs the containment test of q = -kVerdictMargin * c (c the primitive centroid)
 // on an already built wrench space; on kInside s->gjk holds a simplex around q.
@@ -174,8 +176,17 @@ GraspQuality ForceClosureSolver::CalcQuality(const Grasp& grasp) {
   return quality;
 }
 
-double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper) {
+double ForceClosureSolver::CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold,
+                                                  bool* below) {
+  double upper = 0.0;
+  const double lower = CalcEpsilonBounds(grasp, &upper, threshold, below);
+  return *below ? upper : lower;
+}
+
+double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, double stop_below,
+                                             bool* below) {
   *upper = 0.0;
+  if (below != nullptr) *below = false;
   internal::ForceClosureScratch* s = scratch_.get();
   if (!CalcForceClosure(grasp)) return 0.0;
   ++s->stats.epsilons;
@@ -194,7 +205,13 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper) 
   for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + s->gjk.target;
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
-  const internal::EpaResult epa = internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa);
+  const internal::EpaResult epa =
+      internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, kMaxEpaIterations, stop_below);
+  if (epa.below) {
+    *below = true;
+    *upper = epa.upper;
+    return epa.lower;
+  }
   if (!epa.converged) ++s->stats.epsilon_capped;
   *upper = epa.upper;
   return epa.lower;

@@ -39,6 +39,7 @@
 // than the exact-cone one.
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "grasp/contact.h"
@@ -134,12 +135,19 @@ class ForceClosureSolver {
   /// Epsilon with both bounds, plus min_mu. Epsilon costs tens of microseconds
   /// (more with exact cones), min_mu about 20 verdicts near the boundary.
   GraspQuality CalcQuality(const Grasp& grasp);
+  /// Epsilon as CalcEpsilon(), unless the search proves first that it is below
+  /// `threshold`: then *below is set and the value returned is an upper bound of
+  /// epsilon that is < threshold (cheaper: for ranking, where only grasps that
+  /// can reach a threshold need their epsilon).
+  double CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold, bool* below);
 
   const ForceClosureStats& stats() const;
   void ResetStats();
 
  private:
-  double CalcEpsilonBounds(const Grasp& grasp, double* upper);
+  double CalcEpsilonBounds(const Grasp& grasp, double* upper,
+                           double stop_below = -std::numeric_limits<double>::infinity(),
+                           bool* below = nullptr);
 
   ForceClosureOptions options_;
   std::unique_ptr<internal::ForceClosureScratch> scratch_;

@@ -752,7 +752,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   // each worker (taking every threads-th set) keeps the top_k epsilons it has
   // seen; a set whose bound is below its top_k-th cannot rank there and is left
   // pending; otherwise its bound is refined until it falls below that, or up to
-  // the cap, and then the set is evaluated. The best candidates come first, so
+  // the cap, and then the set is evaluated by an epsilon search that stops as
+  // soon as it proves the set below that threshold. The best candidates come first, so
   // the threshold rises fast and most sets need no more than the coarse bound.
   // The thresholds depend on the thread count, which changes only how much is
   // evaluated: the ranking below is exact for any valid bounds.
@@ -790,13 +791,26 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         if (full && g.upper < best.front()) continue;
         if ((full && over_budget()) || cancelled()) break;  // always rank a first top_k
         FillGrasp(g, contacts, n, &grasp);
+        ++evaluations[static_cast<std::size_t>(w)];
         if (full) {
           g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
                                                                       best.front()));
-          if (g.upper < best.front()) continue;
+          if (g.upper < best.front()) {
+            --evaluations[static_cast<std::size_t>(w)];
+            continue;
+          }
+          // The bound's descent is local; the expanding polytope is not, and it
+          // stops as soon as it proves the grasp below the threshold.
+          bool below = false;
+          const double value = solver.CalcEpsilonUnlessBelow(grasp, best.front(), &below);
+          if (below) {
+            g.upper = std::min(g.upper, value);
+            continue;
+          }
+          g.epsilon = value;
+        } else {
+          g.epsilon = solver.CalcEpsilon(grasp);
         }
-        g.epsilon = solver.CalcEpsilon(grasp);
-        ++evaluations[static_cast<std::size_t>(w)];
         if (!full) {
           best.push_back(g.epsilon);
           std::push_heap(best.begin(), best.end(), std::greater<double>());
@@ -867,15 +881,20 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       pending.pop_back();
     }
     const int workers = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), batch.size()));
+    // Once top_k are kept, a grasp proved below the last of them cannot rank.
+    const double threshold = kept.size() >= top_k ? kth - kEpsilonTie : kNone;
     RunWorkers(workers, [&](int w) {
       Grasp& grasp = scratch[static_cast<std::size_t>(w)];
       for (std::size_t j = static_cast<std::size_t>(w); j < batch.size(); j += static_cast<std::size_t>(workers)) {
         Found& g = found[static_cast<std::size_t>(batch[j])];
         FillGrasp(g, contacts, n, &grasp);
-        g.epsilon = solvers[static_cast<std::size_t>(w)].CalcEpsilon(grasp);
+        bool below = false;
+        const double value = solvers[static_cast<std::size_t>(w)].CalcEpsilonUnlessBelow(grasp, threshold, &below);
+        if (!below) g.epsilon = value;
       }
     });
     for (const int r : batch) {
+      if (found[static_cast<std::size_t>(r)].epsilon < 0.0) continue;  // proved below: dropped
       evaluated.push_back(r);
       std::push_heap(evaluated.begin(), evaluated.end(), by_epsilon);
     }

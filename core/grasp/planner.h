@@ -16,8 +16,9 @@
 // Method::kGeometric runs step 2 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
 // Epsilon is computed only for force-closure sets whose cheap upper bound
-// (internal::CalcEpsilonUpperBound) could still place them among the top_k,
-// min_mu only for the returned ones (and ties with the last).
+// (internal::CalcEpsilonUpperBound) could still place them among the top_k, and
+// its search stops early once it proves a set below the current top_k; min_mu
+// only for the returned ones (and ties with the last).
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
 // and results are merged in set order, so without a time budget the result
@@ -137,7 +138,8 @@ struct PlanStats {
   /// (the returned grasps are merged in quality order; the counts agree up to
   /// the order-dependence of greedy merging).
   std::int64_t unique{0};
-  /// Epsilons computed: only for sets whose cheap upper bound could still rank.
+  /// Epsilon searches run: only for sets whose cheap upper bound could still
+  /// rank; those that prove a set below the current top_k stop early.
   std::int64_t epsilons{0};
   /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
   /// force-closure sets; merging, sorting and min_mu; all of Plan().

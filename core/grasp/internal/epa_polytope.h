@@ -92,7 +92,8 @@ struct EpaScratch {
 struct EpaResult {
   double lower{0.0};
   double upper{std::numeric_limits<double>::infinity()};
-  bool converged{false};  // false: capacity, iteration cap or degeneracy
+  bool converged{false};  // false: capacity, iteration cap, degeneracy or below
+  bool below{false};      // stopped early: upper < the caller's stop_below
 };
 
 namespace epa_detail {
@@ -179,9 +180,11 @@ inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
 /// Depth of the origin in W (W must contain the origin in its interior), starting
 /// from the 6-simplex of 7 affinely independent points of W `simplex` (it need not
 /// contain the origin: the first expansions then pull the polytope over it). Stops
-/// when (upper - lower) <= rel_tol * lower.
+/// when (upper - lower) <= rel_tol * lower, or as soon as upper < stop_below (then
+/// `below` is set: the caller only needed to know the depth is under it).
 inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 7>& simplex,
-                              double rel_tol, EpaScratch* e, int max_iterations = 4000) {
+                              double rel_tol, EpaScratch* e, int max_iterations = 4000,
+                              double stop_below = -std::numeric_limits<double>::infinity()) {
   using epa_detail::AllocateFacet;
   EpaResult result;
   e->vertex_count = 7;
@@ -221,6 +224,10 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
     // Until the polytope covers the origin its closest "facet" may lie behind it.
     result.lower = std::max(d, 0.0);
     result.upper = best_upper;
+    if (best_upper < stop_below) {
+      result.below = true;
+      return result;
+    }
     if (d > 0.0 && best_upper - d <= rel_tol * d) {
       // On a true facet of a polytope h = d up to rounding; keep lower <= upper.
       result.lower = std::min(d, best_upper);
