@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <sstream>
@@ -980,6 +981,104 @@ TEST(ObjectModelConfinement, ZipArchivesAreRefusedFromMemory) {
   }
   // From disk the same file loads.
   EXPECT_GT(ObjectModel::LoadMesh(path, LengthUnit::kMetre)->report().triangles, 0);
+}
+
+// ---------------------------------------------------------------------------------
+// The two stages of a mesh load: ReadMeshSoup (assimp) and FromMeshSoup (the rest),
+// which may run in different processes.
+
+// A unit right tetrahedron with every triangle on its own three vertices (a soup
+// as an STL file gives it), outward winding.
+MeshSoup TetrahedronSoup() {
+  const std::vector<Eigen::Vector3d> corners = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  const std::vector<Eigen::Vector3i> faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  MeshSoup soup;
+  for (const Eigen::Vector3i& f : faces) {
+    const int first = static_cast<int>(soup.vertices.size());
+    for (int j = 0; j < 3; ++j) soup.vertices.push_back(corners[static_cast<std::size_t>(f[j])]);
+    soup.triangles.emplace_back(first, first + 1, first + 2);
+  }
+  return soup;
+}
+
+TEST(ObjectModelSoups, ReadThenFromMeshSoupIsLoadMesh) {
+  for (const char* file : {"STL/Wuson.stl", "Collada/duck.dae", "OBJ/spider.obj"}) {
+    SCOPED_TRACE(file);
+    const std::string path = kModels + file;
+    const auto whole = ObjectModel::LoadMesh(path, LengthUnit::kCentimetre, {300, 5}, "n");
+    const auto staged = ObjectModel::FromMeshSoup(ReadMeshSoup(path, LengthUnit::kCentimetre),
+                                                  path, {300, 5}, "n");
+    EXPECT_EQ(whole->vertices(), staged->vertices());
+    EXPECT_EQ(whole->triangles(), staged->triangles());
+    EXPECT_EQ(whole->report().warnings, staged->report().warnings);
+    EXPECT_EQ(whole->report().area, staged->report().area);
+    EXPECT_EQ(whole->report().p_OCentroid, staged->report().p_OCentroid);
+    ASSERT_EQ(whole->samples().size(), staged->samples().size());
+    for (std::size_t i = 0; i < whole->samples().size(); ++i) {
+      EXPECT_EQ(whole->samples()[i].p_OS, staged->samples()[i].p_OS) << i;
+    }
+  }
+}
+
+TEST(ObjectModelSoups, SoupIsInMetresAndKeepsAssimpWarnings) {
+  const MeshSoup soup = ReadMeshSoupFromMemory(CubeObj(500.0), "obj", LengthUnit::kMillimetre);
+  EXPECT_EQ(soup.triangles.size(), 12u);
+  ASSERT_FALSE(soup.vertices.empty());
+  for (const Eigen::Vector3d& v : soup.vertices) {
+    EXPECT_NEAR(v.cwiseAbs().maxCoeff(), 0.5, 0.5 * kFloatRelTol);
+    EXPECT_NEAR(v.cwiseAbs().minCoeff(), 0.5, 0.5 * kFloatRelTol);
+  }
+  EXPECT_TRUE(soup.warnings.empty());
+  const MeshSoup broken =
+      ReadMeshSoup(kModels + "invalid/malformed2.obj", LengthUnit::kMetre);
+  EXPECT_TRUE(std::any_of(broken.warnings.begin(), broken.warnings.end(), [](const std::string& w) {
+    return Contains(w, "assimp: Obj: Ignoring empty face");
+  }));
+}
+
+TEST(ObjectModelSoups, FromMeshSoupWeldsByExactPosition) {
+  MeshSoup soup = TetrahedronSoup();
+  soup.vertices[0].x() = -0.0;  // the same position as +0.0
+  soup.vertices.push_back({5, 5, 5});  // used by no triangle: not kept
+  soup.warnings = {"assimp: from the file"};
+  const auto model = ObjectModel::FromMeshSoup(soup, "tet.stl", {1000, 2}, "tet");
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_EQ(model->vertices().size(), 4u);
+  EXPECT_EQ(r.triangles, 4);
+  EXPECT_TRUE(r.watertight);
+  EXPECT_EQ(r.source, "tet.stl");
+  EXPECT_EQ(r.name, "tet");
+  EXPECT_NEAR(r.volume, 1.0 / 6.0, kFormulaRelTol);
+  EXPECT_NEAR(r.area, 1.5 + std::sqrt(3.0) / 2.0, kFormulaRelTol);
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_EQ(r.warnings.front(), "assimp: from the file");
+  EXPECT_GT(FractionInsideAlongNormal(*model, 200, 1e-3), 0.99);  // inward normals
+}
+
+TEST(ObjectModelSoups, FromMeshSoupRefusesWhatACrashedOrHostileParserMightSend) {
+  const auto expect_refused = [](MeshSoup soup, const std::vector<std::string>& parts,
+                                 SamplingOptions sampling = {10, 1}) {
+    ExpectThrowWith<std::invalid_argument>(
+        [&] { ObjectModel::FromMeshSoup(std::move(soup), "up.stl", sampling); }, parts);
+  };
+  MeshSoup nan = TetrahedronSoup();
+  nan.vertices[2].y() = std::nan("");
+  expect_refused(nan, {"mesh 'up.stl': soup vertex 2 is [1, nan, 0]", "NaN or infinite"});
+  MeshSoup unused_inf = TetrahedronSoup();
+  unused_inf.vertices.push_back({0, 0, std::numeric_limits<double>::infinity()});
+  expect_refused(unused_inf, {"soup vertex 12 is [0, 0, inf]"});
+  MeshSoup past_end = TetrahedronSoup();
+  past_end.triangles[3][1] = 12;
+  expect_refused(past_end, {"mesh 'up.stl': soup triangle 3 indexes vertex 12 of 12"});
+  MeshSoup negative = TetrahedronSoup();
+  negative.triangles[0][0] = -1;
+  expect_refused(negative, {"soup triangle 0 indexes vertex -1 of 12"});
+  MeshSoup chatty = TetrahedronSoup();
+  chatty.warnings.assign(kMaxMeshSoupWarnings + 1, "assimp: x");
+  expect_refused(chatty, {"9 warnings; at most 8"});
+  expect_refused(MeshSoup{}, {"mesh 'up.stl' has no triangles"});
+  expect_refused(TetrahedronSoup(), {"up.stl: sample count -3"}, {-3, 1});
 }
 
 }  // namespace grasp
