@@ -26,5 +26,11 @@ target_link_libraries(graspd_mesh_sandbox PUBLIC grasp_core)
 add_executable(graspd-mesh-parser mesh_parser_main.cc mesh_parser_protocol.cc)
 target_link_libraries(graspd-mesh-parser PRIVATE grasp_core)
 target_link_libraries(graspd_service PUBLIC graspd_mesh_sandbox)
-add_dependencies(graspd graspd-mesh-parser)
+add_dependencies(graspd_service graspd-mesh-parser)
+# Tests that run the service in their own process look next to themselves too.
+if(GRASPD_BUILD_TESTS)
+  add_custom_command(TARGET graspd-mesh-parser POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/tests
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different $<TARGET_FILE:graspd-mesh-parser> ${CMAKE_BINARY_DIR}/tests/)
+endif()
 install(TARGETS graspd-mesh-parser RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -206,8 +206,10 @@ RunResult RunParser(const std::string& parser, const MeshSandboxLimits& limits,
   posix_spawn_file_actions_adddup2(&actions, in_child.get(), STDIN_FILENO);
   posix_spawn_file_actions_adddup2(&actions, out_child.get(), STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, err_child.get(), STDERR_FILENO);
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 34))
   // Descriptors other code opened without close-on-exec (DDS sockets, say).
   posix_spawn_file_actions_addclosefrom_np(&actions, 3);
+#endif
   posix_spawnattr_t attr;
   posix_spawnattr_init(&attr);
   sigset_t none;

@@ -380,6 +380,15 @@ TEST_F(MeshSandboxTest, ParserIsFoundNextToTheExecutableUnlessOverridden) {
   }
   limits.parser_path = "/opt/x/parser";
   EXPECT_EQ(FindMeshParser(limits), "/opt/x/parser");
+  // The build puts a copy next to the tests, so the default works here as in graspd.
+  if (std::getenv("GRASPD_MESH_PARSER") == nullptr) {
+    const auto model = LoadMeshSandboxed(MeshSource::FromFile(kModels + "STL/Wuson.stl"),
+                                         LengthUnit::kMetre, {10, 1});
+    EXPECT_EQ(model->report().triangles,
+              ObjectModel::LoadMesh(kModels + "STL/Wuson.stl", LengthUnit::kMetre, {10, 1})
+                  ->report()
+                  .triangles);
+  }
 }
 
 TEST_F(MeshSandboxTest, ConcurrentLoadsGiveIdenticalModels) {
