@@ -12,3 +12,11 @@ if(TARGET grasp_client AND TARGET graspd)
 endif()
 add_executable(bench_plan plan_bench.cc)
 target_link_libraries(bench_plan PRIVATE grasp_core)
+# Cost of parsing meshes in the graspd-mesh-parser child instead of in process.
+if(TARGET graspd_mesh_sandbox)
+  add_executable(bench_mesh_sandbox mesh_sandbox_bench.cc)
+  target_link_libraries(bench_mesh_sandbox PRIVATE graspd_mesh_sandbox)
+  target_compile_definitions(bench_mesh_sandbox PRIVATE
+                             GRASPD_MESH_PARSER_PATH="$<TARGET_FILE:graspd-mesh-parser>")
+  add_dependencies(bench_mesh_sandbox graspd-mesh-parser)
+endif()
