@@ -216,9 +216,9 @@ class ServiceImpl {
     return options;
   }
 
-  // Replies are KEEP_ALL too; liveliness lets clients notice a dead service on
-  // the writers they wait on.
-  static dds::Qos RepliesWriterQos() { return dds::RequestReplyQos().AutomaticLiveliness(dds::kServiceLease); }
+  // Keep-last per client, so that one stuck client cannot block the replies of
+  // the others (see ReplyWriterQos()).
+  static dds::Qos RepliesWriterQos() { return dds::ReplyWriterQos(dds::kServiceLease); }
 
   // ---- intake (Run()'s thread) ---------------------------------------------------
 

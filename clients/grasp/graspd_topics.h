@@ -9,20 +9,42 @@
 
 namespace grasp::dds {
 
+/// Liveliness lease of the service's writers: clients learn of a dead service
+/// within about this long.
+inline constexpr std::chrono::milliseconds kServiceLease{2000};
+
 /// Requests and replies: reliable and KEEP_ALL, because no request or reply may be
 /// dropped silently by a history depth (a keep-last writer overwrites samples not
 /// yet acknowledged when a client sends a burst of requests, and a keep-last
 /// reader overwrites replies a busy client has not taken yet). Volatile: a client
-/// waits for matching before it sends, and the service before it replies.
+/// waits for matching before it sends, and the service before it replies. The
+/// one exception, the service's reply writers, is ReplyWriterQos() below.
 inline Qos RequestReplyQos() { return Qos().Reliable().KeepAll(); }
+
+/// Replies the service's reply writers keep per client (instance) until that
+/// client's reader acknowledges them.
+inline constexpr int kRepliesKeptPerClient = 32;
+
+/// The service's reply writers: reliable, but KEEP_LAST kRepliesKeptPerClient per
+/// client rather than keep-all. All clients share one writer per reply topic, and
+/// every client's reader acknowledges every reply; a keep-all writer keeps each
+/// unacknowledged sample and, past Cyclone's write-history watermark, blocks
+/// every write for every client until one stuck client (a stopped process, a full
+/// reader) acknowledges or its participant lease (10 s) ends. A keep-last writer
+/// never blocks (Cyclone: unbounded watermarks for keep-last), and its history is
+/// bounded per client. The depth is far above the replies one client can have
+/// unacknowledged on loopback; a reply dropped from it anyway is recovered by
+/// the client's retry, answered from the reply cache. Readers stay keep-all (the
+/// history policy does not have to match): no reply is overwritten before the
+/// client takes it. Automatic liveliness lets clients notice a dead service.
+inline Qos ReplyWriterQos(std::chrono::milliseconds lease) {
+  return Qos().Reliable().KeepLast(kRepliesKeptPerClient).AutomaticLiveliness(lease);
+}
 
 /// Catalogue: reliable, transient-local, keep-last 1 per object, so a late joiner
 /// gets the current report of every loaded object and nothing stale.
 inline Qos CatalogueQos() { return Qos().Reliable().TransientLocal().KeepLast(1); }
 
-/// Liveliness lease of the service's writers: clients learn of a dead service
-/// within about this long.
-inline constexpr std::chrono::milliseconds kServiceLease{2000};
 
 /// Status: as the catalogue; the writer offers automatic liveliness with
 /// kServiceLease (a reader's default, an infinite lease, accepts it).

@@ -527,6 +527,41 @@ TEST_F(GraspdTest, SigtermCancelsALongPlanAndAnswersItAtOnce) {
   ExpectExactlyOneReplyEach(spy, client, 1);
 }
 
+TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
+  const auto graspd = StartWithDemoObjects();
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  // A client that never acknowledges: graspctl waiting on a long plan, stopped. Its
+  // reply reader sees (and never acknowledges) every reply of the topic.
+  ChildProcess stuck({GraspctlPath(), "plan", "--domain", std::to_string(domain_), "--object", "cylinder",
+                      "--mu", "0.5", "--candidates", "1000000", "--time-ms", "2000"},
+                     "stuck-graspctl");
+  ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
+  stuck.Signal(SIGSTOP);
+  // Replies of 64 grasps (tens of kB each): a few of them unacknowledged used to
+  // exceed the reply writer's history watermark and block every write until the
+  // stopped client's lease (10 s) ran out.
+  constexpr int kRequests = 12;
+  constexpr milliseconds kPrompt = seconds(4);  // far below the 10 s lease, far above a plan
+  milliseconds slowest{0};
+  for (int i = 0; i < kRequests; ++i) {
+    PlanCall call = SmallCall("cylinder", static_cast<std::uint64_t>(i + 1));
+    call.request.top_k = 64;
+    const Clock::time_point sent = Clock::now();
+    const PlanReply reply = client.Plan(call, kCallTimeout);
+    slowest = std::max(slowest, std::chrono::duration_cast<milliseconds>(Clock::now() - sent));
+    ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  }
+  EXPECT_LT(slowest, kPrompt) << "a stopped client delayed another client's replies";
+  stuck.Signal(SIGCONT);
+  const std::optional<int> exited = stuck.WaitExit(kCallTimeout);
+  ASSERT_TRUE(exited.has_value());
+  EXPECT_TRUE(WIFEXITED(*exited) && WEXITSTATUS(*exited) == 0) << stuck.Log();
+  ExpectExactlyOneReplyEach(spy, client, kRequests);
+}
+
 TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
   const auto graspd = StartWithDemoObjects();
   {
