@@ -18,7 +18,7 @@ cd "$root"
 
 packages=(build-essential cmake pkg-config libeigen3-dev libassimp-dev assimp-testmodels
           cyclonedds-dev cyclonedds-tools nlohmann-json3-dev libgtest-dev libgmock-dev
-          libbenchmark-dev libqhull-dev)
+          libbenchmark-dev libqhull-dev libfastrtps-dev libfastcdr-dev fastddsgen)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
