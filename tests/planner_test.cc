@@ -585,7 +585,7 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
     options.cone_edges = edges;
     options.characteristic_length = kLength;
     ForceClosureSolver solver(options);
-    int closed = 0, aimed_below = 0;
+    int closed = 0, aimed_below = 0, improved = 0;
     double ratio_sum = 0.0;
     for (int trial = 0; trial < 400; ++trial) {
       const int n = 3 + trial % 3;
@@ -602,6 +602,14 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
       const double fine = internal::CalcEpsilonUpperBound(grasp, kLength, 150);
       EXPECT_GE(fine, epsilon) << "trial " << trial << " edges " << edges;
       EXPECT_LE(fine, coarse);
+      // More starts: the first descent is the same, the others can only lower it.
+      const double restarted = internal::CalcEpsilonUpperBound(
+          grasp, kLength, 150, -std::numeric_limits<double>::infinity(), 5);
+      EXPECT_GE(restarted, epsilon) << "trial " << trial << " edges " << edges;
+      EXPECT_LE(restarted, fine);
+      improved += restarted < fine * (1.0 - 1e-6) ? 1 : 0;
+      const double aimed_restarted = internal::CalcEpsilonUpperBound(grasp, kLength, 150, 1.1 * epsilon, 5);
+      EXPECT_GE(aimed_restarted, epsilon);
       // Aiming at a level (Polyak steps, stopping below it) still gives a valid
       // bound, and one below the level when epsilon is well below it.
       const double early = internal::CalcEpsilonUpperBound(grasp, kLength, 150, 2.0 * epsilon);
@@ -612,6 +620,8 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
     ASSERT_GT(closed, 50) << "edges " << edges;
     if (edges == 0) {
       EXPECT_GT(aimed_below, closed / 2);
+      // The restarts escape local minima of h on the sphere for some grasps.
+      EXPECT_GT(improved, closed / 4) << improved << " of " << closed;
     }
     // With exact cones, on average within a small factor of epsilon (about 1.5
     // here); linearised cones have a smaller W than the circles the bound uses.

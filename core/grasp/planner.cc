@@ -37,13 +37,14 @@ constexpr double kOneSidedMargin = 1e-12;
 constexpr int kMaxThreads = 1024;
 // Projected subgradient descent of the support function for the epsilon upper
 // bound: initial step, iterations of the coarse bound every force-closure set
-// gets, and cap of the refinement (~80 ns an iteration for four contacts),
-// tuned on the paper's sphere case: at the cap about 5% of the force-closure
-// sets are still above the 10th best epsilon. Most refinements stop far
-// earlier, as soon as the bound falls below the epsilon it would have to beat.
+// gets, and the refinement's cap per start and number of starts (~40 ns an
+// iteration for four contacts), tuned on the paper's two cases by instruction
+// counts: most refinements stop far earlier, as soon as the bound falls below
+// the epsilon it would have to beat.
 constexpr double kUpperBoundStep = 1.0;
 constexpr int kCoarseBoundIterations = 10;
-constexpr int kBoundIterations = 150;
+constexpr int kBoundIterations = 120;
+constexpr int kBoundStarts = 5;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
@@ -583,75 +584,96 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp) {
 }
 
 double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
-                             double stop_below) {
+                             double stop_below, int starts) {
   using Vector6d = Eigen::Matrix<double, 6, 1>;
   const int n = grasp.size();
+  if (n < 2) return 0.0;  // never force closure
   const double inv_length = 1.0 / characteristic_length;
-  std::array<double, kMaxContacts> cos_theta{}, sin_theta{};
+  // Contacts as structure of arrays, so the per-contact loop of the support
+  // function vectorises (it runs ~10^6 times per plan).
+  std::array<double, kMaxContacts> px{}, py{}, pz{}, nx{}, ny{}, nz{}, cos_theta{}, sin_theta{};
   for (int i = 0; i < n; ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
     const double mu = grasp[i].mu;
-    cos_theta[static_cast<std::size_t>(i)] = 1.0 / std::sqrt(1.0 + mu * mu);
-    sin_theta[static_cast<std::size_t>(i)] = mu * cos_theta[static_cast<std::size_t>(i)];
+    cos_theta[k] = 1.0 / std::sqrt(1.0 + mu * mu);
+    sin_theta[k] = mu * cos_theta[k];
+    px[k] = grasp[i].p_OC.x();
+    py[k] = grasp[i].p_OC.y();
+    pz[k] = grasp[i].p_OC.z();
+    nx[k] = grasp[i].n_O.x();
+    ny[k] = grasp[i].n_O.y();
+    nz[k] = grasp[i].n_O.z();
   }
   // h(u) = max over contacts of the largest u.w on the cone's rim. For contact
   // i, u.w = f.g with g = u_f + (u_tau x p_i)/L, maximised on the rim by
   // f = cos(theta) n + sin(theta) g_perp/|g_perp|. The maximising wrench (a
   // subgradient of h at u) is built for the winning contact only.
   const auto support = [&](const Vector6d& u, Vector6d* w) {
-    const Eigen::Vector3d u_f = u.head<3>();
-    const Eigen::Vector3d u_t = inv_length * u.tail<3>();
-    double best = -std::numeric_limits<double>::infinity();
-    int best_i = 0;
-    Eigen::Vector3d best_g = Eigen::Vector3d::Zero();
-    double best_along = 0.0, best_across = 0.0;
-    for (int i = 0; i < n; ++i) {
-      const Contact& c = grasp[i];
-      const Eigen::Vector3d g = u_f + u_t.cross(c.p_OC);
-      const double along = g.dot(c.n_O);
-      const double across = std::sqrt(std::max(0.0, g.squaredNorm() - along * along));
-      const double h = cos_theta[static_cast<std::size_t>(i)] * along +
-                       sin_theta[static_cast<std::size_t>(i)] * across;
-      if (h > best) {
-        best = h;
-        best_i = i;
-        best_g = g;
-        best_along = along;
-        best_across = across;
-      }
+    const double ux = u[0], uy = u[1], uz = u[2];
+    const double tx = inv_length * u[3], ty = inv_length * u[4], tz = inv_length * u[5];
+    std::array<double, kMaxContacts> h, along, across, gx, gy, gz;  // first n used
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
+      gx[i] = ux + (ty * pz[i] - tz * py[i]);
+      gy[i] = uy + (tz * px[i] - tx * pz[i]);
+      gz[i] = uz + (tx * py[i] - ty * px[i]);
+      along[i] = gx[i] * nx[i] + gy[i] * ny[i] + gz[i] * nz[i];
+      const double perp2 = gx[i] * gx[i] + gy[i] * gy[i] + gz[i] * gz[i] - along[i] * along[i];
+      across[i] = std::sqrt(perp2 > 0.0 ? perp2 : 0.0);
+      h[i] = cos_theta[i] * along[i] + sin_theta[i] * across[i];
     }
-    const Contact& c = grasp[best_i];
-    Eigen::Vector3d f = cos_theta[static_cast<std::size_t>(best_i)] * c.n_O;
-    if (best_across > 0.0) {
-      f += (sin_theta[static_cast<std::size_t>(best_i)] / best_across) * (best_g - best_along * c.n_O);
+    std::size_t b = 0;
+    for (std::size_t i = 1; i < static_cast<std::size_t>(n); ++i) {
+      if (h[i] > h[b]) b = i;
+    }
+    const Eigen::Vector3d n_b(nx[b], ny[b], nz[b]);
+    Eigen::Vector3d f = cos_theta[b] * n_b;
+    if (across[b] > 0.0) {
+      const Eigen::Vector3d g(gx[b], gy[b], gz[b]);
+      f += (sin_theta[b] / across[b]) * (g - along[b] * n_b);
     }
     w->head<3>() = f;
-    w->tail<3>() = inv_length * c.p_OC.cross(f);
-    return best;
+    w->tail<3>() = inv_length * Eigen::Vector3d(px[b], py[b], pz[b]).cross(f);
+    return h[b];
   };
-  Vector6d u = Vector6d::Zero(), w;
+  // h restricted to the sphere has local minima, so the descent restarts from
+  // the next best coordinate directions while the bound is still above the
+  // target: on the paper's sphere case five starts leave ~15x fewer grasps for
+  // the costly search than one, for ~30% more support evaluations.
+  constexpr int kAxes = 12;
+  std::array<double, kAxes> axis_h{};
+  std::array<int, kAxes> order{};
+  Vector6d w;
   double upper = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < 12; ++k) {
+  for (int k = 0; k < kAxes; ++k) {
     Vector6d e = Vector6d::Zero();
     e[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
-    const double h = support(e, &w);
-    if (h < upper) {
-      upper = h;
-      u = e;
-    }
+    axis_h[static_cast<std::size_t>(k)] = support(e, &w);
+    order[static_cast<std::size_t>(k)] = k;
+    upper = std::min(upper, axis_h[static_cast<std::size_t>(k)]);
   }
+  const int start_count = std::clamp(starts, 1, kAxes);
+  std::partial_sort(order.begin(), order.begin() + start_count, order.end(), [&](int a, int b) {
+    return axis_h[static_cast<std::size_t>(a)] < axis_h[static_cast<std::size_t>(b)];
+  });
   // Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
   const auto padded = [](double h) { return h * (1.0 + 1e-9) + 1e-12; };
-  for (int it = 0; it < iterations && padded(upper) >= stop_below; ++it) {
-    const double h = support(u, &w);
-    upper = std::min(upper, h);
-    const Vector6d tangent = w - w.dot(u) * u;
-    double step = kUpperBoundStep / (1.0 + 0.2 * it);
-    // With a target level, Polyak's step (h - target)/|g|^2 aims straight at it.
-    const double t2 = tangent.squaredNorm();
-    if (std::isfinite(stop_below) && t2 > 0.0) step = std::max(step, (h - stop_below) / t2);
-    u = (u - step * tangent).normalized();
+  for (int start = 0; start < start_count && padded(upper) >= stop_below; ++start) {
+    const int k = order[static_cast<std::size_t>(start)];
+    Vector6d u = Vector6d::Zero();
+    u[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
+    for (int it = 0; it < iterations && padded(upper) >= stop_below; ++it) {
+      const double h = support(u, &w);
+      upper = std::min(upper, h);
+      const Vector6d tangent = w - w.dot(u) * u;
+      double step = kUpperBoundStep / (1.0 + 0.2 * it);
+      // With a target level, Polyak's step (h - target)/|g|^2 aims straight at it.
+      const double t2 = tangent.squaredNorm();
+      if (std::isfinite(stop_below) && t2 > 0.0) step = std::max(step, (h - stop_below) / t2);
+      u = (u - step * tangent).normalized();
+    }
+    upper = std::min(upper, support(u, &w));
   }
-  return padded(std::min(upper, support(u, &w)));
+  return padded(upper);
 }
 
 }  // namespace internal
@@ -794,7 +816,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         ++evaluations[static_cast<std::size_t>(w)];
         if (full) {
           g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
-                                                                      best.front()));
+                                                                      best.front(), kBoundStarts));
           if (g.upper < best.front()) {
             --evaluations[static_cast<std::size_t>(w)];
             continue;

@@ -192,12 +192,14 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp);
 /// Cheap upper bound of the Ferrari-Canny epsilon of `grasp` (circular cones, so
 /// also a bound for linearised ones), torques divided by `characteristic_length`
 /// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
-/// at any u bounds it. h_W is minimised approximately from the best coordinate
-/// direction by at most `iterations` projected subgradient steps (~80 ns each for
-/// four contacts). With a finite `stop_below` the steps are at least Polyak's
-/// toward that level, and the descent stops once the bound is below it.
+/// at any u bounds it. h_W is minimised approximately by at most `iterations`
+/// projected subgradient steps (~80 ns each for four contacts) from each of the
+/// `starts` (1..12) best coordinate directions in turn. With a finite
+/// `stop_below` the steps are at least Polyak's toward that level, and the
+/// descent stops once the bound is below it.
 double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
-                             double stop_below = -std::numeric_limits<double>::infinity());
+                             double stop_below = -std::numeric_limits<double>::infinity(),
+                             int starts = 1);
 
 }  // namespace internal
 }  // namespace grasp
