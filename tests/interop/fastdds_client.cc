@@ -10,7 +10,9 @@
 //   "catalogue name=N"                        N is in the catalogue
 //   "status"                                  a ServiceStatus sample arrived
 //   "plan id=I object=N [mu= sets= top_k= seed= fingers= method=exact|geometric
-//         tx= ty= tz= qw= qx= qy= qz=]"       send PlanRequest I, wait for its reply
+//         tx= ty= tz= qw= qx= qy= qz= wait=0|1]"
+//                                             send PlanRequest I, wait for its reply
+//                                             (wait=0: do not wait)
 //   "load id=I name=N spec=S"                 OBJECT_LOAD_PRIMITIVE, wait for the reply
 //   "unload id=I name=N"                      OBJECT_UNLOAD, wait for the reply
 //   "gone name=N"                             N's catalogue instance was disposed
@@ -508,11 +510,14 @@ class Client {
     pose.qz(step.Double("qz", 0));
     request.X_PO(pose);
     static const char* kFingerNames[] = {"thumb", "index", "middle", "ring", "little"};
+    // Up to 8: Fast DDS-Gen 2.3 maps bounded sequences to unbounded vectors, so a
+    // Fast DDS writer can exceed the IDL's MAX_FINGERS (5), as a careless foreign
+    // client might.
     const long long fingers = step.Int("fingers", 4);
-    if (fingers < 0 || fingers > 5) throw std::invalid_argument("fingers must be in 0..5");
+    if (fingers < 0 || fingers > 8) throw std::invalid_argument("fingers must be in 0..8");
     for (long long f = 0; f < fingers; ++f) {
       graspd::FingerRegion region;
-      region.finger(kFingerNames[f]);
+      region.finger(f < 5 ? std::string(kFingerNames[f]) : "extra" + std::to_string(f));
       region.shape(graspd::REGION_ANYWHERE);
       region.has_approach(false);
       request.fingers().push_back(region);
@@ -528,6 +533,7 @@ class Client {
     request.deadline_ms(0);
     if (!WaitForMatch(plan_request_writer_, plan_reply_reader_, deadline)) return false;
     if (!plan_request_writer_->write(&request)) throw std::runtime_error("write PlanRequest failed");
+    if (step.Int("wait", 1) == 0) return true;
     return PollUntil(deadline, [&] { return plan_replies_.count(id) > 0; });
   }
 

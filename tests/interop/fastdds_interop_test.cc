@@ -355,6 +355,36 @@ TEST_F(FastDdsInteropTest, BadRequestsFromFastDdsGetTheirStatusAndAMessageNaming
   }
 }
 
+// Fast DDS-Gen maps the IDL's bounded sequences to unbounded vectors, so a Fast DDS
+// writer can send six fingers where the IDL allows five. Cyclone 0.10.2 refuses
+// such a sample when it deserializes it ("deserialization ... failed"), before
+// graspd sees it, so today no reply comes; should graspd ever answer it, the
+// answer must be BAD_REQUEST naming the fingers. Either way the service goes on
+// serving, with exactly one reply to the next request.
+TEST_F(FastDdsInteropTest, RequestBeyondAnIdlBoundIsRefusedAndTheServiceGoesOn) {
+  const auto graspd = StartWithDemoObjects();
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  const FastDdsRun run =
+      RunFastDdsClient(domain_, {"catalogue name=cylinder", "plan id=1 object=cylinder fingers=6 wait=0",
+                                 "plan id=2 object=cylinder sets=200", kLinger});
+  ASSERT_EQ(run.exit_code, 0) << run.log;
+  const std::vector<Json> over_bound = run.Replies("plan_reply", 1);
+  ASSERT_LE(over_bound.size(), 1u);
+  if (!over_bound.empty()) {
+    EXPECT_EQ(over_bound.front().at("status"), "BAD_REQUEST");
+    EXPECT_NE(over_bound.front().at("message").get<std::string>().find("finger"), std::string::npos);
+  }
+  const std::vector<Json> next = run.Replies("plan_reply", 2);
+  ASSERT_EQ(next.size(), 1u) << run.log;
+  EXPECT_EQ(next.front().at("status"), "OK") << next.front().at("message");
+  spy.WaitForReplies(FromHex(run.ClientId()), 1 + over_bound.size(), kSpyTimeout);
+  const auto on_wire = spy.RepliesTo(FromHex(run.ClientId()));
+  ASSERT_EQ(on_wire.count(2), 1u);
+  EXPECT_EQ(on_wire.at(2).size(), 1u);
+  EXPECT_EQ(on_wire.count(1), over_bound.size());
+}
+
 TEST_F(FastDdsInteropTest, LoadAndUnloadFromFastDdsAndTheDisposeReachesItsCatalogueReader) {
   const auto graspd = StartWithDemoObjects();
   ReplySpy spy(domain_);
