@@ -231,58 +231,61 @@ TEST_F(FastDdsInteropTest, CatalogueAndStatusReachAFastDdsReaderIntact) {
   EXPECT_EQ(status.at("service_id").get<std::string>().substr(24), "000001c1");
 }
 
-TEST_F(FastDdsInteropTest, PlanRequestFromFastDdsGetsOneOkReplyWhoseGraspsPassTheExactTest) {
-  const auto graspd = StartWithDemoObjects();
-  ReplySpy spy(domain_);
-  Client cyclone(OptionsFor(domain_));
-  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
-  ASSERT_TRUE(cyclone.WaitForService(kStartTimeout));
+/// One plan request, as a fastdds_client step and as the equivalent PlanCall.
+struct PlanCase {
+  std::uint64_t id;
+  int fingers;
+  int top_k;
+  std::int64_t sets;
+  std::uint64_t seed;
+  Eigen::Isometry3d X_PO;
 
-  // A pose other than identity, so that the planning-frame fields are checked too.
-  const Eigen::Vector3d p_PO(0.1, -0.2, 0.3);
-  const Eigen::Quaterniond q_PO(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
-  std::ostringstream plan;
-  plan.precision(17);
-  plan << "plan id=7 object=cylinder mu=0.5 sets=1000 top_k=5 seed=3 tx=" << p_PO.x() << " ty=" << p_PO.y()
-       << " tz=" << p_PO.z() << " qw=" << q_PO.w() << " qx=" << q_PO.x() << " qy=" << q_PO.y()
-       << " qz=" << q_PO.z();
-  const FastDdsRun run = RunFastDdsClient(domain_, {"catalogue name=cylinder", plan.str(), kLinger});
-  ASSERT_EQ(run.exit_code, 0) << run.log;
-  ExpectExactlyOneReplyEach(run, spy, "plan_reply", {{7, ReplyStatus::kOk}});
-  const std::vector<Json> replies = run.Replies("plan_reply", 7);
-  ASSERT_EQ(replies.size(), 1u);
-  const Json& reply = replies.front();
+  std::string Step() const {
+    const Eigen::Quaterniond q_PO(X_PO.linear());
+    std::ostringstream step;
+    step.precision(17);
+    step << "plan id=" << id << " object=cylinder mu=0.5 sets=" << sets << " top_k=" << top_k << " seed=" << seed
+         << " fingers=" << fingers << " tx=" << X_PO.translation().x() << " ty=" << X_PO.translation().y()
+         << " tz=" << X_PO.translation().z() << " qw=" << q_PO.w() << " qx=" << q_PO.x() << " qy=" << q_PO.y()
+         << " qz=" << q_PO.z();
+    return step.str();
+  }
+  PlanCall Call() const {
+    PlanCall call;
+    call.object = "cylinder";
+    call.request.fingers = MakeUnconstrainedFingers(fingers);
+    call.request.mu = 0.5;
+    call.request.max_sets = sets;
+    call.request.top_k = top_k;
+    call.request.seed = seed;
+    // As the service decodes the pose: from the quaternion sent.
+    call.request.X_PO = Eigen::Isometry3d::Identity();
+    call.request.X_PO.linear() = Eigen::Quaterniond(X_PO.linear()).toRotationMatrix();
+    call.request.X_PO.translation() = X_PO.translation();
+    return call;
+  }
+};
+
+/// Checks the Fast DDS client's decoding of `reply` against `reference`, the same
+/// request planned for a Cyclone client (same seed, same grasps, to the bit), and
+/// every grasp against the core's exact test.
+void ExpectSameGraspsPassingTheExactTest(const Json& reply, const PlanReply& reference, const PlanCall& call,
+                                         const Json& object_info) {
   ASSERT_EQ(reply.at("status"), "OK") << reply.at("message");
   EXPECT_EQ(reply.at("message"), "");
-  EXPECT_EQ(reply.at("client_id"), run.ClientId());
-  EXPECT_EQ(reply.at("stats").at("sets"), 1000);
+  EXPECT_EQ(reply.at("stats").at("sets"), call.request.max_sets);
   const Json& grasps = reply.at("grasps");
   ASSERT_FALSE(grasps.empty());
-  EXPECT_LE(grasps.size(), 5u);
-
-  // The same request from a Cyclone client: same seed, same grasps, to the bit.
-  PlanCall call;
-  call.object = "cylinder";
-  call.request.fingers = MakeUnconstrainedFingers(4);
-  call.request.mu = 0.5;
-  call.request.max_sets = 1000;
-  call.request.top_k = 5;
-  call.request.seed = 3;
-  call.request.X_PO = Eigen::Isometry3d::Identity();
-  call.request.X_PO.linear() = q_PO.toRotationMatrix();
-  call.request.X_PO.translation() = p_PO;
-  const PlanReply reference = cyclone.Plan(call, kCallTimeout);
+  EXPECT_LE(grasps.size(), static_cast<std::size_t>(call.request.top_k));
   ASSERT_EQ(reference.status, ReplyStatus::kOk) << reference.message;
-  ASSERT_EQ(reference.result.grasps.size(), grasps.size());
+  ASSERT_EQ(grasps.size(), reference.result.grasps.size());
 
-  const std::optional<Json> info = run.Catalogue("cylinder");
-  ASSERT_TRUE(info.has_value());
-  const Eigen::Vector3d p_OCentroid = Vec(info->at("p_OCentroid"));
+  const Eigen::Vector3d p_OCentroid = Vec(object_info.at("p_OCentroid"));
   const std::shared_ptr<const ObjectModel> local = ObjectModel::FromSpec(kCylinderSpec);
   ForceClosureOptions fc;
-  fc.characteristic_length = info->at("characteristic_length").get<double>();
+  fc.characteristic_length = object_info.at("characteristic_length").get<double>();
   ForceClosureSolver solver(fc);
-  const char* kFingers[] = {"thumb", "index", "middle", "ring"};
+  const std::size_t fingers = call.request.fingers.size();
   for (std::size_t g = 0; g < grasps.size(); ++g) {
     const Json& grasp = grasps[g];
     const PlannedGrasp& ref = reference.result.grasps[g];
@@ -290,19 +293,22 @@ TEST_F(FastDdsInteropTest, PlanRequestFromFastDdsGetsOneOkReplyWhoseGraspsPassTh
     EXPECT_EQ(grasp.at("rank"), static_cast<int>(g) + 1);
     EXPECT_EQ(grasp.at("set_index"), ref.set);
     EXPECT_EQ(grasp.at("epsilon").get<double>(), ref.epsilon);
-    ASSERT_EQ(grasp.at("contacts").size(), 4u);
+    EXPECT_EQ(grasp.at("geometric"), ref.geometric);
+    ASSERT_EQ(grasp.at("contacts").size(), fingers);
     std::vector<Contact> contacts;
-    for (std::size_t c = 0; c < 4; ++c) {
+    for (std::size_t c = 0; c < fingers; ++c) {
       const Json& k = grasp.at("contacts")[c];
       const Eigen::Vector3d p_OC = Vec(k.at("p_OC")), n_O = Vec(k.at("n_O"));
-      EXPECT_EQ(k.at("finger"), kFingers[c]);
+      EXPECT_EQ(k.at("finger"), call.request.fingers[c].finger);
       EXPECT_EQ(p_OC, ref.contacts[c].p_OC);
       EXPECT_EQ(n_O, ref.contacts[c].n_O);
+      EXPECT_EQ(Vec(k.at("p_PC")), ref.contacts[c].p_PC);
+      EXPECT_EQ(k.at("sample"), ref.contacts[c].sample);
       EXPECT_NEAR(local->CalcDistanceToSurface(p_OC), 0.0, kSurfaceTol);
       EXPECT_TRUE((call.request.X_PO * p_OC).isApprox(Vec(k.at("p_PC")), kFrameTol));
       EXPECT_TRUE((call.request.X_PO.linear() * n_O).isApprox(Vec(k.at("n_P")), kFrameTol));
       // Torques about the centroid, as the planner takes them.
-      contacts.push_back(MakeContact(p_OC - p_OCentroid, n_O, 0.5));
+      contacts.push_back(MakeContact(p_OC - p_OCentroid, n_O, call.request.mu));
     }
     const Grasp exact(contacts);
     EXPECT_TRUE(solver.CalcForceClosure(exact));
@@ -312,6 +318,44 @@ TEST_F(FastDdsInteropTest, PlanRequestFromFastDdsGetsOneOkReplyWhoseGraspsPassTh
     if (g > 0) {
       EXPECT_LE(epsilon, grasps[g - 1].at("epsilon").get<double>());
     }
+  }
+}
+
+TEST_F(FastDdsInteropTest, PlanRequestsFromFastDdsGetOneOkReplyEachWhoseGraspsPassTheExactTest) {
+  const auto graspd = StartWithDemoObjects();
+  ReplySpy spy(domain_);
+  Client cyclone(OptionsFor(domain_));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  ASSERT_TRUE(cyclone.WaitForService(kStartTimeout));
+
+  // Four fingers and a pose other than identity, so that the planning-frame
+  // fields are checked too; and five fingers with the most grasps a reply holds
+  // (MAX_GRASPS), a reply of tens of kB that travels in fragments.
+  Eigen::Isometry3d X_PO = Eigen::Isometry3d::Identity();
+  X_PO.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X_PO.translation() = Eigen::Vector3d(0.1, -0.2, 0.3);
+  const std::vector<PlanCase> cases{{7, 4, 5, 1000, 3, X_PO}, {8, 5, 64, 5000, 1, Eigen::Isometry3d::Identity()}};
+  std::vector<std::string> steps{"catalogue name=cylinder"};
+  for (const PlanCase& c : cases) steps.push_back(c.Step());
+  steps.push_back(kLinger);
+  const FastDdsRun run = RunFastDdsClient(domain_, steps);
+  ASSERT_EQ(run.exit_code, 0) << run.log;
+  ExpectExactlyOneReplyEach(run, spy, "plan_reply", {{7, ReplyStatus::kOk}, {8, ReplyStatus::kOk}});
+  const std::optional<Json> info = run.Catalogue("cylinder");
+  ASSERT_TRUE(info.has_value());
+
+  for (const PlanCase& c : cases) {
+    SCOPED_TRACE("request " + std::to_string(c.id));
+    const std::vector<Json> replies = run.Replies("plan_reply", c.id);
+    ASSERT_EQ(replies.size(), 1u);
+    EXPECT_EQ(replies.front().at("client_id"), run.ClientId());
+    if (c.top_k == 64) {
+      // About 640 octets per five-finger grasp: 32 grasps exceed one RTPS
+      // message (Cyclone's 14720 octets), so the reply came in fragments.
+      EXPECT_GE(replies.front().at("grasps").size(), 32u);
+    }
+    const PlanCall call = c.Call();
+    ExpectSameGraspsPassingTheExactTest(replies.front(), cyclone.Plan(call, kCallTimeout), call, *info);
   }
 }
 
