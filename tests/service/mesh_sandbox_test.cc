@@ -285,6 +285,46 @@ TEST_F(MeshSandboxTest, CpuLimitIsReported) {
       {"mesh parser exceeded its CPU limit of 1 s"});
 }
 
+// A 353-byte PLY (a fuzzed copy of assimp's own cube.ply) on which assimp 5.2's
+// PLY reader spins forever: in process it would hold a worker for good.
+const std::string kSpinningPly =
+      "ply\n"
+      "format ascii 1.0          \n"
+      "element vertex 8          \n"
+      "property float32 x         \n"
+      "property float32 y         \n"
+      "property float\x1d\x1d}\x12\xb5/V\\b`\x16\x05" "32 z         \n"
+      "element face 6             \n"
+      "pr\xe4perty list uint8 int32 vertex_index \n"
+      "\x98" "f\xb6" "Bn5\xdcn\x86yC\"end_header\n"
+      "0 0 0\n"
+      "0 0 1\n"
+      "0 1 1\n"
+      "0 1 0\n"
+      "1 0 0\n"
+      "1 0 1\n"
+      "1 1 1\n"
+      "1 1 0\n"
+      "4 0 1 2 3\n"
+      "4 7 6 5 4\n"
+      "4 0 4 5 1\n"
+      "4 1 5 6 2\n"
+      "4 2 6 7 3\n"
+      "4 3 \x1e 4 0\n";
+
+TEST_F(MeshSandboxTest, RealSpinningInputIsStoppedByTheCpuLimit) {
+  ASSERT_EQ(kSpinningPly.size(), 353u);
+  MeshSandboxLimits limits = TestLimits();
+  limits.cpu_seconds = 1;
+  ExpectRuntimeError(
+      [&] {
+        LoadMeshSandboxed(MeshSource::FromBytes(kSpinningPly, "ply"), LengthUnit::kMetre, {10, 1},
+                          "fuzzed", limits);
+      },
+      {"cannot load mesh '<memory>.ply' for object 'fuzzed': mesh parser exceeded its CPU limit "
+       "of 1 s"});
+}
+
 TEST_F(MeshSandboxTest, OversizedOutputIsRefused) {
   MeshSandboxLimits limits = TestLimits();
   limits.max_output_bytes = 1 << 20;
