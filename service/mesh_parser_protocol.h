@@ -49,15 +49,15 @@ inline constexpr std::size_t kRequestHeaderBytes = 24;
 std::string EncodeRequestHeader(ParseKind kind, LengthUnit unit, std::string_view format_hint,
                                 std::uint64_t payload_bytes);
 
-/// Reads the header's hint and payload lengths. @throws std::runtime_error for a
-/// bad magic, kind, unit, or a hint over kMaxHintBytes or payload over
-/// `max_payload_bytes`.
 struct RequestHeader {
   ParseKind kind;
   LengthUnit unit;
   std::uint32_t hint_bytes;
   std::uint64_t payload_bytes;
 };
+/// Reads the header's hint and payload lengths. @throws std::runtime_error for a
+/// bad magic, kind, unit, or a hint over kMaxHintBytes or payload over
+/// `max_payload_bytes`.
 RequestHeader DecodeRequestHeader(std::string_view header, std::uint64_t max_payload_bytes);
 
 std::string EncodeSoupReply(const MeshSoup& soup);
