@@ -121,16 +121,14 @@ class ServiceImpl {
                           dds::CatalogueQos().AutomaticLiveliness(dds::kServiceLease)),
         status_writer_(participant_, topics_.status, dds::StatusWriterQos()),
         stop_(participant_),
-        plan_ready_(plan_reader_),
-        object_ready_(object_reader_),
         waitset_(participant_),
+        plan_matched_(plan_writer_.handle()),
+        object_matched_(object_writer_.handle()),
         plan_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         object_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         pool_(ResolveThreads(options.threads),
               options.queue_capacity > 0 ? options.queue_capacity : 4 * ResolveThreads(options.threads)) {
     waitset_.Attach(stop_, 0);
-    waitset_.Attach(plan_ready_, 1);
-    waitset_.Attach(object_ready_, 2);
     if (!options_.model_root.empty()) {
       std::error_code ec;
       canonical_root_ = fs::canonical(options_.model_root, ec);
@@ -142,6 +140,7 @@ class ServiceImpl {
   }
 
   ~ServiceImpl() {
+    StopIntake();  // no listener may run on a half-destroyed service
     pool_.Shutdown();
     StopReplier();
   }
@@ -181,12 +180,12 @@ class ServiceImpl {
   void Run() {
     const auto period = std::chrono::duration_cast<Clock::duration>(options_.status_period);
     PublishStatus();
+    StartIntake();  // after the start-up objects are in the catalogue
     Clock::time_point next_status = Clock::now() + period;
     Log("serving on DDS domain " + std::to_string(options_.domain_id) + " with " + std::to_string(pool_.threads()) +
         " workers");
     while (!stop_.triggered()) {
       waitset_.Wait(std::max(Clock::duration::zero(), next_status - Clock::now()));
-      DrainRequests();
       if (Clock::now() >= next_status) {
         PublishStatus();
         next_status = Clock::now() + period;
@@ -196,7 +195,8 @@ class ServiceImpl {
     shutting_down_ = true;
     cancel_plans_ = true;  // running plans stop at their next check and answer SHUTTING_DOWN
     PublishStatus();
-    DrainRequests();    // answered SHUTTING_DOWN
+    StopIntake();       // requests taken from now on are answered SHUTTING_DOWN
+    DrainRequests();
     pool_.Shutdown();   // queued: SHUTTING_DOWN; running: cancelled (plans) or finished (loads), answered
     DrainRequests();
     StopReplier();      // flushes every reply
@@ -220,9 +220,40 @@ class ServiceImpl {
   // the others (see ReplyWriterQos()).
   static dds::Qos RepliesWriterQos() { return dds::ReplyWriterQos(dds::kServiceLease); }
 
-  // ---- intake (Run()'s thread) ---------------------------------------------------
+  // ---- intake --------------------------------------------------------------------
+  // Requests are taken by data-available listeners, on the Cyclone thread that
+  // delivers them, and queued from there: no hand-off to an intake thread. The
+  // listeners only take, check and queue (or answer at once; reply writes never
+  // block, see ReplyWriterQos()). Cyclone runs one reader's listener at a time.
+
+  static void OnRequests(dds_entity_t /*reader*/, void* arg) {
+    auto* self = static_cast<ServiceImpl*>(arg);
+    try {
+      self->DrainRequests();
+    } catch (const std::exception& e) {
+      Log(std::string("taking requests failed: ") + e.what());  // retried on the next arrival
+    }
+  }
+
+  void StartIntake() {
+    dds_listener_t* listener = dds_create_listener(this);
+    dds_lset_data_available(listener, &ServiceImpl::OnRequests);
+    const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
+    const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
+    dds_delete_listener(listener);
+    dds::Check(plan_rc, "dds_set_listener");
+    dds::Check(object_rc, "dds_set_listener");
+    DrainRequests();  // what arrived before the listeners were set
+  }
+
+  // Waits for listener calls in progress (Cyclone's dds_set_listener does).
+  void StopIntake() {
+    dds_set_listener(plan_reader_.handle(), nullptr);
+    dds_set_listener(object_reader_.handle(), nullptr);
+  }
 
   void DrainRequests() {
+    std::lock_guard<std::mutex> lock(intake_mutex_);  // the two readers' listeners and Run()
     for (;;) {
       const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take();
       if (samples.empty()) break;
@@ -258,14 +289,21 @@ class ServiceImpl {
     if (reply_instances_.Left(client)) UnregisterClient(client);
   }
 
+  // A request addressed to another service (several on one domain) is theirs.
+  bool ForAnotherService(const graspd_Id16& service_id) const {
+    const Id16 target = wire::ToId16(service_id);
+    return target != Id16{} && target != participant_.guid();
+  }
+
   void TakePlanRequest(const graspd_PlanRequest& sample) {
+    if (ForAnotherService(sample.service_id)) return;
     const Id16 client = wire::ToId16(sample.client_id);
     const std::uint64_t id = sample.request_id;
     std::shared_ptr<const PlanReply> cached;
     switch (plan_cache_.Begin(client, id, &cached)) {
       case ReplyCache<PlanReply>::State::kDone:
         reply_instances_.Expect(client);
-        Push(Outgoing{client, id, cached, nullptr, Clock::now()});  // a retry: same reply again
+        Deliver(Outgoing{client, id, cached, nullptr, Clock::now()});  // a retry: same reply again
         return;
       case ReplyCache<PlanReply>::State::kInProgress:
         return;  // a retry of a request being served: its reply is on the way
@@ -336,13 +374,14 @@ class ServiceImpl {
   }
 
   void TakeObjectRequest(const graspd_ObjectRequest& sample) {
+    if (ForAnotherService(sample.service_id)) return;
     const Id16 client = wire::ToId16(sample.client_id);
     const std::uint64_t id = sample.request_id;
     std::shared_ptr<const ObjectReply> cached;
     switch (object_cache_.Begin(client, id, &cached)) {
       case ReplyCache<ObjectReply>::State::kDone:
         reply_instances_.Expect(client);
-        Push(Outgoing{client, id, nullptr, cached, Clock::now()});
+        Deliver(Outgoing{client, id, nullptr, cached, Clock::now()});
         return;
       case ReplyCache<ObjectReply>::State::kInProgress:
         return;
@@ -547,7 +586,7 @@ class ServiceImpl {
     } else {
       plan_cache_.Finish(client, id, shared);
     }
-    Push(Outgoing{client, id, std::move(shared), nullptr, Clock::now()});
+    Deliver(Outgoing{client, id, std::move(shared), nullptr, Clock::now()});
   }
 
   void FinishObject(const Id16& client, std::uint64_t id, ObjectReply reply) {
@@ -558,7 +597,43 @@ class ServiceImpl {
     } else {
       object_cache_.Finish(client, id, shared);
     }
-    Push(Outgoing{client, id, nullptr, std::move(shared), Clock::now()});
+    Deliver(Outgoing{client, id, nullptr, std::move(shared), Clock::now()});
+  }
+
+  // Sends a reply from the thread that finished it (no hand-off) when the
+  // client's reply reader is matched; else the reply thread sends it once matched.
+  void Deliver(Outgoing o) {
+    if (reply_instances_.Gone(o.client)) {  // nobody to read it
+      if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
+      return;
+    }
+    bool matched = false;
+    try {
+      matched = o.plan ? plan_matched_.Contains(o.client) : object_matched_.Contains(o.client);
+    } catch (const dds::DdsError& e) {
+      Log(std::string("matching query failed: ") + e.what());
+    }
+    if (!matched) {
+      Push(std::move(o));
+      return;
+    }
+    Write(o);
+  }
+
+  // Writes `o`, then unregisters a client that left meanwhile.
+  void Write(const Outgoing& o) {
+    try {
+      if (o.plan) {
+        const wire::PlanReplyEncoder encoder(o.client, o.request_id, *o.plan);
+        plan_writer_.Write(encoder.sample());
+      } else {
+        const wire::ObjectReplyEncoder encoder(o.client, o.request_id, *o.object);
+        object_writer_.Write(encoder.sample());
+      }
+    } catch (const std::exception& e) {
+      Log("reply " + std::to_string(o.request_id) + " to " + dds::ToHex(o.client) + " not sent: " + e.what());
+    }
+    if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
   }
 
   void Push(Outgoing outgoing) {
@@ -569,13 +644,9 @@ class ServiceImpl {
     outbox_ready_.notify_one();
   }
 
-  static bool Contains(const std::vector<dds::Guid>& guids, const Id16& id) {
-    return std::find(guids.begin(), guids.end(), id) != guids.end();
-  }
-
-  // The reply thread: sends each reply once the client's reply reader matched
-  // (a volatile reliable writer does not deliver to readers it has not matched
-  // yet), or after reply_match_timeout regardless.
+  // The reply thread: sends each reply whose client's reply reader had not
+  // matched yet once it has (a volatile reliable writer does not deliver to
+  // readers it has not matched), or after reply_match_timeout regardless.
   void SendReplies() {
     std::deque<Outgoing> waiting;
     for (;;) {
@@ -595,13 +666,6 @@ class ServiceImpl {
         if (stopping) return;
         continue;
       }
-      std::vector<dds::Guid> plan_matched, object_matched;
-      try {
-        plan_matched = dds::MatchedReaderParticipants(plan_writer_.handle());
-        object_matched = dds::MatchedReaderParticipants(object_writer_.handle());
-      } catch (const dds::DdsError& e) {
-        Log(std::string("matching query failed: ") + e.what());
-      }
       const Clock::time_point now = Clock::now();
       std::deque<Outgoing> still;
       for (Outgoing& o : waiting) {
@@ -609,24 +673,17 @@ class ServiceImpl {
           if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
           continue;
         }
-        const bool matched = o.plan ? Contains(plan_matched, o.client) : Contains(object_matched, o.client);
+        bool matched = false;
+        try {
+          matched = o.plan ? plan_matched_.Contains(o.client) : object_matched_.Contains(o.client);
+        } catch (const dds::DdsError& e) {
+          Log(std::string("matching query failed: ") + e.what());
+        }
         if (!matched && now - o.since < options_.reply_match_timeout) {
           still.push_back(std::move(o));
           continue;
         }
-        try {
-          if (o.plan) {
-            const wire::PlanReplyEncoder encoder(o.client, o.request_id, *o.plan);
-            plan_writer_.Write(encoder.sample());
-          } else {
-            const wire::ObjectReplyEncoder encoder(o.client, o.request_id, *o.object);
-            object_writer_.Write(encoder.sample());
-          }
-        } catch (const std::exception& e) {
-          Log("reply " + std::to_string(o.request_id) + " to " + dds::ToHex(o.client) + " not sent: " + e.what());
-        }
-        // After the write: a client that left meanwhile is unregistered now.
-        if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
+        Write(o);
       }
       waiting.swap(still);
     }
@@ -693,8 +750,9 @@ class ServiceImpl {
   dds::Writer<graspd_ObjectInfo> catalogue_writer_;
   dds::Writer<graspd_ServiceStatus> status_writer_;
   dds::GuardCondition stop_;
-  dds::ReadCondition plan_ready_, object_ready_;
   dds::WaitSet waitset_;
+  dds::MatchedParticipants plan_matched_, object_matched_;
+  std::mutex intake_mutex_;
 
   mutable std::shared_mutex catalogue_mutex_;
   std::map<std::string, Entry> catalogue_;

@@ -1,10 +1,12 @@
 #pragma once
 // graspd: serves grasp planning over DDS (see idl/graspd.idl for the topics).
 //
-// Threads: Run()'s thread takes requests from DDS, checks them and queues them on
-// a WorkerPool; workers load objects and plan; one reply thread sends replies,
-// each once the requesting client's reply reader has matched (or after
-// reply_match_timeout), so that a new client's first reply is not lost.
+// Threads: requests are taken by DDS listeners on the Cyclone thread that
+// delivers them, checked and queued on a WorkerPool (or answered at once);
+// workers load objects and plan, and write their own replies when the client's
+// reply reader has matched; a reply thread sends the others once it has (or
+// after reply_match_timeout), so that a new client's first reply is not lost.
+// Run()'s thread publishes the status and shuts down.
 // Every request is answered exactly once per (client id, request id): exceptions
 // are caught once per request at this boundary and mapped to a status.
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <mutex>
+#include <set>
 #include <thread>
 #include <unordered_map>
 
@@ -33,19 +34,25 @@ class ClientImpl {
         object_reader_(participant_, topics_.object_reply, dds::RequestReplyQos()),
         catalogue_reader_(participant_, topics_.catalogue, dds::CatalogueQos(), kMaxCatalogue),
         status_reader_(participant_, topics_.status, dds::StatusReaderQos()),
-        stop_(participant_),
-        plan_ready_(plan_reader_),
-        object_ready_(object_reader_),
-        waitset_(participant_) {
-    waitset_.Attach(stop_, 0);
-    waitset_.Attach(plan_ready_, 1);
-    waitset_.Attach(object_ready_, 2);
-    receiver_ = std::thread([this] { Receive(); });
+        plan_request_matched_(plan_writer_.handle()),
+        object_request_matched_(object_writer_.handle()) {
+    // Replies are taken by data-available listeners on the Cyclone thread that
+    // delivers them and handed straight to the waiting call: one thread wake-up
+    // fewer per reply than a receiving thread of our own.
+    dds_listener_t* listener = dds_create_listener(this);
+    dds_lset_data_available(listener, &ClientImpl::OnReplies);
+    dds_lset_liveliness_changed(listener, &ClientImpl::OnReplyWriterLiveliness);
+    const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
+    const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
+    dds_delete_listener(listener);
+    dds::Check(plan_rc, "dds_set_listener");
+    dds::Check(object_rc, "dds_set_listener");
   }
 
   ~ClientImpl() {
-    stop_.Set(true);
-    receiver_.join();
+    // Waits for listener calls in progress, before the pending maps go.
+    dds_set_listener(plan_reader_.handle(), nullptr);
+    dds_set_listener(object_reader_.handle(), nullptr);
   }
 
   Id16 client_id() const { return participant_.guid(); }
@@ -64,15 +71,15 @@ class ClientImpl {
   PlanReply Plan(const PlanCall& call, milliseconds timeout) {
     const Clock::time_point deadline = Clock::now() + timeout;
     const std::uint64_t id = next_id_++;
-    const wire::PlanRequestEncoder encoder(client_id(), id, call);  // throws before anything is sent
-    return Call(plan_pending_, encoder.sample(), plan_writer_, id, deadline, "plan request");
+    wire::PlanRequestEncoder encoder(client_id(), id, call);  // throws before anything is sent
+    return Call(plan_pending_, encoder, plan_writer_, id, deadline, "plan request");
   }
 
   ObjectReply Object(const ObjectCall& call, milliseconds timeout) {
     const Clock::time_point deadline = Clock::now() + timeout;
     const std::uint64_t id = next_id_++;
-    const wire::ObjectRequestEncoder encoder(client_id(), id, call);
-    return Call(object_pending_, encoder.sample(), object_writer_, id, deadline, "object request");
+    wire::ObjectRequestEncoder encoder(client_id(), id, call);
+    return Call(object_pending_, encoder, object_writer_, id, deadline, "object request");
   }
 
   std::vector<ObjectInfo> Objects(milliseconds timeout) const {
@@ -140,8 +147,8 @@ class ClientImpl {
     while (reader.MatchedWriters() == 0 && Clock::now() < deadline) std::this_thread::sleep_for(kMatchPoll);
   }
 
-  template <typename Reply, typename Sample>
-  Reply Call(Pending<Reply>& pending, const Sample& sample, const dds::Writer<Sample>& writer, std::uint64_t id,
+  template <typename Reply, typename Encoder, typename Sample>
+  Reply Call(Pending<Reply>& pending, Encoder& encoder, const dds::Writer<Sample>& writer, std::uint64_t id,
              Clock::time_point deadline, const char* what) {
     if (!WaitForService(deadline)) {
       throw TimeoutError(std::string("no graspd matched on DDS domain ") + std::to_string(options_.domain_id) +
@@ -152,28 +159,117 @@ class ClientImpl {
       std::lock_guard<std::mutex> lock(mutex_);
       future = pending[id].get_future();
     }
-    bool lost = false;  // the service went away after the last send
+    const auto forget = [&] {
+      std::lock_guard<std::mutex> lock(mutex_);
+      pending.erase(id);
+    };
+    Id16 target = ChooseService();  // all zero: none known yet, any service
+    encoder.set_service_id(target);
+    WaitForTarget(writer, target, deadline);
+    bool unmatched = false;  // no service matched since the last send
     Clock::time_point next_send = Clock::now();
     for (;;) {
       if (Clock::now() >= next_send) {
-        writer.Write(sample);  // first send, or a retry with the same id (idempotent)
+        if (target == Id16{} || Lost(target)) {  // a retry goes to a live service
+          target = ChooseService();
+          encoder.set_service_id(target);
+          WaitForTarget(writer, target, deadline);
+        }
+        writer.Write(encoder.sample());  // first send, or a retry with the same id (idempotent)
         next_send = Clock::now() + options_.retry_interval;
-        lost = false;
+        unmatched = false;
       }
       if (future.wait_until(std::min(deadline, Clock::now() + kRetryPoll)) == std::future_status::ready) {
         return future.get();
       }
       if (Clock::now() >= deadline) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        pending.erase(id);
+        forget();
         throw TimeoutError(std::string("no reply to ") + what + " " + std::to_string(id) + " from graspd in time");
+      }
+      if (target != Id16{} && Lost(target)) {
+        if (options_.fail_when_service_lost) {
+          forget();
+          throw ServiceLostError("graspd " + dds::ToHex(target) + " lost (no sign of life within its " +
+                                 std::to_string(dds::kServiceLease.count()) + " ms liveliness lease) before it answered " +
+                                 what + " " + std::to_string(id));
+        }
+        const Id16 next = ChooseService();
+        if (next != Id16{} && next != target) next_send = Clock::now();  // another live service: move there
       }
       // A request in flight to a service that died is lost with it: as soon as a
       // service is matched again (e.g. restarted), send the same id again.
       const bool matched = WaitForService(Clock::now());
-      if (!matched) lost = true;
-      if (lost && matched) next_send = Clock::now();
+      if (!matched) unmatched = true;
+      if (unmatched && matched) next_send = Clock::now();
     }
+  }
+
+  // ---- services: which one to address, and which are lost -----------------------
+
+  // A volatile writer delivers only to readers it has matched: before a request
+  // goes to `target`, its request reader must be matched (other services' matches
+  // do not count). Returns at the deadline regardless (the call then times out).
+  template <typename Sample>
+  void WaitForTarget(const dds::Writer<Sample>& writer, const Id16& target, Clock::time_point deadline) {
+    if (target == Id16{}) return;
+    dds::MatchedParticipants& matched =
+        writer.handle() == plan_writer_.handle() ? plan_request_matched_ : object_request_matched_;
+    while (!matched.Contains(target) && Clock::now() < deadline) std::this_thread::sleep_for(milliseconds(1));
+  }
+
+  // Liveliness of the service's reply writers, reported per writer: the
+  // participant (service) of a writer that lost it is lost until it shows life.
+  static void OnReplyWriterLiveliness(dds_entity_t reader, dds_liveliness_changed_status_t status, void* arg) {
+    if (status.alive_count_change == 0 && status.not_alive_count_change == 0) return;
+    dds_builtintopic_endpoint_t* data = dds_get_matched_publication_data(reader, status.last_publication_handle);
+    if (data == nullptr) return;  // unmatched meanwhile
+    Id16 service{};
+    for (std::size_t i = 0; i < service.size(); ++i) service[i] = data->participant_key.v[i];
+    dds_builtintopic_free_endpoint(data);
+    auto* self = static_cast<ClientImpl*>(arg);
+    std::lock_guard<std::mutex> lock(self->services_mutex_);
+    if (status.alive_count_change < 0) {
+      self->lost_.insert(service);
+    } else if (status.alive_count_change > 0) {
+      self->lost_.erase(service);
+    }
+  }
+
+  bool Lost(const Id16& service) const {
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    return lost_.count(service) > 0;
+  }
+
+  // The live service with the fewest requests queued and running (then the
+  // lowest id), from the status topic; all zero when none is known. Re-read only
+  // when the status writers' liveliness or matching changed.
+  Id16 ChooseService() const {
+    dds_liveliness_changed_status_t alive{};
+    dds_subscription_matched_status_t matched{};
+    dds::Check(dds_get_liveliness_changed_status(status_reader_.handle(), &alive), "dds_get_liveliness_changed_status");
+    dds::Check(dds_get_subscription_matched_status(status_reader_.handle(), &matched),
+               "dds_get_subscription_matched_status");
+    const std::array<std::uint32_t, 3> signature{alive.alive_count, alive.not_alive_count, matched.total_count};
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    if (chosen_ != Id16{} && signature == chosen_signature_ && lost_.count(chosen_) == 0) return chosen_;
+    status_reader_.PurgeNotAlive();
+    const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
+    Id16 best{};
+    long best_load = 0;
+    for (int i = 0; i < samples.size(); ++i) {
+      if (!samples.info(i).valid_data) continue;
+      const graspd_ServiceStatus& st = samples[i];
+      const Id16 id = wire::ToId16(st.service_id);
+      if (st.state != graspd_STATE_RUNNING || lost_.count(id) > 0) continue;
+      const long load = static_cast<long>(st.queue_depth) + static_cast<long>(st.in_flight);
+      if (best == Id16{} || load < best_load || (load == best_load && id < best)) {
+        best = id;
+        best_load = load;
+      }
+    }
+    chosen_ = best;
+    chosen_signature_ = signature;
+    return best;
   }
 
   template <typename Sample, typename Reply, typename Decode>
@@ -203,16 +299,16 @@ class ClientImpl {
     }
   }
 
-  void Receive() {
-    for (;;) {
-      waitset_.Wait(std::chrono::nanoseconds(-1));
-      if (stop_.triggered()) return;
-      try {
-        Drain(plan_reader_, plan_pending_, wire::DecodePlanReply);
-        Drain(object_reader_, object_pending_, wire::DecodeObjectReply);
-      } catch (const dds::DdsError&) {
-        // Keep receiving; a failing take is retried on the next trigger.
+  static void OnReplies(dds_entity_t reader, void* arg) {
+    auto* self = static_cast<ClientImpl*>(arg);
+    try {
+      if (reader == self->plan_reader_.handle()) {
+        self->Drain(self->plan_reader_, self->plan_pending_, wire::DecodePlanReply);
+      } else {
+        self->Drain(self->object_reader_, self->object_pending_, wire::DecodeObjectReply);
       }
+    } catch (const std::exception&) {
+      // A failing take is retried on the next arrival; a lost reply, by the retry.
     }
   }
 
@@ -225,14 +321,15 @@ class ClientImpl {
   dds::Reader<graspd_ObjectReply> object_reader_;
   dds::Reader<graspd_ObjectInfo> catalogue_reader_;
   dds::Reader<graspd_ServiceStatus> status_reader_;
-  dds::GuardCondition stop_;
-  dds::ReadCondition plan_ready_, object_ready_;
-  dds::WaitSet waitset_;
   std::mutex mutex_;
   Pending<PlanReply> plan_pending_;
   Pending<ObjectReply> object_pending_;
   std::atomic<std::uint64_t> next_id_{1};
-  std::thread receiver_;
+  dds::MatchedParticipants plan_request_matched_, object_request_matched_;
+  mutable std::mutex services_mutex_;
+  std::set<Id16> lost_;
+  mutable Id16 chosen_{};
+  mutable std::array<std::uint32_t, 3> chosen_signature_{};
 };
 
 }  // namespace internal

@@ -10,9 +10,18 @@
 // repeated id from its reply cache, or ignores it while still serving it, so a
 // retry never plans twice on one service.
 //
+// Several services on one domain: each request names one service (its service
+// id, from graspd_status: the live one with the fewest requests queued and
+// running, then the lowest id); the others ignore it, so exactly one answers.
+// Before any status has arrived a request is addressed to any service (then the
+// first reply is kept and duplicates are dropped). A service whose liveliness
+// is lost while serving a call fails the call with ServiceLostError (or the call
+// moves to another service, see ClientOptions::fail_when_service_lost).
+//
 // Errors: a service's answer, good or bad, is returned in the reply's status and
 // message (never thrown). Thrown are:
 //  - grasp::TimeoutError when no service matched, or no reply came, in time;
+//  - grasp::ServiceLostError when the serving service's liveliness was lost;
 //  - std::invalid_argument when the call cannot be encoded (a name over its IDL
 //    bound, more than 5 fingers, a mesh over 16 MiB), naming the field;
 //  - grasp::dds::DdsError when Cyclone fails (e.g. the domain cannot be created).
@@ -38,10 +47,23 @@ class TimeoutError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The service serving a pending call lost its liveliness (died, or hangs) before
+/// it answered (ClientOptions::fail_when_service_lost).
+class ServiceLostError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 struct ClientOptions {
   int domain_id{0};  ///< DDS domain of the service (0..229 with Cyclone's defaults)
   /// Interval after which a request still unanswered is sent again (same id).
   std::chrono::milliseconds retry_interval{std::chrono::seconds(5)};
+  /// When the service serving a pending call loses its liveliness (its lease,
+  /// grasp::dds::kServiceLease, passes without a sign of life): true: the call
+  /// fails at once with ServiceLostError; false: it is re-sent to another live
+  /// service as soon as there is one (e.g. the restarted service), until its
+  /// timeout. Later calls go to live services either way.
+  bool fail_when_service_lost{true};
 };
 
 namespace internal {
@@ -67,7 +89,7 @@ class Client {
   /// Sends a plan request and waits for its reply, at most `timeout` in all
   /// (matching included). Without a deadline in `call`, the service's default
   /// applies; pass a timeout longer than the deadline you ask for.
-  /// @throws TimeoutError, std::invalid_argument (see above).
+  /// @throws TimeoutError, ServiceLostError, std::invalid_argument (see above).
   PlanReply Plan(const PlanCall& call, std::chrono::milliseconds timeout);
 
   /// Plan() on another thread; the future holds the reply or the exception. The
@@ -75,7 +97,7 @@ class Client {
   std::future<PlanReply> PlanAsync(const PlanCall& call, std::chrono::milliseconds timeout);
 
   /// Sends a load or unload request and waits for its reply.
-  /// @throws TimeoutError, std::invalid_argument (see above).
+  /// @throws TimeoutError, ServiceLostError, std::invalid_argument (see above).
   ObjectReply Object(const ObjectCall& call, std::chrono::milliseconds timeout);
   /// Conveniences over Object().
   ObjectReply LoadPrimitive(const std::string& name, const std::string& spec,

@@ -121,6 +121,19 @@ std::vector<Guid> MatchedReaderParticipants(dds_entity_t writer) {
   return out;
 }
 
+bool MatchedParticipants::Contains(const Guid& participant) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  dds_publication_matched_status_t status{};
+  Check(dds_get_publication_matched_status(writer_, &status), "dds_get_publication_matched_status");
+  if (!valid_ || status.total_count != total_ || status.current_count != current_) {
+    participants_ = MatchedReaderParticipants(writer_);
+    total_ = status.total_count;
+    current_ = status.current_count;
+    valid_ = true;
+  }
+  return std::find(participants_.begin(), participants_.end(), participant) != participants_.end();
+}
+
 GuardCondition::GuardCondition(const Participant& participant)
     : Entity(Check(dds_create_guardcondition(participant.handle()), "dds_create_guardcondition")) {}
 

@@ -11,6 +11,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -256,6 +257,23 @@ class Reader : public Entity {
 
 /// Participant GUIDs of the readers matched with `writer`.
 std::vector<Guid> MatchedReaderParticipants(dds_entity_t writer);
+
+/// Whether a participant's reader is matched with `writer`, re-reading the
+/// matched readers only when the writer's matched counts changed: a check is then
+/// one status call, not a query per matched reader. Thread-safe.
+class MatchedParticipants {
+ public:
+  explicit MatchedParticipants(dds_entity_t writer) : writer_(writer) {}
+  /// @throws DdsError.
+  bool Contains(const Guid& participant);
+
+ private:
+  const dds_entity_t writer_;
+  std::mutex mutex_;
+  std::vector<Guid> participants_;
+  std::uint32_t total_{0}, current_{0};
+  bool valid_{false};
+};
 
 template <typename T>
 class Writer : public Entity {

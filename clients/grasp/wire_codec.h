@@ -37,6 +37,8 @@ class PlanRequestEncoder {
   PlanRequestEncoder(const PlanRequestEncoder&) = delete;
   PlanRequestEncoder& operator=(const PlanRequestEncoder&) = delete;
   const graspd_PlanRequest& sample() const { return sample_; }
+  /// The service to serve the request; all zero (the default): any.
+  void set_service_id(const Id16& service_id) { FromId16(service_id, sample_.service_id); }
 
  private:
   graspd_PlanRequest sample_{};
@@ -81,6 +83,8 @@ class ObjectRequestEncoder {
   ObjectRequestEncoder(const ObjectRequestEncoder&) = delete;
   ObjectRequestEncoder& operator=(const ObjectRequestEncoder&) = delete;
   const graspd_ObjectRequest& sample() const { return sample_; }
+  /// The service to serve the request; all zero (the default): any.
+  void set_service_id(const Id16& service_id) { FromId16(service_id, sample_.service_id); }
 
  private:
   graspd_ObjectRequest sample_{};

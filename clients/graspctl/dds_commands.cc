@@ -128,6 +128,12 @@ int TimedOut(const char* verb, milliseconds timeout, int domain) {
   return 1;
 }
 
+/// The service died (or hangs) while serving the request: as a timeout, exit 1.
+int Lost(const char* verb, const grasp::ServiceLostError& e) {
+  std::cerr << "graspctl " << verb << ": " << e.what() << "\n";
+  return 1;
+}
+
 /// A refusal: status name and the service's message, on stderr and, with --json, stdout.
 int Refused(const char* verb, grasp::ReplyStatus status, const std::string& message, bool as_json) {
   const std::string name(grasp::ToString(status));
@@ -227,6 +233,8 @@ int RunPlanOnline(Args args) {
   grasp::PlanReply reply;
   try {
     reply = client.Plan(call, left());
+  } catch (const grasp::ServiceLostError& e) {
+    return Lost("plan", e);
   } catch (const grasp::TimeoutError&) {
     return TimedOut("plan", timeout, options.domain_id);
   }
@@ -331,6 +339,8 @@ int RunLoad(Args args) {
   grasp::ObjectReply reply;
   try {
     reply = client.Object(call, timeout);
+  } catch (const grasp::ServiceLostError& e) {
+    return Lost("load", e);
   } catch (const grasp::TimeoutError&) {
     return TimedOut("load", timeout, options.domain_id);
   }
@@ -356,6 +366,8 @@ int RunUnload(Args args) {
   grasp::ObjectReply reply;
   try {
     reply = client.Unload(*name, timeout);
+  } catch (const grasp::ServiceLostError& e) {
+    return Lost("unload", e);
   } catch (const grasp::TimeoutError&) {
     return TimedOut("unload", timeout, options.domain_id);
   }

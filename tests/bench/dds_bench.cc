@@ -9,7 +9,7 @@
 //    the same plans.
 // Prints markdown tables.
 //
-//   bench_dds [--requests N] [--sets N] [--domain ID]
+//   bench_dds [--requests N] [--sets N] [--domain ID] [--graspd PATH] [--latency-only]
 // CYCLONEDDS_URI, when unset, is set to the project's loopback configuration.
 #include <fcntl.h>
 #include <signal.h>
@@ -73,8 +73,8 @@ int ClaimDomain() {
 /// graspd as a child that dies with this process and is stopped on destruction.
 class Graspd {
  public:
-  explicit Graspd(int domain) {
-    std::vector<std::string> argv{GRASPD_BIN, "--domain", std::to_string(domain), "--object",
+  Graspd(int domain, const std::string& path) {
+    std::vector<std::string> argv{path, "--domain", std::to_string(domain), "--object",
                                   std::string("cylinder=") + kCylinderSpec};
     std::vector<char*> c_argv;
     for (std::string& a : argv) c_argv.push_back(a.data());
@@ -132,11 +132,12 @@ grasp::PlanReply CheckedPlan(grasp::Client& client, const grasp::PlanCall& call)
 struct Latency {
   double in_process_p50, dds_p50, dds_p99, service_p50, queue_p50;
   double transport_p50;  ///< round trip minus graspd's receipt-to-reply, per request
+  double overhead_p50;   ///< round trip minus graspd's planning time (PlanStats::total_ms), per request
 };
 
 Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, std::int64_t sets, int top_k,
                        int requests, std::size_t* grasps) {
-  std::vector<double> local, remote, service, queue, transport;
+  std::vector<double> local, remote, service, queue, transport, overhead;
   for (int i = 0; i < requests; ++i) {
     // The same seed each time: the same work, so the spread is the transport's.
     const grasp::PlanCall call = MakeCall(sets, 1, top_k);
@@ -148,6 +149,7 @@ Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, 
     remote.push_back(Ms(Clock::now() - t0));
     service.push_back(reply.service_ms);
     transport.push_back(remote.back() - reply.service_ms);
+    overhead.push_back(remote.back() - reply.result.stats.total_ms);
     queue.push_back(reply.queue_ms);
     if (reply.result.grasps.size() != result.grasps.size()) {
       throw std::runtime_error("graspd and the in-process planner disagree on the number of grasps");
@@ -155,7 +157,7 @@ Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, 
     *grasps = reply.result.grasps.size();
   }
   return {Percentile(local, 0.5), Percentile(remote, 0.5), Percentile(remote, 0.99), Percentile(service, 0.5),
-          Percentile(queue, 0.5), Percentile(transport, 0.5)};
+          Percentile(queue, 0.5), Percentile(transport, 0.5), Percentile(overhead, 0.5)};
 }
 
 /// Requests per second with `clients` clients each sending `per_client` requests
@@ -220,11 +222,18 @@ int main(int argc, char** argv) {
   try {
     for (int i = 1; i < argc; ++i) {
       if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-        std::cout << "usage: bench_dds [--requests N (30)] [--sets N (1000)] [--domain ID]\n";
+        std::cout << "usage: bench_dds [--requests N (30)] [--sets N (1000)] [--domain ID] [--graspd PATH]\n"
+                     "                 [--latency-only]\n";
         return 0;
       }
     }
     const int requests = std::max(2, ArgInt(argc, argv, "--requests", 30));
+    bool latency_only = false;
+    for (int i = 1; i < argc; ++i) latency_only = latency_only || std::strcmp(argv[i], "--latency-only") == 0;
+    std::string graspd_path = GRASPD_BIN;
+    for (int i = 1; i + 1 < argc; ++i) {
+      if (std::strcmp(argv[i], "--graspd") == 0) graspd_path = argv[i + 1];
+    }
     const std::int64_t sets = std::max(1, ArgInt(argc, argv, "--sets", 1000));
     const int domain = ArgInt(argc, argv, "--domain", -1) >= 0 ? ArgInt(argc, argv, "--domain", -1) : ClaimDomain();
     if (std::getenv("CYCLONEDDS_URI") == nullptr) {
@@ -232,7 +241,7 @@ int main(int argc, char** argv) {
       setenv("CYCLONEDDS_URI", uri.c_str(), 1);  // before any DDS entity and before graspd starts
     }
 
-    const Graspd graspd(domain);
+    const Graspd graspd(domain, graspd_path);
     grasp::ClientOptions options;
     options.domain_id = domain;
     options.retry_interval = std::chrono::seconds(600);
@@ -258,8 +267,9 @@ int main(int argc, char** argv) {
     std::printf("## Latency, one client, %d sequential requests each (p99 of %d samples is near the maximum)\n\n",
                 requests, requests);
     std::printf("| request | grasps in reply | in-process Plan p50 (ms) | DDS round trip p50 (ms) | p99 (ms) | "
-                "graspd receipt-to-reply p50 (ms) | queue p50 (ms) | transport p50 (ms) | DDS - in-process p50 (ms) |\n");
-    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+                "graspd receipt-to-reply p50 (ms) | queue p50 (ms) | transport p50 (ms) | DDS - in-process p50 (ms) | "
+                "DDS overhead, paired, p50 (ms) |\n");
+    std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     struct Row {
       std::int64_t sets;
       int top_k;
@@ -268,10 +278,14 @@ int main(int argc, char** argv) {
     for (const Row row : {Row{1, 10}, Row{sets, 1}, Row{sets, 10}}) {
       std::size_t grasps = 0;
       const Latency l = MeasureLatency(client, *object, row.sets, row.top_k, requests, &grasps);
-      std::printf("| %lld set%s, top %d | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
+      std::printf("| %lld set%s, top %d | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.3f |\n",
                   static_cast<long long>(row.sets), row.sets == 1 ? "" : "s", row.top_k, grasps, l.in_process_p50,
-                  l.dds_p50, l.dds_p99, l.service_p50, l.queue_p50, l.transport_p50, l.dds_p50 - l.in_process_p50);
+                  l.dds_p50, l.dds_p99, l.service_p50, l.queue_p50, l.transport_p50, l.dds_p50 - l.in_process_p50,
+                  l.overhead_p50);
     }
+    std::printf("\nDDS overhead, paired: each request's round trip minus graspd's own planning time of that\n"
+                "request (PlanStats::total_ms), so load changes between the in-process and DDS runs cancel.\n");
+    if (latency_only) return 0;
 
     const int total = std::max(8, requests / 2 * 2);
     std::printf("\n## Throughput, %lld sets per request, %d requests per row, one in flight per client\n\n",

@@ -436,7 +436,9 @@ TEST_F(GraspdTest, ClientStartedBeforeTheServiceIsServed) {
 
 TEST_F(GraspdTest, ServiceKilledAndRestartedWhileTheClientRetries) {
   auto graspd = StartWithDemoObjects();
-  Client client(OptionsFor(domain_, milliseconds(300)));
+  ClientOptions options = OptionsFor(domain_, milliseconds(300));
+  options.fail_when_service_lost = false;  // keep the call through the restart
+  Client client(options);
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
   ASSERT_FALSE(services.empty());
@@ -560,6 +562,71 @@ TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
   ASSERT_TRUE(exited.has_value());
   EXPECT_TRUE(WIFEXITED(*exited) && WEXITSTATUS(*exited) == 0) << stuck.Log();
   ExpectExactlyOneReplyEach(spy, client, kRequests);
+}
+
+TEST_F(GraspdTest, TwoServicesOnOneDomainAnswerEachRequestOnce) {
+  const auto first = StartWithDemoObjects();
+  const auto second = StartWithDemoObjects();
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  // Both statuses known: each request is addressed to one of them.
+  std::vector<ServiceInfo> services;
+  const Clock::time_point deadline = Clock::now() + kStartTimeout;
+  while (services.size() < 2 && Clock::now() < deadline) services = client.Services(milliseconds(500));
+  ASSERT_EQ(services.size(), 2u);
+  ASSERT_NE(services[0].service_id, services[1].service_id);
+  // Both services' reply writers must have matched the spy, or it could miss a duplicate.
+  std::this_thread::sleep_for(milliseconds(500));
+  constexpr int kRequests = 6;
+  std::vector<std::future<PlanReply>> pending;
+  for (int i = 0; i < kRequests; ++i) {
+    pending.push_back(client.PlanAsync(SmallCall("sphere", static_cast<std::uint64_t>(i + 1)), kCallTimeout));
+  }
+  for (std::future<PlanReply>& f : pending) {
+    const PlanReply reply = f.get();
+    EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  }
+  std::this_thread::sleep_for(milliseconds(500));  // a second reply, if any, would arrive meanwhile
+  ExpectExactlyOneReplyEach(spy, client, kRequests);
+  // Every request was served once in all: the two services' counts add up.
+  ASSERT_TRUE(WaitForStatus(client, [&](const ServiceInfo&) {
+    std::uint64_t served = 0;
+    for (const ServiceInfo& s : client.Services(milliseconds(200))) served += s.requests_served;
+    return served == static_cast<std::uint64_t>(kRequests);
+  }, seconds(5)));
+}
+
+TEST_F(GraspdTest, ServiceKilledDuringAPlanFailsTheCallSoonAndLaterCallsWork) {
+  auto graspd = StartWithDemoObjects();
+  Client client(OptionsFor(domain_));  // fails when the service is lost (the default)
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
+  ASSERT_FALSE(services.empty());
+  PlanCall endless = SmallCall("cylinder");
+  endless.request.max_sets = services[0].limits.max_sets;
+  endless.request.time_budget_ms = services[0].limits.max_time_budget_ms;
+  endless.deadline_ms = services[0].limits.max_deadline_ms;
+  std::future<PlanReply> pending = client.PlanAsync(endless, kCallTimeout);
+  ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
+  graspd->Signal(SIGKILL);
+  ASSERT_TRUE(graspd->WaitExit(kStartTimeout).has_value());
+  // The liveliness lease is 2 s; the call's timeout 60 s.
+  constexpr milliseconds kSoon = seconds(15);
+  ASSERT_EQ(pending.wait_for(kSoon), std::future_status::ready) << "the call waited on a dead service";
+  try {
+    pending.get();
+    FAIL() << "a reply from a killed service";
+  } catch (const ServiceLostError& e) {
+    EXPECT_NE(std::string(e.what()).find("graspd "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(" lost"), std::string::npos) << e.what();
+  }
+  graspd = StartWithDemoObjects();  // back: new calls are served again
+  const Id16 killed = services[0].service_id;
+  ASSERT_TRUE(WaitForStatus(client, [&](const ServiceInfo& s) { return s.service_id != killed; }, kStartTimeout));
+  const PlanReply reply = client.Plan(SmallCall("sphere"), kCallTimeout);
+  EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
 }
 
 TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
