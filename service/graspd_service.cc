@@ -104,6 +104,11 @@ struct Outgoing {
   Clock::time_point since{};
 };
 
+// Worker-pool lanes: object requests are queued apart from plans, so a flood of
+// plans neither delays them behind it nor fills their queue (BUSY).
+constexpr int kPlanLane = 0;
+constexpr int kObjectLane = 1;
+
 }  // namespace
 
 class ServiceImpl {
@@ -335,7 +340,7 @@ class ServiceImpl {
       job.reject = [this, client, id] {
         FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
-      if (!pool_.TrySubmit(std::move(job))) {
+      if (!pool_.TrySubmit(std::move(job), kPlanLane)) {
         FinishPlan(client, id,
                    MakeError<PlanReply>(ReplyStatus::kBusy, "the queue is full (" + std::to_string(pool_.capacity()) +
                                                                 " requests); retry later"));
@@ -401,7 +406,7 @@ class ServiceImpl {
       job.reject = [this, client, id] {
         FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
-      if (!pool_.TrySubmit(std::move(job))) {
+      if (!pool_.TrySubmit(std::move(job), kObjectLane)) {
         FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kBusy, "the queue is full; retry later"));
       }
     } catch (const std::invalid_argument& e) {

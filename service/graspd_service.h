@@ -24,7 +24,7 @@ namespace grasp::service {
 struct ServiceOptions {
   int domain_id{0};
   int threads{0};         ///< planner workers; 0: the machine's hardware threads
-  int queue_capacity{0};  ///< requests waiting for a worker; 0: 4 per worker
+  int queue_capacity{0};  ///< plans waiting for a worker, and as many object requests; 0: 4 per worker
   ServiceLimits limits;
   std::filesystem::path model_root;  ///< files may be loaded from below it only; empty: none
   int default_sample_count{20000};   ///< surface samples of loaded objects

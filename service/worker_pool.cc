@@ -16,11 +16,13 @@ WorkerPool::WorkerPool(int threads, int queue_capacity) : capacity_(queue_capaci
 
 WorkerPool::~WorkerPool() { Shutdown(); }
 
-bool WorkerPool::TrySubmit(Job job) {
+bool WorkerPool::TrySubmit(Job job, int lane) {
+  if (lane < 0 || lane >= kLanes) throw std::invalid_argument("worker pool lane " + std::to_string(lane) + " is not in 0..1");
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (stopping_ || static_cast<int>(queue_.size()) >= capacity_) return false;
-    queue_.push_back(std::move(job));
+    std::deque<Job>& queue = queues_[lane];
+    if (stopping_ || static_cast<int>(queue.size()) >= capacity_) return false;
+    queue.push_back(std::move(job));
   }
   ready_.notify_one();
   return true;
@@ -32,7 +34,10 @@ void WorkerPool::Shutdown() {
     std::lock_guard<std::mutex> lock(mutex_);
     if (stopping_ && workers_.empty()) return;
     stopping_ = true;
-    rejected.swap(queue_);
+    for (std::deque<Job>& queue : queues_) {
+      for (Job& job : queue) rejected.push_back(std::move(job));
+      queue.clear();
+    }
   }
   ready_.notify_all();
   for (Job& job : rejected) {
@@ -45,7 +50,9 @@ void WorkerPool::Shutdown() {
 
 int WorkerPool::queue_depth() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return static_cast<int>(queue_.size());
+  std::size_t depth = 0;
+  for (const std::deque<Job>& queue : queues_) depth += queue.size();
+  return static_cast<int>(depth);
 }
 
 int WorkerPool::in_flight() const {
@@ -58,10 +65,19 @@ void WorkerPool::Work() {
     Job job;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      ready_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      const auto pending = [this] {
+        for (const std::deque<Job>& queue : queues_) {
+          if (!queue.empty()) return true;
+        }
+        return false;
+      };
+      ready_.wait(lock, [&] { return stopping_ || pending(); });
       if (stopping_) return;  // Shutdown() rejects what is left
-      job = std::move(queue_.front());
-      queue_.pop_front();
+      int lane = next_lane_;
+      while (queues_[lane].empty()) lane = (lane + 1) % kLanes;  // one is not empty
+      next_lane_ = (lane + 1) % kLanes;  // the other lanes go first next time
+      job = std::move(queues_[lane].front());
+      queues_[lane].pop_front();
       ++running_;
     }
     job.run();  // jobs catch their own exceptions (the service boundary)

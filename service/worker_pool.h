@@ -1,6 +1,8 @@
 #pragma once
-// A fixed pool of worker threads fed by a bounded queue. A full queue refuses a
-// job at once (the service answers BUSY) instead of stalling request intake.
+// A fixed pool of worker threads fed by bounded queues, one per lane (the service
+// queues plans and object requests in separate lanes). A full lane refuses a job
+// at once (the service answers BUSY) instead of stalling request intake; lanes
+// are served in turn, so a flood in one lane neither starves nor fills another.
 
 #include <condition_variable>
 #include <cstddef>
@@ -19,6 +21,9 @@ class WorkerPool {
     std::function<void()> reject;  ///< instead of run, when the pool shuts down first
   };
 
+  static constexpr int kLanes = 2;
+
+  /// `queue_capacity` is per lane.
   /// @throws std::invalid_argument when threads < 1 or queue_capacity < 1.
   WorkerPool(int threads, int queue_capacity);
   /// Calls Shutdown() if it was not called.
@@ -26,16 +31,17 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
-  /// Queues `job`. @returns false at once when the queue is full or shut down.
-  bool TrySubmit(Job job);
+  /// Queues `job` in `lane` (0..kLanes-1). @returns false at once when that
+  /// lane is full or the pool is shut down.
+  bool TrySubmit(Job job, int lane = 0);
 
   /// Stops accepting jobs, calls `reject` of every queued job not yet started (on
   /// the calling thread), lets running jobs finish and joins the workers.
   void Shutdown();
 
   int threads() const { return static_cast<int>(workers_.size()); }
-  int capacity() const { return capacity_; }
-  int queue_depth() const;
+  int capacity() const { return capacity_; }  ///< per lane
+  int queue_depth() const;                     ///< all lanes
   int in_flight() const;
 
  private:
@@ -44,7 +50,8 @@ class WorkerPool {
   const int capacity_;
   mutable std::mutex mutex_;
   std::condition_variable ready_;
-  std::deque<Job> queue_;
+  std::deque<Job> queues_[kLanes];
+  int next_lane_{0};  // the lane served first when several have jobs
   int running_{0};
   bool stopping_{false};
   std::vector<std::thread> workers_;

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <mutex>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -181,6 +183,47 @@ TEST(WorkerPoolTest, FullQueueRefusesAtOnceAndShutdownRejectsQueued) {
   EXPECT_EQ(ran.load(), 1);
   EXPECT_EQ(rejected.load(), 2);
   EXPECT_FALSE(pool.TrySubmit({[&] { ++ran; }, nullptr}));
+}
+
+TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
+  WorkerPool pool(1, 3);
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  std::promise<void> started;
+  ASSERT_TRUE(pool.TrySubmit({[&] {
+                                started.set_value();
+                                released.wait();
+                              },
+                              nullptr}));
+  started.get_future().wait();  // the worker is busy: everything below queues
+  std::mutex mutex;
+  std::string order;  // 'p' for a plan-lane job, 'o' for an object-lane job, as run
+  const auto job = [&](char tag) {
+    return WorkerPool::Job{[&mutex, &order, tag] {
+                             std::lock_guard<std::mutex> lock(mutex);
+                             order += tag;
+                           },
+                           nullptr};
+  };
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(pool.TrySubmit(job('p'), 0));
+  EXPECT_FALSE(pool.TrySubmit(job('p'), 0)) << "the plan lane is full";
+  EXPECT_TRUE(pool.TrySubmit(job('o'), 1)) << "a full plan lane must not refuse an object request";
+  EXPECT_TRUE(pool.TrySubmit(job('o'), 1));
+  EXPECT_EQ(pool.queue_depth(), 5);
+  EXPECT_THROW(pool.TrySubmit(job('x'), 2), std::invalid_argument);
+  release.set_value();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  for (;;) {  // Shutdown() would reject what is still queued: wait for all five first
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (order.size() == 5 || std::chrono::steady_clock::now() > deadline) break;
+    }
+    std::this_thread::yield();
+  }
+  pool.Shutdown();
+  // The blocking job was a plan, so the object lane goes first, then they alternate
+  // until only plans are left: objects are not held back behind every queued plan.
+  EXPECT_EQ(order, "opopp");
 }
 
 TEST(WorkerPoolTest, RefusesBadSizes) {
