@@ -112,7 +112,7 @@ PlanRequestEncoder::PlanRequestEncoder(const Id16& client_id, std::uint64_t requ
   const PlanRequest& r = call.request;
   FromId16(client_id, sample_.client_id);
   sample_.request_id = request_id;
-  CopyName(call.object, sample_.object, "object");
+  CopyName(call.object, sample_.object_name, "object_name");
   ToArray(r.X_PO.translation(), sample_.X_PO.position);
   const Eigen::Quaterniond q_PO(r.X_PO.linear());
   sample_.X_PO.qw = q_PO.w();
@@ -156,7 +156,7 @@ PlanRequestEncoder::PlanRequestEncoder(const Id16& client_id, std::uint64_t requ
 PlanCall DecodePlanRequest(const graspd_PlanRequest& s) {
   PlanCall call;
   PlanRequest& r = call.request;
-  call.object = ReadString(s.object, "object");
+  call.object = ReadString(s.object_name, "object_name");
   const graspd_Pose& pose = s.X_PO;
   const double norm = std::sqrt(pose.qw * pose.qw + pose.qx * pose.qx + pose.qy * pose.qy + pose.qz * pose.qz);
   if (!std::isfinite(norm) || std::abs(norm - 1.0) > kQuaternionNormTolerance) {
@@ -432,14 +432,14 @@ ObjectReplyEncoder::ObjectReplyEncoder(const Id16& client_id, std::uint64_t requ
   sample_.request_id = request_id;
   sample_.status = EncodeStatus(reply.status);
   CopyText(reply.message, sample_.message);
-  info_.FillInto(sample_.object);
+  info_.FillInto(sample_.info);
 }
 
 ObjectReply DecodeObjectReply(const graspd_ObjectReply& s) {
   ObjectReply reply;
   reply.status = DecodeStatus(s.status);
   reply.message = ReadString(s.message, "message");
-  reply.object = DecodeObjectInfo(s.object);
+  reply.object = DecodeObjectInfo(s.info);
   return reply;
 }
 
@@ -465,7 +465,7 @@ graspd_ServiceStatus EncodeServiceStatus(const ServiceInfo& info) {
   s.default_deadline_ms = info.limits.default_deadline_ms;
   s.max_deadline_ms = info.limits.max_deadline_ms;
   s.max_top_k = info.limits.max_top_k;
-  s.max_mesh_bytes = static_cast<std::int32_t>(info.limits.max_mesh_bytes);
+  s.max_upload_bytes = static_cast<std::int32_t>(info.limits.max_mesh_bytes);
   s.max_objects = info.limits.max_objects;
   return s;
 }
@@ -492,7 +492,7 @@ ServiceInfo DecodeServiceStatus(const graspd_ServiceStatus& s) {
   info.limits.default_deadline_ms = s.default_deadline_ms;
   info.limits.max_deadline_ms = s.max_deadline_ms;
   info.limits.max_top_k = s.max_top_k;
-  info.limits.max_mesh_bytes = s.max_mesh_bytes;
+  info.limits.max_mesh_bytes = s.max_upload_bytes;
   info.limits.max_objects = s.max_objects;
   return info;
 }

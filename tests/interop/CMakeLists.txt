@@ -16,9 +16,8 @@ if(NOT TARGET graspd_test_harness)
 endif()
 
 # Fast DDS type support, generated at build time into the build tree (regenerated
-# whenever the IDL changes). -cs: IDL identifiers are matched case-sensitively;
-# without it Fast DDS-Gen 2.3 refuses the member `object` (it collides with the
-# IDL keyword `Object`) and the member `max_mesh_bytes` (with MAX_MESH_BYTES).
+# whenever the IDL changes). Run with the IDL's case-insensitive identifier rules
+# (no -cs), so a name that collides with a keyword or a constant fails the build.
 set(GRASPD_FASTDDS_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/fastdds_generated)
 set(GRASPD_FASTDDS_GEN_FILES
     ${GRASPD_FASTDDS_GEN_DIR}/graspd.cxx ${GRASPD_FASTDDS_GEN_DIR}/graspd.h
@@ -26,7 +25,7 @@ set(GRASPD_FASTDDS_GEN_FILES
 add_custom_command(
   OUTPUT ${GRASPD_FASTDDS_GEN_FILES}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${GRASPD_FASTDDS_GEN_DIR}
-  COMMAND ${FASTDDSGEN_EXECUTABLE} -cs -replace -d ${GRASPD_FASTDDS_GEN_DIR} -t ${GRASPD_FASTDDS_GEN_DIR}
+  COMMAND ${FASTDDSGEN_EXECUTABLE} -replace -d ${GRASPD_FASTDDS_GEN_DIR} -t ${GRASPD_FASTDDS_GEN_DIR}
           ${PROJECT_SOURCE_DIR}/idl/graspd.idl
   DEPENDS ${PROJECT_SOURCE_DIR}/idl/graspd.idl
   COMMENT "Generating Fast DDS type support for idl/graspd.idl"

@@ -442,7 +442,7 @@ class Client {
             {"lease_ms", s.lease_ms()},
             {"max_sets", s.max_sets()},
             {"max_top_k", s.max_top_k()},
-            {"max_mesh_bytes", s.max_mesh_bytes()},
+            {"max_mesh_bytes", s.max_upload_bytes()},
             {"max_objects", s.max_objects()}});
     }
     for (graspd::PlanReply r; plan_reply_reader_->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK;) {
@@ -492,7 +492,7 @@ class Client {
             {"request_id", r.request_id()},
             {"status", StatusName(r.status())},
             {"message", r.message().to_string()},
-            {"object", ObjectInfoJson(r.object())}});
+            {"object", ObjectInfoJson(r.info())}});
     }
   }
 
@@ -501,7 +501,7 @@ class Client {
     const std::uint64_t id = static_cast<std::uint64_t>(std::stoull(step.Get("id")));
     request.client_id(client_id_);
     request.request_id(id);
-    request.object(step.Get("object"));
+    request.object_name(step.Get("object"));
     graspd::Pose pose;
     pose.position({step.Double("tx", 0), step.Double("ty", 0), step.Double("tz", 0)});
     pose.qw(step.Double("qw", 1));

@@ -163,7 +163,7 @@ TEST(WireCodec, EncoderRefusesNamesOverTheirBound) {
     const PlanRequestEncoder encoder(SomeId(0), 1, call);
     FAIL() << "no exception";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("object is 129 characters long, more than the limit of 128"),
+    EXPECT_NE(std::string(e.what()).find("object_name is 129 characters long, more than the limit of 128"),
               std::string::npos)
         << e.what();
   }
@@ -195,8 +195,8 @@ class ForeignSample : public ::testing::Test {
 };
 
 TEST_F(ForeignSample, UnterminatedStringIsRefused) {
-  std::memset(sample_.object, 'a', sizeof sample_.object);
-  EXPECT_NE(DecodeError().find("object is not terminated within its bound of 128"), std::string::npos)
+  std::memset(sample_.object_name, 'a', sizeof sample_.object_name);
+  EXPECT_NE(DecodeError().find("object_name is not terminated within its bound of 128"), std::string::npos)
       << DecodeError();
 }
 
