@@ -1,6 +1,7 @@
 // graspd: the grasp-planning service. See service_config.h for the options.
 #include <pthread.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cstdlib>
@@ -76,6 +77,16 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::cerr << "graspd: " << e.what() << "\n";
     return 1;
+  }
+  try {
+    // Mesh loads on request need the parser; say so now rather than at the first upload.
+    const std::string parser = grasp::service::FindMeshParser(config.service.mesh_sandbox);
+    if (::access(parser.c_str(), X_OK) != 0) {
+      std::cerr << "graspd: warning: mesh parser '" << parser
+                << "' is not executable: mesh loads will fail (set GRASPD_MESH_PARSER)\n";
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "graspd: warning: " << e.what() << "\n";
   }
   SignalWatcher signals;
   try {

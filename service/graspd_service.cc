@@ -58,6 +58,7 @@ void ValidateServiceOptions(const ServiceOptions& o) {
   }
   if (o.reply_cache_per_client < 1) fail("reply_cache_per_client", std::to_string(o.reply_cache_per_client), "must be >= 1");
   if (o.reply_cache_clients < 1) fail("reply_cache_clients", std::to_string(o.reply_cache_clients), "must be >= 1");
+  ValidateMeshSandboxLimits(o.mesh_sandbox);
 }
 
 namespace internal {
@@ -514,12 +515,14 @@ class ServiceImpl {
           return;
         case ObjectCall::Operation::kLoadFile: {
           const fs::path path = ResolveUnderRoot(canonical_root_, call.source);
-          model = ObjectModel::LoadMesh(path.string(), call.unit, sampling, call.name);
+          model = LoadMeshSandboxed(MeshSource::FromFile(path.string()), call.unit, sampling, call.name,
+                                    options_.mesh_sandbox);
           source = fs::relative(path, canonical_root_).string();
           break;
         }
         case ObjectCall::Operation::kLoadMesh:
-          model = ObjectModel::LoadMeshFromMemory(call.mesh_bytes, call.format_hint, call.unit, sampling, call.name);
+          model = LoadMeshSandboxed(MeshSource::FromBytes(call.mesh_bytes, call.format_hint), call.unit, sampling,
+                                    call.name, options_.mesh_sandbox);
           source = "inline:" + call.format_hint;
           break;
         case ObjectCall::Operation::kLoadPrimitive:

@@ -18,6 +18,7 @@
 
 #include "grasp/object_model.h"
 #include "grasp/service_types.h"
+#include "mesh_sandbox.h"
 
 namespace grasp::service {
 
@@ -34,6 +35,10 @@ struct ServiceOptions {
   int reply_cache_clients{256};
   std::chrono::milliseconds reply_match_timeout{1000};
   std::chrono::milliseconds status_period{1000};
+  /// Meshes loaded on request (and found in model folders at start-up) are parsed
+  /// in a graspd-mesh-parser child under these limits, so a parser crash, hang or
+  /// runaway allocation costs that request only.
+  MeshSandboxLimits mesh_sandbox;
 };
 
 /// Validates options. @throws std::invalid_argument naming the field and value.

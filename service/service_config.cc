@@ -185,7 +185,10 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
       try {
         std::error_code ec;
         const fs::path relative = root.empty() ? file : fs::relative(file, root, ec);
-        service.AddObject(name, ObjectModel::LoadMesh(file.string(), config.models_unit, sampling, name),
+        // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
+        service.AddObject(name,
+                          LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
+                                            name, config.service.mesh_sandbox),
                           ec || relative.empty() ? file.string() : relative.string());
       } catch (const std::exception& e) {
         std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";

@@ -526,6 +526,36 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
   std::filesystem::remove_all(root);
 }
 
+TEST_F(GraspdServiceTest, ACrashingMeshParserCostsOnlyThatLoad) {
+  // The parser stands in for assimp aborting on a hostile upload: graspd answers
+  // that request with the crash and goes on serving.
+  const std::filesystem::path script =
+      std::filesystem::temp_directory_path() / ("graspd_abort_parser_" + std::to_string(::getpid()) + ".sh");
+  std::ofstream(script) << "#!/bin/sh\nkill -ABRT $$\n";
+  std::filesystem::permissions(script, std::filesystem::perms::owner_all);
+  ServiceOptions options;
+  options.mesh_sandbox.parser_path = script.string();
+  StartService(options);
+  ObjectCall mesh;
+  mesh.operation = ObjectCall::Operation::kLoadMesh;
+  mesh.name = "hostile";
+  mesh.format_hint = "ply";
+  mesh.mesh_bytes = "ply\nformat ascii 1.0\nend_header\n";
+  const ObjectReply crashed = client().Object(mesh, kCallTimeout);
+  EXPECT_EQ(crashed.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(crashed.message.find("mesh parser crashed (signal 6"), std::string::npos) << crashed.message;
+  EXPECT_NE(crashed.message.find("hostile"), std::string::npos) << crashed.message;
+  // Still serving: a plan on a bundled object, and a primitive load.
+  const PlanReply plan = client().Plan(SphereCall(), kCallTimeout);
+  EXPECT_EQ(plan.status, ReplyStatus::kOk) << plan.message;
+  ObjectCall primitive;
+  primitive.operation = ObjectCall::Operation::kLoadPrimitive;
+  primitive.name = "can";
+  primitive.source = "cylinder:radius=0.03,height=0.1";
+  EXPECT_EQ(client().Object(primitive, kCallTimeout).status, ReplyStatus::kOk);
+  std::filesystem::remove(script);
+}
+
 TEST(GraspClient, TimesOutWithoutAService) {
   ClientOptions options;
   options.domain_id = ClaimDomain();
