@@ -293,7 +293,8 @@ struct SearchInput {
   Clock::time_point start;
 };
 
-struct WorkerOutput {
+// A cache line each: workers update their counts for every set drawn.
+struct alignas(64) WorkerOutput {
   Counts counts;
   std::vector<Found> found;
 };
@@ -788,7 +789,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         1, std::min<std::size_t>(static_cast<std::size_t>(threads), found.size() / 64)));
     RunWorkers(workers, [&](int w) {
       Grasp& grasp = scratch[static_cast<std::size_t>(w)];
-      for (std::size_t r = static_cast<std::size_t>(w); r < found.size(); r += static_cast<std::size_t>(workers)) {
+      // Contiguous blocks, so that workers do not write to the same cache lines.
+      const std::size_t begin = found.size() * static_cast<std::size_t>(w) / static_cast<std::size_t>(workers);
+      const std::size_t end = found.size() * static_cast<std::size_t>(w + 1) / static_cast<std::size_t>(workers);
+      for (std::size_t r = begin; r < end; ++r) {
         FillGrasp(found[r], contacts, n, &grasp);
         found[r].upper = internal::CalcEpsilonUpperBound(grasp, length, kCoarseBoundIterations);
       }
@@ -805,6 +809,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     RunWorkers(workers, [&](int w) {
       std::vector<double> best;  // min-heap of this worker's top_k epsilons
       best.reserve(top_k);
+      std::int64_t searches = 0;  // local: workers' counters side by side would share a line
       Grasp& grasp = scratch[static_cast<std::size_t>(w)];
       ForceClosureSolver& solver = solvers[static_cast<std::size_t>(w)];
       for (std::size_t i = static_cast<std::size_t>(w); i < by_coarse.size(); i += static_cast<std::size_t>(workers)) {
@@ -813,16 +818,13 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         if (full && g.upper < best.front()) continue;
         if ((full && over_budget()) || cancelled()) break;  // always rank a first top_k
         FillGrasp(g, contacts, n, &grasp);
-        ++evaluations[static_cast<std::size_t>(w)];
         if (full) {
           g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
                                                                       best.front(), kBoundStarts));
-          if (g.upper < best.front()) {
-            --evaluations[static_cast<std::size_t>(w)];
-            continue;
-          }
+          if (g.upper < best.front()) continue;
           // The bound's descent is local; the expanding polytope is not, and it
           // stops as soon as it proves the grasp below the threshold.
+          ++searches;
           bool below = false;
           const double value = solver.CalcEpsilonUnlessBelow(grasp, best.front(), &below);
           if (below) {
@@ -831,6 +833,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
           }
           g.epsilon = value;
         } else {
+          ++searches;
           g.epsilon = solver.CalcEpsilon(grasp);
         }
         if (!full) {
@@ -842,6 +845,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
           std::push_heap(best.begin(), best.end(), std::greater<double>());
         }
       }
+      evaluations[static_cast<std::size_t>(w)] = searches;
     });
     for (const std::int64_t e : evaluations) stats.epsilons += e;
   }
