@@ -11,7 +11,6 @@
 #include <random>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -613,56 +612,6 @@ TEST(ForceClosureSolverTest, HotCallsDoNotAllocate) {
     EXPECT_EQ(g_allocations.load() - before, 0) << edges;
     EXPECT_GT(fc, 0);
   }
-}
-
-TEST(ForceClosureSolverTest, RecycledScratchStartsClean) {
-  // Solvers built one after another reuse scratch: the new one starts with zero
-  // counters and gives a fresh solver's answers.
-  std::mt19937_64 rng(41);
-  std::vector<Grasp> grasps;
-  for (int i = 0; i < 20; ++i) grasps.push_back(RandomGrasp(rng, 4, 0.4));
-  std::vector<GraspQuality> reference;
-  {
-    ForceClosureSolver first;
-    for (const Grasp& g : grasps) reference.push_back(first.CalcQuality(g));
-    EXPECT_GT(first.stats().verdicts, 0);
-  }
-  ForceClosureSolver second;
-  EXPECT_EQ(second.stats().verdicts, 0);
-  EXPECT_EQ(second.stats().epsilons, 0);
-  int closed = 0;
-  for (std::size_t i = 0; i < grasps.size(); ++i) {
-    const GraspQuality q = second.CalcQuality(grasps[i]);
-    EXPECT_EQ(q.epsilon, reference[i].epsilon) << i;
-    // min_mu is NaN for grasps that do not close.
-    EXPECT_TRUE(q.min_mu == reference[i].min_mu || (std::isnan(q.min_mu) && std::isnan(reference[i].min_mu)))
-        << i;
-    closed += q.epsilon > 0.0 ? 1 : 0;
-  }
-  EXPECT_GT(closed, 3);
-}
-
-TEST(ForceClosureSolverTest, SolversBuiltConcurrentlyAgree) {
-  std::mt19937_64 rng(43);
-  std::vector<Grasp> grasps;
-  for (int i = 0; i < 8; ++i) grasps.push_back(RandomGrasp(rng, 4, 0.4));
-  std::vector<double> reference;
-  ForceClosureSolver solver;
-  for (const Grasp& g : grasps) reference.push_back(solver.CalcEpsilon(g));
-  std::atomic<int> mismatches{0};
-  std::vector<std::thread> threads;
-  for (int t = 0; t < 4; ++t) {
-    threads.emplace_back([&] {
-      for (int round = 0; round < 10; ++round) {
-        ForceClosureSolver local;  // built and destroyed per round: pool churn
-        for (std::size_t i = 0; i < grasps.size(); ++i) {
-          if (local.CalcEpsilon(grasps[i]) != reference[i]) ++mismatches;
-        }
-      }
-    });
-  }
-  for (std::thread& t : threads) t.join();
-  EXPECT_EQ(mismatches.load(), 0);
 }
 
 TEST(ForceClosureSolverTest, DegenerateGraspsAreNotForceClosure) {

@@ -2,10 +2,8 @@
 
 #include <cmath>
 #include <limits>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
-#include <vector>
 
 #include "grasp/internal/epa_polytope.h"
 #include "grasp/internal/gjk_containment.h"
@@ -116,47 +114,13 @@ void ValidateForceClosureOptions(const ForceClosureOptions& options) {
   }
 }
 
-namespace {
-
-// Idle scratch kept for the next solver. A fresh scratch costs more than small
-// plans do (its 2 MB are page-faulted in on first use, and glibc returns such
-// blocks to the kernel on free), so solvers built per call recycle them.
-constexpr std::size_t kMaxIdleScratch = 16;
-
-// Never destroyed, so that solvers destroyed during static destruction are safe.
-std::mutex& ScratchPoolMutex() {
-  static std::mutex* const mutex = new std::mutex;
-  return *mutex;
-}
-
-std::vector<std::unique_ptr<internal::ForceClosureScratch>>& ScratchPool() {
-  static auto* const pool = new std::vector<std::unique_ptr<internal::ForceClosureScratch>>;
-  return *pool;
-}
-
-}  // namespace
-
 ForceClosureSolver::ForceClosureSolver(const ForceClosureOptions& options)
     : options_(options) {
   ValidateForceClosureOptions(options_);
-  {
-    const std::lock_guard<std::mutex> lock(ScratchPoolMutex());
-    std::vector<std::unique_ptr<internal::ForceClosureScratch>>& pool = ScratchPool();
-    if (!pool.empty()) {
-      scratch_ = std::move(pool.back());
-      pool.pop_back();
-    }
-  }
-  if (scratch_ == nullptr) scratch_ = std::make_unique<internal::ForceClosureScratch>();
-  scratch_->stats = ForceClosureStats{};
+  scratch_ = std::make_unique<internal::ForceClosureScratch>();
 }
 
-ForceClosureSolver::~ForceClosureSolver() {
-  if (scratch_ == nullptr) return;  // moved from
-  const std::lock_guard<std::mutex> lock(ScratchPoolMutex());
-  std::vector<std::unique_ptr<internal::ForceClosureScratch>>& pool = ScratchPool();
-  if (pool.size() < kMaxIdleScratch) pool.push_back(std::move(scratch_));
-}
+ForceClosureSolver::~ForceClosureSolver() = default;
 ForceClosureSolver::ForceClosureSolver(ForceClosureSolver&&) noexcept = default;
 ForceClosureSolver& ForceClosureSolver::operator=(ForceClosureSolver&&) noexcept = default;
 

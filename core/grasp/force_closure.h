@@ -109,10 +109,8 @@ namespace internal {
 struct ForceClosureScratch;
 }  // namespace internal
 
-/// Solver with preallocated per-worker scratch (about 2 MB): construct one per
-/// thread and reuse it; its Calc* methods do not allocate. A destroyed solver's
-/// scratch is kept (up to 16, process-wide) for the next one built, so building
-/// solvers per call costs a lock, not 2 MB of fresh pages.
+/// Solver with preallocated per-worker scratch (about 2 MB, built once; ~40 us):
+/// construct one per thread and reuse it; its Calc* methods do not allocate.
 /// Not thread-safe; cheap to move (a moved-from solver must not be used).
 /// `grasp` arguments are assumed valid (as built by Grasp's constructor).
 class ForceClosureSolver {
