@@ -222,12 +222,13 @@ TEST(PlannerTest, PoseAndRegionsAreRespected) {
 
 TEST(PlannerTest, SameSeedSameGraspsAcrossThreadCounts) {
   const auto sphere = Sphere();
-  PlanRequest request = FourAnywhere(0.5, 2000);
+  PlanRequest request = FourAnywhere(0.5, 10000);
   request.top_k = 20;
   std::vector<PlanResult> results;
   for (const int threads : {1, 2, 4, 1}) {
     request.threads = threads;
     results.push_back(Plan(*sphere, request));
+    EXPECT_EQ(results.back().stats.threads, threads);  // 10,000 sets: enough for 4
   }
   const PlanResult& reference = results[0];
   ASSERT_FALSE(reference.grasps.empty());
@@ -255,6 +256,15 @@ TEST(PlannerTest, SameSeedSameGraspsAcrossThreadCounts) {
   const PlanResult other_seed = Plan(*sphere, request);
   ASSERT_FALSE(other_seed.grasps.empty());
   EXPECT_NE(other_seed.grasps[0].contacts[0].sample, reference.grasps[0].contacts[0].sample);
+}
+
+TEST(PlannerTest, SmallSearchesUseOneThreadPer2048Sets) {
+  const auto sphere = Sphere(500);
+  for (const auto& [sets, expected] : std::vector<std::pair<std::int64_t, int>>{{1000, 1}, {4096, 2}, {5000, 2}}) {
+    PlanRequest request = FourAnywhere(0.5, sets);
+    request.threads = 4;
+    EXPECT_EQ(Plan(*sphere, request).stats.threads, expected) << sets << " sets";
+  }
 }
 
 TEST(PlannerTest, EmptyRegionNamesTheFinger) {

@@ -26,6 +26,9 @@ constexpr double kSearchShareOfBudget = 0.5;
 // Sets per work item. Workers claim items in order and check the clock between
 // items, so this is also the period of the time-budget check.
 constexpr std::int64_t kChunkSets = 256;
+// Fewer sets per thread than this run faster on fewer threads (measured: 1,000
+// sets on the cylinder take 3.0 ms on one thread, 6.8 ms on two).
+constexpr std::int64_t kMinSetsPerThread = 2048;
 // Rotation of X_PO: |R^T R - I| and |det R - 1| allowed (a unit quaternion
 // converted in double is far inside this).
 constexpr double kRotationTolerance = 1e-6;
@@ -708,7 +711,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     solver_options.characteristic_length = report.characteristic_length;
   }
   const std::int64_t chunks = ChunkCount(request.max_sets);
-  const int threads = static_cast<int>(std::min<std::int64_t>(request.threads, chunks));
+  // A thread per kMinSetsPerThread sets at least: a second thread's start-up
+  // (its solver's fresh scratch pages) costs more than small searches gain.
+  const std::int64_t useful_threads =
+      std::max<std::int64_t>(1, request.max_sets / kMinSetsPerThread);
+  const int threads = static_cast<int>(
+      std::min<std::int64_t>({static_cast<std::int64_t>(request.threads), chunks, useful_threads}));
   std::vector<ForceClosureSolver> solvers;
   solvers.reserve(static_cast<std::size_t>(threads));
   for (int w = 0; w < threads; ++w) solvers.emplace_back(solver_options);
@@ -991,6 +999,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   stats.force_closure = counts.geometric + counts.exact;
   assert(static_cast<std::size_t>(stats.force_closure) == found.size());
   stats.cancelled = cancelled();
+  stats.threads = threads;
   stats.rank_ms = MsSince(rank_start);
   stats.total_ms = MsSince(start);
   return result;

@@ -93,7 +93,9 @@ struct PlanRequest {
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
-  int threads{1};                     ///< worker threads (1..1024)
+  /// Worker threads (1..1024); at most one per 2048 sets of max_sets is used,
+  /// since small searches run faster on fewer threads (PlanStats::threads).
+  int threads{1};
   /// Cone model and L for the exact test and the quality measures;
   /// characteristic_length <= 0 means the object's (ObjectReport).
   ForceClosureOptions exact;
@@ -144,6 +146,7 @@ struct PlanStats {
   /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
+  int threads{0};  ///< worker threads used
   /// PlanRequest::cancel was set when Plan() returned: counts and grasps may be
   /// partial.
   bool cancelled{false};
