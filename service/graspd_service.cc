@@ -475,6 +475,7 @@ class ServiceImpl {
         PlanRequest request = call.request;
         // The planner's own budget is cut to what is left of the deadline.
         const double remaining_ms = MsBetween(start, deadline);
+        const bool deadline_bound = !(request.time_budget_ms > 0) || remaining_ms < request.time_budget_ms;
         request.time_budget_ms =
             request.time_budget_ms > 0 ? std::min(request.time_budget_ms, remaining_ms) : remaining_ms;
         request.threads = 1;  // parallelism is across requests
@@ -486,6 +487,13 @@ class ServiceImpl {
           reply.result.grasps.clear();
           reply.status = ReplyStatus::kShuttingDown;
           reply.message = "planning cancelled after " + Format(ran_ms) + " ms: the service is shutting down";
+        } else if (deadline_bound && reply.result.grasps.empty() && reply.result.stats.sets < request.max_sets) {
+          // The deadline, not the request's budgets, ended a search that found
+          // nothing: say so rather than answer OK with no grasps.
+          reply.status = ReplyStatus::kDeadlineExceeded;
+          reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " stopped the search after " +
+                          std::to_string(reply.result.stats.sets) + " of " + std::to_string(request.max_sets) +
+                          " sets with no force-closure grasp found";
         } else {
           reply.status = ReplyStatus::kOk;
         }

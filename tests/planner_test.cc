@@ -521,6 +521,17 @@ TEST(PlannerTest, UncancelledPlanSaysSo) {
   EXPECT_EQ(result.stats.sets, 500);
 }
 
+TEST(PlannerTest, TinyTimeBudgetStillSearchesAFirstChunk) {
+  const auto sphere = Sphere(500);
+  PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);
+  request.time_budget_ms = 1e-6;  // spent before the search starts
+  const PlanResult result = Plan(*sphere, request);
+  EXPECT_GE(result.stats.sets, 256);  // one work item
+  EXPECT_LT(result.stats.sets, 100000);
+  EXPECT_FALSE(result.grasps.empty());
+  ExpectValidGrasps(*sphere, request, result);
+}
+
 TEST(PlannerTest, AllocationsDoNotGrowWithSets) {
   const auto sphere = Sphere(2000);
   PlanRequest request = FourAnywhere(0.5, 1000);

@@ -29,6 +29,8 @@ constexpr std::int64_t kChunkSets = 256;
 // Fewer sets per thread than this run faster on fewer threads (measured: 1,000
 // sets on the cylinder take 3.0 ms on one thread, 6.8 ms on two).
 constexpr std::int64_t kMinSetsPerThread = 2048;
+// Sets between two looks at PlanRequest::cancel in the ranking's per-set passes.
+constexpr std::size_t kCancelCheckPeriod = 256;
 // Rotation of X_PO: |R^T R - I| and |det R - 1| allowed (a unit quaternion
 // converted in double is far inside this).
 constexpr double kRotationTolerance = 1e-6;
@@ -330,7 +332,10 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       stop->store(true, std::memory_order_relaxed);
       break;
     }
-    if (has_time_budget && MsSince(in.start) >= kSearchShareOfBudget * request.time_budget_ms) {
+    // The first work item is drawn whatever the budget, so that a budget too
+    // small for the set-up still searches something.
+    if (has_time_budget && next_chunk->load(std::memory_order_relaxed) > 0 &&
+        MsSince(in.start) >= kSearchShareOfBudget * request.time_budget_ms) {
       stop->store(true, std::memory_order_relaxed);
       break;
     }
@@ -773,6 +778,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     // unique: the same merging in draw order, which needs no epsilon.
     DuplicateIndex index(found, samples, n, key_finger, tolerance);
     for (std::size_t r = 0; r < found.size(); ++r) {
+      if (r % kCancelCheckPeriod == 0 && cancelled()) break;
       if (!index.IsNearKept(static_cast<int>(r))) {
         index.Keep(static_cast<int>(r));
         ++stats.unique;
@@ -801,6 +807,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       const std::size_t begin = found.size() * static_cast<std::size_t>(w) / static_cast<std::size_t>(workers);
       const std::size_t end = found.size() * static_cast<std::size_t>(w + 1) / static_cast<std::size_t>(workers);
       for (std::size_t r = begin; r < end; ++r) {
+        if ((r - begin) % kCancelCheckPeriod == 0 && cancelled()) break;  // bounds stay +inf
         FillGrasp(found[r], contacts, n, &grasp);
         found[r].upper = internal::CalcEpsilonUpperBound(grasp, length, kCoarseBoundIterations);
       }

@@ -85,7 +85,8 @@ struct PlanRequest {
   std::int64_t max_sets{10000};       ///< budget of contact sets drawn (> 0)
   /// Wall-time budget of the search and the ranking, from the start of Plan();
   /// <= 0 means none (NaN is an error). The search draws sets for at most half of
-  /// it (checked every few hundred sets per worker), leaving the rest for ranking;
+  /// it (checked every few hundred sets per worker; the first few hundred are
+  /// drawn whatever the budget), leaving the rest for ranking;
   /// once it is spent, grasps whose epsilon is not yet computed are left out of
   /// the ranking, except that a first top_k are always evaluated, so a budget
   /// that found grasps always returns some.

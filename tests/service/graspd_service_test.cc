@@ -419,6 +419,26 @@ TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
   EXPECT_EQ(first.get().status, ReplyStatus::kOk);
 }
 
+TEST_F(GraspdServiceTest, DeadlineThatStopsAFruitlessSearchIsReported) {
+  StartService();
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  // Two point contacts never close, so only a budget ends the search.
+  PlanCall two = SphereCall(1000000);
+  two.request.fingers.resize(2);
+  two.deadline_ms = 10;  // 1,000,000 two-finger sets take ~40 ms here
+  const PlanReply cut = client().Plan(two, kCallTimeout);
+  EXPECT_EQ(cut.status, ReplyStatus::kDeadlineExceeded) << ToString(cut.status) << ": " << cut.message;
+  EXPECT_NE(cut.message.find("stopped the search after"), std::string::npos) << cut.message;
+  EXPECT_GT(cut.result.stats.sets, 0);
+  // The same search ended by its own budget of sets is an answer: none found.
+  PlanCall finished = SphereCall(300);
+  finished.request.fingers.resize(2);
+  const PlanReply none = client().Plan(finished, kCallTimeout);
+  EXPECT_EQ(none.status, ReplyStatus::kOk) << none.message;
+  EXPECT_TRUE(none.result.grasps.empty());
+  EXPECT_EQ(none.result.stats.sets, 300);
+}
+
 TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   ServiceOptions options;
   options.threads = 1;
