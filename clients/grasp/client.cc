@@ -20,6 +20,8 @@ using std::chrono::milliseconds;
 
 constexpr milliseconds kMatchPoll{10};
 constexpr milliseconds kRetryPoll{50};
+// How long a call waits for a matched service's status before sending to any service.
+constexpr milliseconds kStatusWait{500};
 constexpr int kMaxCatalogue = 1024;  // objects read at once (all services together)
 
 class ClientImpl {
@@ -163,7 +165,14 @@ class ClientImpl {
       std::lock_guard<std::mutex> lock(mutex_);
       pending.erase(id);
     };
+    // The service's status (transient-local) follows its match closely: wait a
+    // little for it, so the request names its service and a loss is noticed.
     Id16 target = ChooseService();  // all zero: none known yet, any service
+    const Clock::time_point status_wait = std::min(deadline, Clock::now() + kStatusWait);
+    while (target == Id16{} && Clock::now() < status_wait) {
+      std::this_thread::sleep_for(milliseconds(2));
+      target = ChooseService();
+    }
     encoder.set_service_id(target);
     WaitForTarget(writer, target, deadline);
     bool unmatched = false;  // no service matched since the last send
@@ -186,6 +195,8 @@ class ClientImpl {
         forget();
         throw TimeoutError(std::string("no reply to ") + what + " " + std::to_string(id) + " from graspd in time");
       }
+      // Sent to any service: watch the one that will most likely answer.
+      if (target == Id16{}) target = ChooseService();
       if (target != Id16{} && Lost(target)) {
         if (options_.fail_when_service_lost) {
           forget();

@@ -1,6 +1,12 @@
 // graspctl's online verbs against a real graspd: output, --json and exit codes
 // (0 done, 1 refused by the service or no reply, 2 bad usage).
+#include <sys/wait.h>
+
+#include <chrono>
+#include <csignal>
+#include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -185,6 +191,27 @@ TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "nan"}).exit_code, 2);   // not a finite number
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "0.5", "--bogus", "1"}).exit_code, 2);
   EXPECT_EQ(RunGraspctl({"status", "--domain", "231"}).exit_code, 2);
+}
+
+TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
+  // A fresh graspctl (no earlier call that would have read graspd's status) must
+  // notice the loss by liveliness rather than wait for its timeout.
+  StartService();
+  std::vector<std::string> args = {GraspctlPath(), "plan", "--object", "cylinder", "--mu", "0.5",
+                                   "--candidates", "1000000", "--time-ms", "30000", "--timeout-ms", "60000",
+                                   "--domain", std::to_string(domain_)};
+  ChildProcess plan(args, "graspctl_plan");
+  // Let the request reach graspd and start planning.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  graspd_->Signal(SIGKILL);
+  const auto killed = std::chrono::steady_clock::now();
+  const std::optional<int> status = plan.WaitExit(std::chrono::seconds(20));
+  ASSERT_TRUE(status.has_value()) << "graspctl still waiting 20 s after graspd died";
+  const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  ASSERT_TRUE(WIFEXITED(*status));
+  EXPECT_EQ(WEXITSTATUS(*status), 1) << plan.Log();
+  EXPECT_TRUE(Contains(plan.Log(), "lost")) << plan.Log();
+  EXPECT_LT(waited_s, 20.0);  // well before the 60 s timeout
 }
 
 TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
