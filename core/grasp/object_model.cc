@@ -119,6 +119,9 @@ void ConfigureImporter(Assimp::Importer* importer) {
       aiComponent_NORMALS | aiComponent_TANGENTS_AND_BITANGENTS | aiComponent_COLORS |
           aiComponent_TEXCOORDS | aiComponent_BONEWEIGHTS | aiComponent_ANIMATIONS |
           aiComponent_TEXTURES | aiComponent_LIGHTS | aiComponent_CAMERAS);
+  // The object frame is the file's own coordinates: assimp would otherwise turn
+  // a Z_UP COLLADA file (Blender's and most ROS meshes) to Y up.
+  importer->SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
 }
 
 // Files a mesh refers to (glTF buffers, OBJ material libraries, ...) are opened
