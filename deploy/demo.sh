@@ -88,4 +88,5 @@ plan --object sphere --workspace "$workdir/sphere_workspace.json"
 plan --object wuson
 
 echo
+sleep 1.1  # graspd republishes its status once a second: show the counts of these plans
 "$graspctl" status --domain "$domain"

@@ -41,14 +41,15 @@ namespace {
 using nlohmann::json;
 using std::chrono::milliseconds;
 
-// Cyclone's port mapping (7400 + 250 * domain + ...) leaves room for 0..230.
-constexpr std::int64_t kMaxDomainId = 230;
+// Cyclone's port mapping (7400 + 250 * domain + 10 + 2 * participant index, with up
+// to 60 participants in the shipped configurations) fits 16 bits up to 232, as graspd checks.
+constexpr std::int64_t kMaxDomainId = 232;
 constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's default 30 s deadline
 constexpr std::int64_t kDefaultTimeoutMs = 10000;
 constexpr std::int64_t kDefaultSets = 10000;  // as plan --local
 
 constexpr const char* kCommonHelp =
-    "  --domain ID       DDS domain of graspd (0..230, default 0)\n"
+    "  --domain ID       DDS domain of graspd (0..232, default 0)\n"
     "  --timeout-ms T    give up when graspd has not answered within T ms\n"
     "  --json            one JSON object on stdout\n";
 
@@ -89,7 +90,7 @@ bool WantsHelp(Args args, const char* help) {
 int DomainOf(const ArgParser& parser) {
   const std::int64_t domain = parser.Int("domain").value_or(0);
   if (domain < 0 || domain > kMaxDomainId) {
-    throw UsageError{"option --domain must be in 0..230, got " + std::to_string(domain)};
+    throw UsageError{"option --domain must be in 0..232, got " + std::to_string(domain)};
   }
   return static_cast<int>(domain);
 }

@@ -190,7 +190,7 @@ TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
   EXPECT_EQ(Run({"plan", "--object", "cylinder"}).exit_code, 2);                  // no --mu
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "nan"}).exit_code, 2);   // not a finite number
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "0.5", "--bogus", "1"}).exit_code, 2);
-  EXPECT_EQ(RunGraspctl({"status", "--domain", "231"}).exit_code, 2);
+  EXPECT_EQ(RunGraspctl({"status", "--domain", "233"}).exit_code, 2);
 }
 
 TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
