@@ -189,7 +189,9 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
         service.AddObject(name,
                           LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
                                             name, config.service.mesh_sandbox),
-                          ec || relative.empty() ? file.string() : relative.string());
+                          // Relative to the root only when below it.
+                          ec || relative.empty() || *relative.begin() == ".." ? file.string()
+                                                                              : relative.string());
       } catch (const std::exception& e) {
         std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";
       }

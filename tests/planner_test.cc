@@ -281,6 +281,18 @@ TEST(PlannerTest, EmptyRegionNamesTheFinger) {
   request.fingers[2].approach_P = Vector3d(0, 0, 1);
   request.fingers[2].approach_angle = 0.0;
   ExpectInvalid([&] { Plan(*sphere, request); }, "finger 'middle' region contains no surface sample");
+  ExpectInvalid([&] { Plan(*sphere, request); },
+                "lie in its region but none has its inward normal within 0 deg of the approach direction");
+  // A box far from the object says nothing of the approach.
+  request.fingers[2].shape = FingerRegion::Shape::kBox;
+  request.fingers[2].box_min_P = Vector3d(5, 5, 5);
+  request.fingers[2].box_max_P = Vector3d(6, 6, 6);
+  try {
+    Plan(*sphere, request);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).find("approach"), std::string::npos) << e.what();
+  }
 }
 
 TEST(PlannerTest, BadRequestsNameTheField) {

@@ -213,9 +213,30 @@ std::vector<std::vector<std::int32_t>> BuildCandidates(const ObjectModel& object
   }
   for (std::size_t f = 0; f < request.fingers.size(); ++f) {
     if (candidates[f].empty()) {
-      throw std::invalid_argument("plan request: finger '" + request.fingers[f].finger +
+      std::string why;
+      const FingerRegion& region = request.fingers[f];
+      if (region.has_approach) {
+        // Tell a region that misses the object from an approach cone that
+        // excludes every normal in it (error path only: a second pass is fine).
+        FingerRegion shape_only = region;
+        shape_only.has_approach = false;
+        std::size_t inside = 0;
+        for (const SurfaceSample& sample : samples) {
+          if (RegionContains(shape_only, R_PO * sample.p_OS + p_PO, R_PO * sample.n_O)) ++inside;
+        }
+        if (inside > 0) {
+          why = "; " + std::to_string(inside) + " lie in its " +
+                (region.shape == FingerRegion::Shape::kAnywhere ? std::string("region")
+                 : region.shape == FingerRegion::Shape::kBox   ? std::string("box")
+                                                               : std::string("sphere")) +
+                " but none has its inward normal within " +
+                internal::FormatNumber(region.approach_angle * 180.0 / std::numbers::pi) +
+                " deg of the approach direction";
+        }
+      }
+      throw std::invalid_argument("plan request: finger '" + region.finger +
                                   "' region contains no surface sample (of " +
-                                  std::to_string(samples.size()) + ")");
+                                  std::to_string(samples.size()) + ")" + why);
     }
   }
   return candidates;
