@@ -86,10 +86,14 @@ TEST(WorkspaceJsonTest, DefaultsAndRoundTrip) {
 
 TEST(WorkspaceJsonTest, ErrorsNameTheFingerAndTheField) {
   const auto parse = [](const std::string& text) { return [text] { ParseWorkspaceText(text); }; };
-  ExpectInvalid(parse(R"({"pose": {"orientation": [1, 0.01, 0, 0]}})"), "pose.orientation");
-  ExpectInvalid(parse(R"({"pose": {"orientation": [1, 0.01, 0, 0]}})"), "unit quaternion");
-  // Off by less than 1e-6 is accepted (and normalised).
-  EXPECT_NO_THROW(ParseWorkspaceText(R"({"pose": {"orientation": [1.0000005, 0, 0, 0]}})"));
+  ExpectInvalid(parse(R"({"pose": {"orientation": [1, 0.1, 0, 0]}})"), "pose.orientation");
+  ExpectInvalid(parse(R"({"pose": {"orientation": [1, 0.1, 0, 0]}})"), "unit quaternion");
+  ExpectInvalid(parse(R"({"pose": {"orientation": [1.002, 0, 0, 0]}})"), "has norm 1.002");
+  // Off by less than 1e-3, e.g. written with four decimals, is accepted and normalised.
+  const Eigen::Isometry3d X_PO =
+      ParseWorkspaceText(R"({"pose": {"orientation": [0.7071, 0.7071, 0, 0]}})").X_PO;
+  EXPECT_LT((X_PO.linear().transpose() * X_PO.linear() - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(X_PO.linear()(2, 1), 1.0, 1e-12);  // 90 degrees about x
   ExpectInvalid(parse(R"({"pose": {"position": [0, 0]}})"), "pose.position must be an array of 3");
   ExpectInvalid(parse(R"({"pose": {"positon": [0, 0, 0]}})"), "unknown key 'positon'");
   ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}]})"), "fingers has 1 entries");

@@ -23,7 +23,7 @@
 namespace grasp::wire {
 
 /// |norm - 1| beyond this is not a unit quaternion.
-inline constexpr double kQuaternionNormTolerance = 1e-6;
+inline constexpr double kQuaternionNormTolerance = 1e-3;  // then normalised
 
 Id16 ToId16(const graspd_Id16& id);
 void FromId16(const Id16& id, graspd_Id16& out);

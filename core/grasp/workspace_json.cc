@@ -78,10 +78,10 @@ Eigen::Isometry3d ParsePose(const json& pose) {
     if (!(std::abs(norm - 1.0) <= kUnitQuaternionTolerance)) {
       Fail(where, "pose.orientation [w, x, y, z] = [" + Format(q[0]) + ", " + Format(q[1]) +
                       ", " + Format(q[2]) + ", " + Format(q[3]) + "] has norm " + Format(norm) +
-                      "; a unit quaternion is required (|q| within 1e-6 of 1)");
+                      "; a unit quaternion is required (|q| within 1e-3 of 1)");
     }
-    // Within the tolerance, normalising only removes rounding so that the
-    // rotation matrix is orthonormal to machine precision.
+    // Within the tolerance, normalising removes the residual (rounding, or
+    // decimals cut short) so that the rotation matrix is orthonormal.
     const Eigen::Quaterniond quaternion(q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm);
     X_PO.linear() = quaternion.toRotationMatrix();
   }

@@ -13,7 +13,7 @@
 //   }
 //  - "pose" (optional, default identity) is X_PO, the object's pose in P: the
 //    position of O's origin and a UNIT quaternion w, x, y, z (|q| must be within
-//    1e-6 of 1; it is not silently normalised).
+//    1e-3 of 1, see kUnitQuaternionTolerance; it is then normalised).
 //  - "fingers" (optional, default thumb/index/middle/ring anywhere): 2..5 fingers,
 //    thumb first; names unique and non-empty. Each has at most one of "box"
 //    (closed, min <= max) or "sphere" (closed ball, radius > 0); with neither the
@@ -40,8 +40,10 @@ struct Workspace {
   std::vector<FingerRegion> fingers;
 };
 
-/// Quaternion norms further than this from 1 are rejected.
-inline constexpr double kUnitQuaternionTolerance = 1e-6;
+/// Quaternion norms further than this from 1 are rejected; closer ones are
+/// normalised. Wide enough for quaternions written with four decimals
+/// ([0.7071, 0.7071, 0, 0] has norm 0.99999), narrow enough to catch a wrong one.
+inline constexpr double kUnitQuaternionTolerance = 1e-3;
 
 /// Parses a workspace document (see above). @throws std::invalid_argument.
 Workspace ParseWorkspace(const nlohmann::json& document);
