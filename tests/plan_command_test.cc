@@ -271,6 +271,8 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
        "finger 'index' region contains no surface sample"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --workspace /nonexistent.json", "/nonexistent.json"},
       {"plan --local --object /usr/share/assimp/models/invalid/empty.obj --mu 0.5", "empty.obj"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 1", "option --fingers must be in 2..5, got 1"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 6", "option --fingers must be in 2..5, got 6"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.arguments);

@@ -68,12 +68,12 @@ std::string ReadFile(const std::string& path, const char* what) {
 }
 
 std::int64_t PositiveInt(const ArgParser& parser, const char* name, std::int64_t fallback,
-                         std::int64_t max = std::numeric_limits<std::int32_t>::max()) {
+                         std::int64_t max = std::numeric_limits<std::int32_t>::max(), std::int64_t min = 1) {
   const std::optional<std::int64_t> value = parser.Int(name);
   if (!value) return fallback;
-  if (*value < 1 || *value > max) {
-    throw UsageError{"option --" + std::string(name) + " must be in 1.." + std::to_string(max) +
-                     ", got " + std::to_string(*value)};
+  if (*value < min || *value > max) {
+    throw UsageError{"option --" + std::string(name) + " must be in " + std::to_string(min) + ".." +
+                     std::to_string(max) + ", got " + std::to_string(*value)};
   }
   return *value;
 }
@@ -142,7 +142,7 @@ int RunPlanLocal(Args args) {
     request.fingers = workspace.fingers;
   } else {
     request.fingers = grasp::MakeUnconstrainedFingers(
-        static_cast<int>(PositiveInt(parser, "fingers", 4, grasp::kMaxFingers)));
+        static_cast<int>(PositiveInt(parser, "fingers", 4, grasp::kMaxFingers, grasp::kMinFingers)));
   }
   grasp::SamplingOptions sampling;
   sampling.count = static_cast<int>(PositiveInt(parser, "samples", sampling.count));
