@@ -686,14 +686,15 @@ TEST(ObjectModelMemoryMeshes, InwardFileWindingIsFlipped) {
   }
 }
 
-// A COLLADA tetrahedron (0,0,0), (5,0,0), (0,1,0), (0,0,1) with the given up axis.
-std::string TetrahedronDae(const std::string& up_axis) {
+// A COLLADA file with one tetrahedron (0,0,0), (x,0,0), (0,1,0), (0,0,1), id "tet",
+// instanced by the `nodes` of its visual scene.
+std::string TetrahedronDae(const std::string& up_axis, const std::string& x, const std::string& nodes) {
   return R"(<?xml version="1.0" encoding="utf-8"?>
 <COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
   <asset><unit name="meter" meter="1"/><up_axis>)" + up_axis + R"(</up_axis></asset>
   <library_geometries>
     <geometry id="tet" name="tet"><mesh>
-      <source id="tet-pos"><float_array id="tet-pos-array" count="12">0 0 0 5 0 0 0 1 0 0 0 1</float_array>
+      <source id="tet-pos"><float_array id="tet-pos-array" count="12">0 0 0 )" + x + R"( 0 0 0 1 0 0 0 1</float_array>
         <technique_common><accessor source="#tet-pos-array" count="4" stride="3">
           <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
         </accessor></technique_common></source>
@@ -703,7 +704,7 @@ std::string TetrahedronDae(const std::string& up_axis) {
     </mesh></geometry>
   </library_geometries>
   <library_visual_scenes><visual_scene id="scene">
-    <node id="n"><instance_geometry url="#tet"/></node>
+)" + nodes + R"(
   </visual_scene></library_visual_scenes>
   <scene><instance_visual_scene url="#scene"/></scene>
 </COLLADA>
@@ -715,7 +716,8 @@ TEST(ObjectModelMemoryMeshes, ColladaKeepsTheFilesOwnAxesWhateverItsUpAxis) {
   // meshes) must not be turned to Y up.
   constexpr double kTol = 1e-6;  // COLLADA floats
   for (const char* up : {"Z_UP", "Y_UP"}) {
-    const auto model = ObjectModel::LoadMeshFromMemory(TetrahedronDae(up), "dae", LengthUnit::kMetre, {200, 1});
+    const std::string dae = TetrahedronDae(up, "5", R"(<node id="n"><instance_geometry url="#tet"/></node>)");
+    const auto model = ObjectModel::LoadMeshFromMemory(dae, "dae", LengthUnit::kMetre, {200, 1});
     const ObjectReport& r = model->report();
     EXPECT_TRUE((r.bbox_min_O - Eigen::Vector3d(0, 0, 0)).norm() < kTol) << up << " " << r.bbox_min_O.transpose();
     EXPECT_TRUE((r.bbox_max_O - Eigen::Vector3d(5, 1, 1)).norm() < kTol) << up << " " << r.bbox_max_O.transpose();
@@ -779,33 +781,13 @@ TEST(ObjectModelMemoryMeshes, PartsInSeparateMeshesAreWelded) {
 TEST(ObjectModelMemoryMeshes, NodeTransformsAreAccumulatedAndMirroringKeepsOrientation) {
   // One tetrahedron instanced twice in a COLLADA scene: under a translated parent,
   // and under a mirroring scale (which reverses the winding).
-  const std::string dae = R"(<?xml version="1.0" encoding="utf-8"?>
-<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
-  <asset><unit name="meter" meter="1"/><up_axis>Y_UP</up_axis></asset>
-  <library_geometries>
-    <geometry id="tet" name="tet"><mesh>
-      <source id="tet-pos"><float_array id="tet-pos-array" count="12">0 0 0 1 0 0 0 1 0 0 0 1</float_array>
-        <technique_common><accessor source="#tet-pos-array" count="4" stride="3">
-          <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
-        </accessor></technique_common></source>
-      <vertices id="tet-vtx"><input semantic="POSITION" source="#tet-pos"/></vertices>
-      <triangles count="4"><input semantic="VERTEX" source="#tet-vtx" offset="0"/>
-        <p>0 2 1 0 1 3 0 3 2 1 2 3</p></triangles>
-    </mesh></geometry>
-  </library_geometries>
-  <library_visual_scenes>
-    <visual_scene id="scene">
+  const std::string dae = TetrahedronDae("Y_UP", "1", R"(
       <node id="parent"><matrix>1 0 0 10  0 1 0 0  0 0 1 0  0 0 0 1</matrix>
         <node id="child"><matrix>1 0 0 0  0 1 0 5  0 0 1 0  0 0 0 1</matrix>
           <instance_geometry url="#tet"/></node>
       </node>
       <node id="mirror"><matrix>-1 0 0 -10  0 1 0 0  0 0 1 0  0 0 0 1</matrix>
-        <instance_geometry url="#tet"/></node>
-    </visual_scene>
-  </library_visual_scenes>
-  <scene><instance_visual_scene url="#scene"/></scene>
-</COLLADA>
-)";
+        <instance_geometry url="#tet"/></node>)");
   const auto model = ObjectModel::LoadMeshFromMemory(dae, "dae", LengthUnit::kMetre, {400, 1});
   const ObjectReport& r = model->report();
   SCOPED_TRACE(Describe(r));
