@@ -51,13 +51,15 @@ constexpr std::int64_t kDefaultSets = 10000;  // as plan --local
 constexpr const char* kCommonHelp =
     "  --domain ID       DDS domain of graspd (0..232, default 0)\n"
     "  --timeout-ms T    give up when graspd has not answered within T ms\n"
-    "  --json            one JSON object on stdout\n";
+    "  --json            one JSON object on stdout\n"
+    "  --wait-through-restart   (plan, load, unload) when graspd is lost, keep re-sending\n"
+    "                    the same request to a graspd that comes back, until the timeout\n";
 
 constexpr const char* kPlanHelp =
     "usage: graspctl plan --object NAME --mu X [--candidates N] [--time-ms T] [--top K]\n"
     "                     [--seed S] [--method geometric|exact] [--workspace FILE.json | --fingers N]\n"
     "                     [--cone-edges N] [--deadline-ms T] [--threads N] [--domain ID]\n"
-    "                     [--timeout-ms T] [--json]\n"
+    "                     [--timeout-ms T] [--wait-through-restart] [--json]\n"
     "  plans on graspd's catalogue object NAME (see 'graspctl objects'); without --local\n"
     "  --candidates N    contact sets drawn (default 10000)\n"
     "  --time-ms T       planner wall-time budget, ms (default none); alone, the sets are\n"
@@ -104,6 +106,9 @@ milliseconds TimeoutOf(const ArgParser& parser, std::int64_t default_ms) {
 grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
   grasp::ClientOptions options;
   options.domain_id = DomainOf(parser);
+  // By default a call fails as soon as its service is lost; with the flag it
+  // keeps re-sending (same request id) to a service that comes back, until the timeout.
+  options.fail_when_service_lost = !parser.Has("wait-through-restart");
   return options;
 }
 
@@ -178,7 +183,7 @@ int RunPlanOnline(Args args) {
   const ArgParser parser(args,
                          {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "fingers",
                           "threads", "cone-edges", "deadline-ms", "domain", "timeout-ms"},
-                         {"json"});
+                         {"json", "wait-through-restart"});
   const std::optional<std::string> object = parser.String("object");
   if (!object || object->empty()) throw UsageError{"option --object NAME is required (a catalogue name)"};
   const std::optional<double> mu = parser.Double("mu");
@@ -301,7 +306,7 @@ int RunLoad(Args args) {
   const ArgParser parser(args,
                          {"name", "file", "mesh", "primitive", "unit", "format", "samples", "sample-seed", "domain",
                           "timeout-ms"},
-                         {"json"});
+                         {"json", "wait-through-restart"});
   const std::optional<std::string> name = parser.String("name");
   if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
   const int sources = static_cast<int>(parser.Has("file")) + static_cast<int>(parser.Has("mesh")) +
@@ -358,7 +363,7 @@ int RunLoad(Args args) {
 
 int RunUnload(Args args) {
   if (WantsHelp(args, kUnloadHelp)) return 0;
-  const ArgParser parser(args, {"name", "domain", "timeout-ms"}, {"json"});
+  const ArgParser parser(args, {"name", "domain", "timeout-ms"}, {"json", "wait-through-restart"});
   const std::optional<std::string> name = parser.String("name");
   if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
   const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);

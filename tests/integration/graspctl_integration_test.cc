@@ -214,6 +214,26 @@ TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
   EXPECT_LT(waited_s, 20.0);  // well before the 60 s timeout
 }
 
+TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
+  StartService();
+  std::vector<std::string> args = {GraspctlPath(), "plan", "--object", "cylinder", "--mu", "0.5",
+                                   "--candidates", "1000000", "--time-ms", "3000", "--timeout-ms", "60000",
+                                   "--wait-through-restart", "--json", "--domain", std::to_string(domain_)};
+  ChildProcess plan(args, "graspctl_plan");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  graspd_->Signal(SIGKILL);
+  ASSERT_TRUE(graspd_->WaitExit(std::chrono::seconds(5)).has_value());
+  // Past the 2 s liveliness lease, so the client has seen the loss.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  ASSERT_TRUE(plan.running()) << plan.Log();
+  graspd_ = StartGraspd(domain_, {"--object", std::string("cylinder=") + kCylinderSpec});
+  const std::optional<int> status = plan.WaitExit(std::chrono::seconds(40));
+  ASSERT_TRUE(status.has_value()) << "no answer from the restarted graspd";
+  ASSERT_TRUE(WIFEXITED(*status));
+  EXPECT_EQ(WEXITSTATUS(*status), 0) << plan.Log();
+  EXPECT_TRUE(Contains(plan.Log(), "\"grasps\"")) << plan.Log();
+}
+
 TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
   // Nothing runs on this test's domain.
   for (const std::vector<std::string>& verb :
