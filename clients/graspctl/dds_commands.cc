@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "grasp/client.h"
+#include "grasp/dds_entities.h"
 #include "grasp/workspace_json.h"
 #define GRASPCTL_HAS_DDS 1
 #else
@@ -112,16 +113,6 @@ grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
   return options;
 }
 
-std::string Hex(const grasp::Id16& id) {
-  std::string out;
-  char buf[3];
-  for (const std::uint8_t b : id) {
-    std::snprintf(buf, sizeof buf, "%02x", b);
-    out += buf;
-  }
-  return out;
-}
-
 std::string ReadFile(const std::string& path, const char* what) {
   std::ifstream file(path, std::ios::binary);
   if (!file) throw std::invalid_argument(std::string("cannot open ") + what + " '" + path + "'");
@@ -150,7 +141,7 @@ int Refused(const char* verb, grasp::ReplyStatus status, const std::string& mess
 
 json ObjectInfoToJson(const grasp::ObjectInfo& info) {
   json j = grasp::ObjectReportToJson(info.report);
-  j["object_id"] = Hex(info.object_id);
+  j["object_id"] = grasp::dds::ToHex(info.object_id);
   j["sample_count"] = info.sample_count;
   return j;
 }
@@ -256,15 +247,8 @@ int RunPlanOnline(Args args) {
   }
   if (as_json) {
     json out = grasp::PlanResultToJson(reply.result, report);
-    out["request"] = {{"mu", r.mu},
-                      {"fingers", r.fingers.size()},
-                      {"method", grasp::MethodName(r.method)},
-                      {"seed", r.seed},
-                      {"max_sets", r.max_sets},
-                      {"time_budget_ms", r.time_budget_ms},
-                      {"top_k", r.top_k},
-                      {"cone_edges", r.exact.cone_edges},
-                      {"deadline_ms", call.deadline_ms}};
+    out["request"] = PlanRequestToJson(r);
+    out["request"]["deadline_ms"] = call.deadline_ms;
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
                       {"domain", options.domain_id}};
     std::cout << out.dump(2) << "\n";
@@ -380,7 +364,7 @@ int RunUnload(Args args) {
   const bool as_json = parser.Has("json");
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("unload", reply.status, reply.message, as_json);
   if (as_json) {
-    std::cout << json{{"status", "OK"}, {"name", *name}, {"object_id", Hex(reply.object.object_id)}}.dump(2) << "\n";
+    std::cout << json{{"status", "OK"}, {"name", *name}, {"object_id", grasp::dds::ToHex(reply.object.object_id)}}.dump(2) << "\n";
   } else {
     std::cout << "unloaded " << *name << "\n";
   }
@@ -399,7 +383,7 @@ int RunStatus(Args args) {
     json list = json::array();
     for (const grasp::ServiceInfo& s : services) {
       const grasp::ServiceLimits& l = s.limits;
-      list.push_back({{"service_id", Hex(s.service_id)},
+      list.push_back({{"service_id", grasp::dds::ToHex(s.service_id)},
                       {"version", s.version},
                       {"state", s.shutting_down ? "shutting_down" : "running"},
                       {"objects", s.objects},
@@ -426,7 +410,7 @@ int RunStatus(Args args) {
   }
   for (const grasp::ServiceInfo& s : services) {
     const grasp::ServiceLimits& l = s.limits;
-    std::cout << "graspd " << s.version << " (" << Hex(s.service_id) << ") "
+    std::cout << "graspd " << s.version << " (" << grasp::dds::ToHex(s.service_id) << ") "
               << (s.shutting_down ? "shutting down" : "running") << ", up " << s.uptime_s << " s\n"
               << "  objects " << s.objects << ", workers " << s.workers << ", queue " << s.queue_depth << "/"
               << s.queue_capacity << ", in flight " << s.in_flight << "\n"

@@ -162,16 +162,9 @@ int RunPlanLocal(Args args) {
 
   if (parser.Has("json")) {
     nlohmann::json out = grasp::PlanResultToJson(result, object->report());
-    out["request"] = {{"mu", request.mu},
-                      {"fingers", request.fingers.size()},
-                      {"method", grasp::MethodName(request.method)},
-                      {"seed", request.seed},
-                      {"max_sets", request.max_sets},
-                      {"time_budget_ms", request.time_budget_ms},
-                      {"top_k", request.top_k},
-                      {"threads", request.threads},
-                      {"cone_edges", request.exact.cone_edges},
-                      {"samples", sampling.count}};
+    out["request"] = PlanRequestToJson(request);
+    out["request"]["threads"] = request.threads;
+    out["request"]["samples"] = sampling.count;
     std::cout << out.dump(2) << "\n";
   } else {
     PrintPlanTable(object->report(), request, result, {"threads " + std::to_string(request.threads), ""});

@@ -50,4 +50,15 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
               s.classify_ms, s.rank_ms, s.total_ms, context.time_suffix.c_str());
 }
 
+nlohmann::json PlanRequestToJson(const grasp::PlanRequest& request) {
+  return {{"mu", request.mu},
+          {"fingers", request.fingers.size()},
+          {"method", grasp::MethodName(request.method)},
+          {"seed", request.seed},
+          {"max_sets", request.max_sets},
+          {"time_budget_ms", request.time_budget_ms},
+          {"top_k", request.top_k},
+          {"cone_edges", request.exact.cone_edges}};
+}
+
 }  // namespace graspctl

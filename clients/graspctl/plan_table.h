@@ -4,6 +4,7 @@
 #include <string>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
@@ -17,6 +18,10 @@ struct PlanTableContext {
   std::string where;        ///< e.g. "threads 2" or "on graspd"
   std::string time_suffix;  ///< appended to the time line (e.g. graspd's times)
 };
+
+/// The "request" member of `plan --json`: the fields both forms share (each adds
+/// its own, e.g. threads locally, deadline_ms online).
+nlohmann::json PlanRequestToJson(const grasp::PlanRequest& request);
 
 /// Prints the object line, the request line, one row per contact of each grasp,
 /// and the statistics.

@@ -1,6 +1,7 @@
 // The wire codec: round trips, and refusal of samples a foreign writer may send
 // out of bounds.
 #include "grasp/wire_codec.h"
+#include "grasp/dds_entities.h"
 
 #include <cmath>
 #include <cstring>
@@ -285,15 +286,7 @@ TEST(WireCodec, StatusEnumsMatchTheIdlOrder) {
 
 TEST(ObjectId, IsFnv1a128OfTheName) {
   // Reference values computed independently with arbitrary-precision integers.
-  const auto hex = [](const Id16& id) {
-    std::string out;
-    char buf[3];
-    for (std::uint8_t b : id) {
-      std::snprintf(buf, sizeof buf, "%02x", b);
-      out += buf;
-    }
-    return out;
-  };
+  const auto hex = [](const Id16& id) { return dds::ToHex(id); };
   EXPECT_EQ(hex(ObjectIdOf("")), "6c62272e07bb014262b821756295c58d");
   EXPECT_EQ(hex(ObjectIdOf("a")), "d228cb696f1a8caf78912b704e4a8964");
   EXPECT_EQ(hex(ObjectIdOf("mug")), "a68d2d15e48b5822836dbc796233d5d0");
