@@ -34,8 +34,6 @@ constexpr double kCentroidAtOrigin = 1e-12;
 // nesting depth.
 constexpr double kEscapeStep = 0.1;
 constexpr int kMaxEscapes = 2;
-// Cap of expanding-polytope iterations per epsilon (far above what 1e-3 needs).
-constexpr int kMaxEpaIterations = 4000;
 
 // Runs the containment test of q = -kVerdictMargin * c (c the primitive centroid)
 // on an already built wrench space; on kInside s->gjk holds a simplex around q.
@@ -206,13 +204,12 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
   const internal::EpaResult epa =
-      internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, kMaxEpaIterations, stop_below);
+      internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below);
   if (epa.below) {
-    *below = true;
-    *upper = epa.upper;
-    return epa.lower;
+    *below = true;  // stopped on purpose: not capped
+  } else if (!epa.converged) {
+    ++s->stats.epsilon_capped;
   }
-  if (!epa.converged) ++s->stats.epsilon_capped;
   *upper = epa.upper;
   return epa.lower;
 }

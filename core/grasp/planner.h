@@ -1,19 +1,20 @@
 #pragma once
 // The closure search: draws contact sets from each finger's candidate samples,
-// classifies them (cheap rejections, the paper's test, the exact test) and ranks
+// classifies them (the paper's test, cheap rejections, the exact test) and ranks
 // the force-closure ones by quality.
 //
 // Frames: O is the object frame (see object_model.h); P is the planning frame,
 // in which the request gives the object's pose X_PO and the fingers' regions.
 //
 // Pipeline (Method::kExact), per drawn set:
-//  1. cheap necessary conditions (internal::IsCheaplyNotForceClosure): a set whose
-//     friction cones cannot make some linear functional of the wrench negative is
-//     not force closure, whatever the exact test would say;
-//  2. the paper's sufficient test (four fingers; for five, the four-contact
+//  1. the paper's sufficient test (four fingers; for five, the four-contact
 //     subsets containing the thumb, since adding a contact keeps force closure);
+//  2. for the sets it does not accept, cheap necessary conditions
+//     (internal::IsCheaplyNotForceClosure): a set whose friction cones cannot make
+//     some linear functional of the wrench negative is not force closure,
+//     whatever the exact test would say;
 //  3. the exact test (ForceClosureSolver) for the rest.
-// Method::kGeometric runs step 2 alone on every set, so its coplanar/antipodal/
+// Method::kGeometric runs step 1 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
 // Epsilon is computed only for force-closure sets whose cheap upper bound
 // (internal::CalcEpsilonUpperBound) could still place them among the top_k, and
@@ -44,7 +45,7 @@ namespace grasp {
 
 enum class Method {
   kGeometric,  ///< the paper's sufficient test alone (four or five fingers)
-  kExact,      ///< cheap rejections, the paper's test, then the exact test
+  kExact,      ///< the paper's test, cheap rejections, then the exact test
 };
 
 /// Parses "geometric" or "exact". @throws std::invalid_argument naming the text.
@@ -197,7 +198,7 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp);
 /// also a bound for linearised ones), torques divided by `characteristic_length`
 /// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
 /// at any u bounds it. h_W is minimised approximately by at most `iterations`
-/// projected subgradient steps (~80 ns each for four contacts) from each of the
+/// projected subgradient steps (~40 ns each for four contacts) from each of the
 /// `starts` (1..12) best coordinate directions in turn. With a finite
 /// `stop_below` the steps are at least Polyak's toward that level, and the
 /// descent stops once the bound is below it.

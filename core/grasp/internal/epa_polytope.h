@@ -83,7 +83,6 @@ struct EpaScratch {
   int vertex_count{0};
   int facet_slots{0};  // slots ever used
   int free_count{0};
-  int live_facets{0};
   int heap_size{0};
   std::uint32_t stamp{0};
   int iterations{0};  // of the last run
@@ -150,7 +149,6 @@ inline int AllocateFacet(EpaScratch* e) {
   f.alive = true;
   f.visible = false;
   f.seen = 0;
-  ++e->live_facets;
   return index;
 }
 
@@ -177,13 +175,16 @@ inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
 
 }  // namespace epa_detail
 
+/// Default cap of iterations (far above what a relative tolerance of 1e-3 needs).
+inline constexpr int kMaxEpaIterations = 4000;
+
 /// Depth of the origin in W (W must contain the origin in its interior), starting
 /// from the 6-simplex of 7 affinely independent points of W `simplex` (it need not
 /// contain the origin: the first expansions then pull the polytope over it). Stops
 /// when (upper - lower) <= rel_tol * lower, or as soon as upper < stop_below (then
 /// `below` is set: the caller only needed to know the depth is under it).
 inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 7>& simplex,
-                              double rel_tol, EpaScratch* e, int max_iterations = 4000,
+                              double rel_tol, EpaScratch* e, int max_iterations = kMaxEpaIterations,
                               double stop_below = -std::numeric_limits<double>::infinity()) {
   using epa_detail::AllocateFacet;
   EpaResult result;
@@ -195,7 +196,6 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
   }
   e->facet_slots = 0;
   e->free_count = 0;
-  e->live_facets = 0;
   e->heap_size = 0;
   // Facet i omits vertex i; its ridge without vertex w is shared with facet w.
   for (int omit = 0; omit < 7; ++omit) {
@@ -341,7 +341,6 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
       EpaFacet& f = e->facets[static_cast<std::size_t>(fi)];
       f.alive = false;
       f.visible = false;
-      --e->live_facets;
       e->free_list[static_cast<std::size_t>(e->free_count++)] = fi;
     }
   }
