@@ -737,7 +737,7 @@ class ServiceImpl {
     }
     info.workers = pool_.threads();
     info.queue_depth = pool_.queue_depth();
-    info.queue_capacity = pool_.capacity();
+    info.queue_capacity = pool_.capacity() * WorkerPool::kLanes;  // as queue_depth, over both lanes
     info.in_flight = pool_.in_flight();
     info.requests_served = served_;
     info.errors = errors_;

@@ -12,7 +12,8 @@
 //
 // Several services on one domain: each request names one service (its service
 // id, from graspd_status: the live one with the fewest requests queued and
-// running, then the lowest id); the others ignore it, so exactly one answers.
+// running, then the lowest id, chosen when services come or go and kept until
+// then); the others ignore it, so exactly one answers.
 // Before any status has arrived a request is addressed to any service (then the
 // first reply is kept and duplicates are dropped). A service whose liveliness
 // is lost while serving a call fails the call with ServiceLostError (or the call

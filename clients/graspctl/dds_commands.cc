@@ -236,8 +236,6 @@ int RunPlanOnline(Args args) {
     return TimedOut("plan", timeout, options.domain_id);
   }
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
-  // The wire carries the funnel's geometric and exact counts, not their sum.
-  reply.result.stats.force_closure = reply.result.stats.geometric + reply.result.stats.exact;
 
   // The object's report comes from the catalogue, as plan --local prints its own.
   grasp::ObjectReport report;

@@ -467,7 +467,8 @@ TEST_F(GraspdTest, SigtermWithRequestsInFlightAnswersEachOnceAndExitsZero) {
   ASSERT_TRUE(spy.WaitForService(kStartTimeout));
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
   ASSERT_FALSE(services.empty());
-  ASSERT_GE(services[0].queue_capacity + services[0].workers, kRequests) << "the test would see BUSY";
+  // queue_capacity counts both lanes; plans have half of it.
+  ASSERT_GE(services[0].queue_capacity / 2 + services[0].workers, kRequests) << "the test would see BUSY";
   std::vector<std::future<PlanReply>> pending;
   for (int i = 0; i < kRequests; ++i) {
     PlanCall call = SmallCall("cylinder", static_cast<std::uint64_t>(i + 1));

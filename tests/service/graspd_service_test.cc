@@ -420,12 +420,14 @@ TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
 }
 
 TEST_F(GraspdServiceTest, DeadlineThatStopsAFruitlessSearchIsReported) {
-  StartService();
+  ServiceOptions options;
+  options.limits.max_sets = std::int64_t{1} << 40;  // never reached: only the deadline ends it
+  StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   // Two point contacts never close, so only a budget ends the search.
-  PlanCall two = SphereCall(1000000);
+  PlanCall two = SphereCall(options.limits.max_sets);
   two.request.fingers.resize(2);
-  two.deadline_ms = 10;  // 1,000,000 two-finger sets take ~40 ms here
+  two.deadline_ms = 300;
   const PlanReply cut = client().Plan(two, kCallTimeout);
   EXPECT_EQ(cut.status, ReplyStatus::kDeadlineExceeded) << ToString(cut.status) << ": " << cut.message;
   EXPECT_NE(cut.message.find("stopped the search after"), std::string::npos) << cut.message;
