@@ -48,6 +48,14 @@ class GraspctlTest : public ::testing::Test {
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
 
+  /// True once graspd reports a request being planned (so a kill lands mid-plan).
+  bool PlanInFlight() const {
+    ClientOptions options;
+    options.domain_id = domain_;
+    Client observer(options);
+    return WaitForStatus(observer, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout);
+  }
+
   CommandResult Run(std::vector<std::string> args) const {
     args.push_back("--domain");
     args.push_back(std::to_string(domain_));
@@ -196,13 +204,12 @@ TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
 TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
   // A fresh graspctl (no earlier call that would have read graspd's status) must
   // notice the loss by liveliness rather than wait for its timeout.
-  StartService();
+  ASSERT_NO_FATAL_FAILURE(StartService());
   std::vector<std::string> args = {GraspctlPath(), "plan", "--object", "cylinder", "--mu", "0.5",
                                    "--candidates", "1000000", "--time-ms", "30000", "--timeout-ms", "60000",
                                    "--domain", std::to_string(domain_)};
   ChildProcess plan(args, "graspctl_plan");
-  // Let the request reach graspd and start planning.
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_TRUE(PlanInFlight());
   graspd_->Signal(SIGKILL);
   const auto killed = std::chrono::steady_clock::now();
   const std::optional<int> status = plan.WaitExit(std::chrono::seconds(20));
@@ -211,16 +218,16 @@ TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
   ASSERT_TRUE(WIFEXITED(*status));
   EXPECT_EQ(WEXITSTATUS(*status), 1) << plan.Log();
   EXPECT_TRUE(Contains(plan.Log(), "lost")) << plan.Log();
-  EXPECT_LT(waited_s, 20.0);  // well before the 60 s timeout
+  EXPECT_LT(waited_s, 10.0);  // the liveliness lease is 2 s; the timeout 60 s
 }
 
 TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
-  StartService();
+  ASSERT_NO_FATAL_FAILURE(StartService());
   std::vector<std::string> args = {GraspctlPath(), "plan", "--object", "cylinder", "--mu", "0.5",
                                    "--candidates", "1000000", "--time-ms", "3000", "--timeout-ms", "60000",
                                    "--wait-through-restart", "--json", "--domain", std::to_string(domain_)};
   ChildProcess plan(args, "graspctl_plan");
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ASSERT_TRUE(PlanInFlight());
   graspd_->Signal(SIGKILL);
   ASSERT_TRUE(graspd_->WaitExit(std::chrono::seconds(5)).has_value());
   // Past the 2 s liveliness lease, so the client has seen the loss.

@@ -90,17 +90,6 @@ std::vector<ObjectInfo> WaitForObjects(Client& client, const std::vector<std::st
 }
 
 /// Polls the status until `done(status)` or `timeout`; false on timeout.
-bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done, milliseconds timeout) {
-  const Clock::time_point deadline = Clock::now() + timeout;
-  while (Clock::now() < deadline) {
-    for (const ServiceInfo& s : client.Services(milliseconds(200))) {
-      if (done(s)) return true;
-    }
-    std::this_thread::sleep_for(milliseconds(20));
-  }
-  return false;
-}
-
 /// Asserts that the spy saw exactly one reply to each of `client`'s `sent` requests.
 void ExpectExactlyOneReplyEach(ReplySpy& spy, const Client& client, std::size_t sent) {
   spy.WaitForReplies(client.client_id(), sent, kSpyTimeout);

@@ -312,4 +312,16 @@ std::size_t ReplySpy::CountTo(const Id16& client) const {
   return n;
 }
 
+bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done,
+                   std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (const ServiceInfo& s : client.Services(std::chrono::milliseconds(200))) {
+      if (done(s)) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
 }  // namespace grasp::testing

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "graspd.h"
+#include "grasp/client.h"
 #include "grasp/service_types.h"
 
 namespace grasp::testing {
@@ -96,6 +97,11 @@ inline const char* kSphereSpec = "sphere:radius=0.5";
 /// Starts graspd on `domain` with `extra` arguments (e.g. {"--object",
 /// "cylinder=cylinder:radius=0.3,height=1.0"}).
 std::unique_ptr<ChildProcess> StartGraspd(int domain, const std::vector<std::string>& extra);
+
+/// Polls `client`'s view of graspd's status until `done` holds for some service
+/// (the status is republished about once a second). @returns false at `timeout`.
+bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done,
+                   std::chrono::milliseconds timeout);
 
 struct CommandResult {
   int exit_code{-1};  ///< -1 when killed by a signal (or on the time limit)
