@@ -76,19 +76,6 @@ std::vector<std::string> Names(const std::vector<ObjectInfo>& objects) {
   return names;
 }
 
-/// The catalogue once it holds every one of `names` (graspd publishes its start-up
-/// objects one by one, possibly after a client has matched); what is there on timeout.
-std::vector<ObjectInfo> WaitForObjects(Client& client, const std::vector<std::string>& names, milliseconds timeout) {
-  const Clock::time_point deadline = Clock::now() + timeout;
-  for (;;) {
-    std::vector<ObjectInfo> objects = client.Objects(milliseconds(500));
-    const bool all = std::all_of(names.begin(), names.end(),
-                                 [&](const std::string& n) { return Find(objects, n) != nullptr; });
-    if (all || Clock::now() >= deadline) return objects;
-    std::this_thread::sleep_for(milliseconds(20));
-  }
-}
-
 /// Polls the status until `done(status)` or `timeout`; false on timeout.
 /// Asserts that the spy saw exactly one reply to each of `client`'s `sent` requests.
 void ExpectExactlyOneReplyEach(ReplySpy& spy, const Client& client, std::size_t sent) {

@@ -103,6 +103,11 @@ std::unique_ptr<ChildProcess> StartGraspd(int domain, const std::vector<std::str
 bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done,
                    std::chrono::milliseconds timeout);
 
+/// The catalogue once it holds every one of `names` (graspd publishes its start-up
+/// objects one by one, possibly after a client has matched); what is there on timeout.
+std::vector<ObjectInfo> WaitForObjects(Client& client, const std::vector<std::string>& names,
+                                       std::chrono::milliseconds timeout);
+
 struct CommandResult {
   int exit_code{-1};  ///< -1 when killed by a signal (or on the time limit)
   std::string out, err;

@@ -189,8 +189,8 @@ TEST_F(FastDdsInteropTest, CatalogueAndStatusReachAFastDdsReaderIntact) {
   ASSERT_TRUE(cyclone.WaitForService(kStartTimeout));
   // The Fast DDS client joins late: transient-local durability must deliver
   // what graspd published before it existed.
-  std::vector<ObjectInfo> reference;
-  for (int i = 0; i < 100 && reference.size() < 2; ++i) reference = cyclone.Objects(milliseconds(500));
+  // graspd may publish its start-up objects after the client has matched.
+  const std::vector<ObjectInfo> reference = WaitForObjects(cyclone, {"cylinder", "sphere"}, kStartTimeout);
   ASSERT_EQ(reference.size(), 2u);
 
   const FastDdsRun run = RunFastDdsClient(domain_, {"catalogue name=cylinder", "catalogue name=sphere", "status"});
