@@ -664,24 +664,93 @@ TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {
   }
 }
 
+// The ranking resumes a set's bound where its last turn left it: in pieces, the
+// descent takes exactly the steps it takes in one go.
+TEST(PlannerTest, EpsilonUpperBoundResumesWhereItStopped) {
+  constexpr double kLength = 0.7;
+  constexpr int kIterations = 40;
+  constexpr int kStarts = 4;
+  std::mt19937_64 rng(5);
+  int compared = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    std::vector<Contact> contacts;
+    for (int i = 0; i < 4; ++i) {
+      const Vector3d p = 0.5 * RandomUnit(rng);
+      contacts.push_back(MakeContact(p, -p + 0.3 * RandomUnit(rng), 0.6));
+    }
+    const Grasp grasp(contacts);
+    const double whole = internal::CalcEpsilonUpperBound(
+        grasp, kLength, kIterations, -std::numeric_limits<double>::infinity(), kStarts);
+    internal::UpperBoundSearch search;
+    internal::StartEpsilonUpperBound(grasp, kLength, kStarts, &search);
+    double pieces = 0.0;
+    int calls = 0;
+    while (!search.done()) {
+      pieces = internal::ContinueEpsilonUpperBound(
+          grasp, kLength, kIterations, -std::numeric_limits<double>::infinity(), 7 + trial % 5, &search);
+      ++calls;
+    }
+    EXPECT_EQ(pieces, whole) << "trial " << trial;
+    EXPECT_GT(calls, kStarts) << "trial " << trial;  // really in pieces
+    // A spent search stays where it is.
+    EXPECT_EQ(internal::ContinueEpsilonUpperBound(grasp, kLength, kIterations, 0.0, 100, &search), whole);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 100);
+}
+
 // Lazy evaluation returns the grasps that ranking every force-closure set by
-// epsilon would: compare with a brute-force greedy pass over all of them.
+// epsilon would: compare with a brute-force greedy pass over all of them, on
+// both primitives, for one and several grasps, four and five fingers, and with
+// near-duplicates by the hundred.
 TEST(PlannerTest, LazyRankingMatchesBruteForce) {
-  const auto sphere = Sphere(3000);
-  PlanRequest request = FourAnywhere(0.5, 600);
-  request.top_k = 8;
-  const PlanResult result = Plan(*sphere, request);
-  ASSERT_EQ(result.grasps.size(), 8u);
-  EXPECT_LT(result.stats.epsilons, result.stats.force_closure);  // the point of it
-  // Brute force: with top_k beyond the number of sets, every force-closure set
-  // is evaluated and the greedy merging runs over all of them.
-  request.top_k = 100000;
-  const PlanResult all = Plan(*sphere, request);
-  EXPECT_EQ(all.stats.epsilons, all.stats.force_closure);
-  ASSERT_GE(all.grasps.size(), 8u);
-  for (std::size_t g = 0; g < 8; ++g) {
-    EXPECT_EQ(result.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
-    EXPECT_EQ(result.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
+  struct Case {
+    const char* name;
+    std::shared_ptr<const ObjectModel> object;
+    int fingers, top_k;
+    bool caps;  // fingers confined to small caps at a tetrahedron's corners
+  };
+  const auto cylinder = ObjectModel::MakeCylinder(0.3, 1.0, SamplingOptions{3000, 3});
+  const std::vector<Case> cases = {
+      {"sphere, 4 fingers, top 8", Sphere(3000), 4, 8, false},
+      {"cylinder, 4 fingers, top 1", cylinder, 4, 1, false},
+      {"cylinder, 5 fingers, top 3", cylinder, 5, 3, false},
+      // Caps of radius 3 merging tolerances on a dense sampling: many sets are
+      // near-duplicates, so the merging skips grasps among the best and keeps
+      // some below the top_k-th epsilon evaluated.
+      {"sphere caps, 4 fingers, top 20", Sphere(100000), 4, 20, true},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    PlanRequest request = FourAnywhere(0.5, 600);
+    request.fingers = MakeUnconstrainedFingers(c.fingers);
+    request.top_k = c.top_k;
+    if (c.caps) {
+      const double radius = 3.0 * kDuplicateFraction * c.object->report().characteristic_length;
+      const std::array<Vector3d, 4> corners = {Vector3d(1, 1, 1), Vector3d(1, -1, -1),
+                                               Vector3d(-1, 1, -1), Vector3d(-1, -1, 1)};
+      for (std::size_t f = 0; f < 4; ++f) {
+        request.fingers[f].shape = FingerRegion::Shape::kSphere;
+        request.fingers[f].center_P = 0.5 * corners[f].normalized();
+        request.fingers[f].radius = radius;
+      }
+    }
+    const PlanResult result = Plan(*c.object, request);
+    ASSERT_EQ(result.grasps.size(), static_cast<std::size_t>(c.top_k));
+    EXPECT_LT(result.stats.epsilons, result.stats.force_closure);  // the point of it
+    if (c.caps) {
+      EXPECT_LT(result.stats.unique, result.stats.force_closure - 20);  // merging at work
+    }
+    // Brute force: with top_k beyond the number of sets, every force-closure set
+    // is evaluated and the greedy merging runs over all of them.
+    request.top_k = 100000;
+    const PlanResult all = Plan(*c.object, request);
+    EXPECT_EQ(all.stats.epsilons, all.stats.force_closure);
+    ASSERT_GE(all.grasps.size(), static_cast<std::size_t>(c.top_k));
+    for (std::size_t g = 0; g < static_cast<std::size_t>(c.top_k); ++g) {
+      EXPECT_EQ(result.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
+      EXPECT_EQ(result.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
+    }
   }
 }
 

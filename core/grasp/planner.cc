@@ -41,15 +41,17 @@ constexpr double kEpsilonTie = 1e-9;
 constexpr double kOneSidedMargin = 1e-12;
 constexpr int kMaxThreads = 1024;
 // Projected subgradient descent of the support function for the epsilon upper
-// bound: initial step, iterations of the coarse bound every force-closure set
-// gets, and the refinement's cap per start and number of starts (~40 ns an
-// iteration for four contacts), tuned on the paper's two cases by instruction
-// counts: most refinements stop far earlier, as soon as the bound falls below
-// the epsilon it would have to beat.
+// bound: initial step, the cap of steps per start and the number of starts
+// (~40 ns a step for four contacts), tuned on the paper's two cases by
+// instruction counts. Every set starts with the axes' bound (no steps); a set's
+// turn in the ranking refines its bound until it is below this fraction of the
+// next set's (or below the epsilon it would have to beat), so most sets take far
+// fewer steps than the cap.
 constexpr double kUpperBoundStep = 1.0;
-constexpr int kCoarseBoundIterations = 10;
 constexpr int kBoundIterations = 120;
 constexpr int kBoundStarts = 5;
+constexpr double kRefineBelowNext = 0.9;
+constexpr double kPolyakFactor = 2.0;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
@@ -292,6 +294,10 @@ struct Found {
   double epsilon{-1.0};  // computed lazily, only for grasps that may rank
   double min_mu{std::numeric_limits<double>::quiet_NaN()};
   bool geometric{false};
+  // How far the ranking has got with it: the bound's descent can go on, is
+  // spent, or the bound is from an epsilon search that stopped below a target.
+  enum class Stage : std::uint8_t { kDescending, kDescended, kProvedBelow } stage{Stage::kDescending};
+  internal::UpperBoundSearch bound;  // the descent behind `upper`, resumable
 };
 
 struct Counts {
@@ -613,97 +619,235 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp) {
   return false;
 }
 
-double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
-                             double stop_below, int starts) {
-  using Vector6d = Eigen::Matrix<double, 6, 1>;
-  const int n = grasp.size();
-  if (n < 2) return 0.0;  // never force closure
-  const double inv_length = 1.0 / characteristic_length;
-  // Contacts as structure of arrays, so the per-contact loop of the support
-  // function vectorises (it runs ~10^6 times per plan).
-  std::array<double, kMaxContacts> px{}, py{}, pz{}, nx{}, ny{}, nz{}, cos_theta{}, sin_theta{};
-  for (int i = 0; i < n; ++i) {
-    const std::size_t k = static_cast<std::size_t>(i);
-    const double mu = grasp[i].mu;
-    cos_theta[k] = 1.0 / std::sqrt(1.0 + mu * mu);
-    sin_theta[k] = mu * cos_theta[k];
-    px[k] = grasp[i].p_OC.x();
-    py[k] = grasp[i].p_OC.y();
-    pz[k] = grasp[i].p_OC.z();
-    nx[k] = grasp[i].n_O.x();
-    ny[k] = grasp[i].n_O.y();
-    nz[k] = grasp[i].n_O.z();
+namespace {
+
+// The exact-cone support function h_W of a grasp's primitive wrenches, with the
+// contacts as structure of arrays so that its per-contact loop vectorises (it
+// runs ~10^6 times per plan).
+class WrenchSupport {
+ public:
+  WrenchSupport(const Grasp& grasp, double characteristic_length)
+      : n_(grasp.size()), inv_length_(1.0 / characteristic_length) {
+    for (int i = 0; i < n_; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i);
+      const double mu = grasp[i].mu;
+      cos_theta_[k] = 1.0 / std::sqrt(1.0 + mu * mu);
+      sin_theta_[k] = mu * cos_theta_[k];
+      px_[k] = grasp[i].p_OC.x();
+      py_[k] = grasp[i].p_OC.y();
+      pz_[k] = grasp[i].p_OC.z();
+      nx_[k] = grasp[i].n_O.x();
+      ny_[k] = grasp[i].n_O.y();
+      nz_[k] = grasp[i].n_O.z();
+    }
   }
+
   // h(u) = max over contacts of the largest u.w on the cone's rim. For contact
   // i, u.w = f.g with g = u_f + (u_tau x p_i)/L, maximised on the rim by
   // f = cos(theta) n + sin(theta) g_perp/|g_perp|. The maximising wrench (a
   // subgradient of h at u) is built for the winning contact only.
-  const auto support = [&](const Vector6d& u, Vector6d* w) {
+  double Eval(const UpperBoundSearch::Vector6d& u, UpperBoundSearch::Vector6d* w) const {
+    if (n_ < 2) __builtin_unreachable();  // a Grasp has 2.. contacts
     const double ux = u[0], uy = u[1], uz = u[2];
-    const double tx = inv_length * u[3], ty = inv_length * u[4], tz = inv_length * u[5];
-    std::array<double, kMaxContacts> h, along, across, gx, gy, gz;  // first n used
-    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i) {
-      gx[i] = ux + (ty * pz[i] - tz * py[i]);
-      gy[i] = uy + (tz * px[i] - tx * pz[i]);
-      gz[i] = uz + (tx * py[i] - ty * px[i]);
-      along[i] = gx[i] * nx[i] + gy[i] * ny[i] + gz[i] * nz[i];
+    const double tx = inv_length_ * u[3], ty = inv_length_ * u[4], tz = inv_length_ * u[5];
+    std::array<double, kMaxContacts> h, along, across, gx, gy, gz;  // first n_ used
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n_); ++i) {
+      gx[i] = ux + (ty * pz_[i] - tz * py_[i]);
+      gy[i] = uy + (tz * px_[i] - tx * pz_[i]);
+      gz[i] = uz + (tx * py_[i] - ty * px_[i]);
+      along[i] = gx[i] * nx_[i] + gy[i] * ny_[i] + gz[i] * nz_[i];
       const double perp2 = gx[i] * gx[i] + gy[i] * gy[i] + gz[i] * gz[i] - along[i] * along[i];
       across[i] = std::sqrt(perp2 > 0.0 ? perp2 : 0.0);
-      h[i] = cos_theta[i] * along[i] + sin_theta[i] * across[i];
+      h[i] = cos_theta_[i] * along[i] + sin_theta_[i] * across[i];
     }
     std::size_t b = 0;
-    for (std::size_t i = 1; i < static_cast<std::size_t>(n); ++i) {
+    for (std::size_t i = 1; i < static_cast<std::size_t>(n_); ++i) {
       if (h[i] > h[b]) b = i;
     }
-    const Eigen::Vector3d n_b(nx[b], ny[b], nz[b]);
-    Eigen::Vector3d f = cos_theta[b] * n_b;
+    const Eigen::Vector3d n_b(nx_[b], ny_[b], nz_[b]);
+    Eigen::Vector3d f = cos_theta_[b] * n_b;
     if (across[b] > 0.0) {
       const Eigen::Vector3d g(gx[b], gy[b], gz[b]);
-      f += (sin_theta[b] / across[b]) * (g - along[b] * n_b);
+      f += (sin_theta_[b] / across[b]) * (g - along[b] * n_b);
     }
     w->head<3>() = f;
-    w->tail<3>() = inv_length * Eigen::Vector3d(px[b], py[b], pz[b]).cross(f);
+    w->tail<3>() = inv_length_ * Eigen::Vector3d(px_[b], py_[b], pz_[b]).cross(f);
     return h[b];
-  };
-  // h restricted to the sphere has local minima, so the descent restarts from
-  // the next best coordinate directions while the bound is still above the
-  // target: on the paper's sphere case five starts leave ~15x fewer grasps for
-  // the costly search than one, for ~30% more support evaluations.
-  constexpr int kAxes = 12;
-  std::array<double, kAxes> axis_h{};
-  std::array<int, kAxes> order{};
-  Vector6d w;
-  double upper = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < kAxes; ++k) {
-    Vector6d e = Vector6d::Zero();
-    e[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
-    axis_h[static_cast<std::size_t>(k)] = support(e, &w);
-    order[static_cast<std::size_t>(k)] = k;
-    upper = std::min(upper, axis_h[static_cast<std::size_t>(k)]);
   }
-  const int start_count = std::clamp(starts, 1, kAxes);
-  std::partial_sort(order.begin(), order.begin() + start_count, order.end(), [&](int a, int b) {
+
+  // h(u) and h(-u) at once: g_i changes sign, so its part along n_i does and
+  // the part across it does not.
+  std::pair<double, double> EvalBothSigns(const UpperBoundSearch::Vector6d& u) const {
+    const double ux = u[0], uy = u[1], uz = u[2];
+    const double tx = inv_length_ * u[3], ty = inv_length_ * u[4], tz = inv_length_ * u[5];
+    double plus = -std::numeric_limits<double>::infinity(), minus = plus;
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n_); ++i) {
+      const double gx = ux + (ty * pz_[i] - tz * py_[i]);
+      const double gy = uy + (tz * px_[i] - tx * pz_[i]);
+      const double gz = uz + (tx * py_[i] - ty * px_[i]);
+      const double along = gx * nx_[i] + gy * ny_[i] + gz * nz_[i];
+      const double perp2 = gx * gx + gy * gy + gz * gz - along * along;
+      const double across = sin_theta_[i] * std::sqrt(perp2 > 0.0 ? perp2 : 0.0);
+      plus = std::max(plus, across + cos_theta_[i] * along);
+      minus = std::max(minus, across - cos_theta_[i] * along);
+    }
+    return {plus, minus};
+  }
+
+  // h at the 12 directions +-e_k of R^6 (Axis(k)) at once: there g_i is e_k for
+  // a force axis and (e_k x p_i)/L for a torque axis, so its part along n_i is
+  // n_i[k] or (p_i x n_i)[k]/L, and |g_i|^2 is 1 or (|p_i|^2 - p_i[k]^2)/L^2,
+  // and both signs share the square root.
+  void EvalAxes(std::array<double, UpperBoundSearch::kAxes>* h) const {
+    const double inv_l2 = inv_length_ * inv_length_;
+    h->fill(-std::numeric_limits<double>::infinity());
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n_); ++i) {
+      const std::array<double, 6> along = {
+          nx_[i], ny_[i], nz_[i],
+          inv_length_ * (py_[i] * nz_[i] - pz_[i] * ny_[i]),
+          inv_length_ * (pz_[i] * nx_[i] - px_[i] * nz_[i]),
+          inv_length_ * (px_[i] * ny_[i] - py_[i] * nx_[i])};
+      const std::array<double, 6> g2 = {1.0, 1.0, 1.0,
+                                        inv_l2 * (py_[i] * py_[i] + pz_[i] * pz_[i]),
+                                        inv_l2 * (pz_[i] * pz_[i] + px_[i] * px_[i]),
+                                        inv_l2 * (px_[i] * px_[i] + py_[i] * py_[i])};
+      for (std::size_t d = 0; d < 6; ++d) {
+        const double perp2 = g2[d] - along[d] * along[d];
+        const double across = sin_theta_[i] * std::sqrt(perp2 > 0.0 ? perp2 : 0.0);
+        const double a = cos_theta_[i] * along[d];
+        (*h)[2 * d] = std::max((*h)[2 * d], a + across);
+        (*h)[2 * d + 1] = std::max((*h)[2 * d + 1], across - a);
+      }
+    }
+  }
+
+ private:
+  int n_;
+  double inv_length_;
+  std::array<double, kMaxContacts> px_{}, py_{}, pz_{}, nx_{}, ny_{}, nz_{}, cos_theta_{}, sin_theta_{};
+};
+
+UpperBoundSearch::Vector6d Axis(int k) {
+  UpperBoundSearch::Vector6d e = UpperBoundSearch::Vector6d::Zero();
+  e[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
+  return e;
+}
+
+// The moment about the line through contacts i and j (direction a), as a
+// functional of the wrench (f, tau/L): a.((p - p_i) x f) = (L a).(tau/L) +
+// (p_i x a).f. Only the other contacts resist it, so h is often small there.
+// Zero when the contacts coincide.
+UpperBoundSearch::Vector6d PairDirection(const Grasp& grasp, double length, int i, int j) {
+  UpperBoundSearch::Vector6d u = UpperBoundSearch::Vector6d::Zero();
+  const Eigen::Vector3d a = grasp[j].p_OC - grasp[i].p_OC;
+  const double a_norm = a.norm();
+  if (!(a_norm > 0.0)) return u;
+  u.head<3>() = grasp[i].p_OC.cross(a);
+  u.tail<3>() = length * a;
+  return u.normalized();
+}
+
+// Start direction k: the axes, then +- PairDirection for each pair i < j.
+UpperBoundSearch::Vector6d StartDirection(const Grasp& grasp, double length, int k) {
+  if (k < UpperBoundSearch::kAxes) return Axis(k);
+  int pair = (k - UpperBoundSearch::kAxes) / 2;
+  const double sign = ((k - UpperBoundSearch::kAxes) % 2 == 0) ? 1.0 : -1.0;
+  for (int i = 0; i < grasp.size(); ++i) {
+    const int later = grasp.size() - 1 - i;
+    if (pair < later) return sign * PairDirection(grasp, length, i, i + 1 + pair);
+    pair -= later;
+  }
+  assert(false && "start direction out of range");
+  return Axis(0);
+}
+
+// Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
+double Padded(double h) { return h * (1.0 + 1e-9) + 1e-12; }
+
+}  // namespace
+
+void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int starts,
+                            UpperBoundSearch* search) {
+  const WrenchSupport support(grasp, characteristic_length);
+  constexpr int kMaxDirections = UpperBoundSearch::kAxes + kMaxContacts * (kMaxContacts - 1);
+  std::array<double, kMaxDirections> axis_h{};
+  std::array<int, kMaxDirections> order{};
+  std::array<double, UpperBoundSearch::kAxes> axes{};
+  support.EvalAxes(&axes);
+  std::copy(axes.begin(), axes.end(), axis_h.begin());
+  int count = UpperBoundSearch::kAxes;
+  for (int i = 0; i < grasp.size(); ++i) {
+    for (int j = i + 1; j < grasp.size(); ++j) {
+      const UpperBoundSearch::Vector6d u = PairDirection(grasp, characteristic_length, i, j);
+      // Coincident contacts give no direction; +inf keeps it from being chosen.
+      const std::pair<double, double> h =
+          u.isZero() ? std::pair<double, double>(std::numeric_limits<double>::infinity(),
+                                                 std::numeric_limits<double>::infinity())
+                     : support.EvalBothSigns(u);
+      axis_h[static_cast<std::size_t>(count++)] = h.first;
+      axis_h[static_cast<std::size_t>(count++)] = h.second;
+    }
+  }
+  search->upper = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < count; ++k) {
+    order[static_cast<std::size_t>(k)] = k;
+    search->upper = std::min(search->upper, axis_h[static_cast<std::size_t>(k)]);
+  }
+  search->start_count = std::clamp(starts, 1, UpperBoundSearch::kAxes);
+  std::partial_sort(order.begin(), order.begin() + search->start_count, order.begin() + count, [&](int a, int b) {
     return axis_h[static_cast<std::size_t>(a)] < axis_h[static_cast<std::size_t>(b)];
   });
-  // Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
-  const auto padded = [](double h) { return h * (1.0 + 1e-9) + 1e-12; };
-  for (int start = 0; start < start_count && padded(upper) >= stop_below; ++start) {
-    const int k = order[static_cast<std::size_t>(start)];
-    Vector6d u = Vector6d::Zero();
-    u[k / 2] = (k % 2 == 0) ? 1.0 : -1.0;
-    for (int it = 0; it < iterations && padded(upper) >= stop_below; ++it) {
-      const double h = support(u, &w);
-      upper = std::min(upper, h);
-      const Vector6d tangent = w - w.dot(u) * u;
-      double step = kUpperBoundStep / (1.0 + 0.2 * it);
-      // With a target level, Polyak's step (h - target)/|g|^2 aims straight at it.
-      const double t2 = tangent.squaredNorm();
-      if (std::isfinite(stop_below) && t2 > 0.0) step = std::max(step, (h - stop_below) / t2);
-      u = (u - step * tangent).normalized();
-    }
-    upper = std::min(upper, support(u, &w));
+  for (int k = 0; k < search->start_count; ++k) {
+    search->order[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(order[static_cast<std::size_t>(k)]);
   }
-  return padded(upper);
+  search->start = 0;
+  search->iteration = 0;
+  search->u = StartDirection(grasp, characteristic_length, search->order[0]);
+  if (grasp.size() < 2) {  // never force closure
+    search->upper = 0.0;
+    search->start = search->start_count;
+  }
+}
+
+double ContinueEpsilonUpperBound(const Grasp& grasp, double characteristic_length,
+                                 int iterations, double stop_below, int max_steps,
+                                 UpperBoundSearch* search) {
+  const WrenchSupport support(grasp, characteristic_length);
+  UpperBoundSearch::Vector6d w;
+  UpperBoundSearch& s = *search;
+  for (int steps = 0; steps < max_steps && !s.done() && Padded(s.upper) >= stop_below; ++steps) {
+    if (s.iteration >= iterations) {
+      // This start is spent: its last point counts, then the next start.
+      s.upper = std::min(s.upper, support.Eval(s.u, &w));
+      if (++s.start < s.start_count) {
+        s.u = StartDirection(grasp, characteristic_length, s.order[static_cast<std::size_t>(s.start)]);
+        s.iteration = 0;
+      }
+      continue;
+    }
+    const double h = support.Eval(s.u, &w);
+    s.upper = std::min(s.upper, h);
+    const UpperBoundSearch::Vector6d tangent = w - w.dot(s.u) * s.u;
+    const double t2 = tangent.squaredNorm();
+    double step = kUpperBoundStep / (1.0 + 0.2 * s.iteration);
+    if (std::isfinite(stop_below) && t2 > 0.0) {
+      // With a target level, Polyak's step (h - target)/|g|^2, doubled because
+      // renormalising onto the sphere shortens it (1.5 or 2.5 take ~50% more
+      // steps on the paper's cases), and no longer than |step * tangent| = 1.
+      step = std::min(kPolyakFactor * (h - stop_below) / t2, 1.0 / std::sqrt(t2));
+    }
+    s.u = (s.u - step * tangent).normalized();
+    ++s.iteration;
+  }
+  return Padded(s.upper);
+}
+
+double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
+                             double stop_below, int starts) {
+  UpperBoundSearch search;
+  StartEpsilonUpperBound(grasp, characteristic_length, starts, &search);
+  return ContinueEpsilonUpperBound(grasp, characteristic_length, iterations, stop_below,
+                                   std::numeric_limits<int>::max(), &search);
 }
 
 }  // namespace internal
@@ -771,12 +915,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   for (WorkerOutput& out : outputs) found.insert(found.end(), out.found.begin(), out.found.end());
   stats.classify_ms = MsSince(classify_start);
 
-  // Stage 3: rank. The result is what a greedy pass in epsilon order would give
-  // (each grasp kept unless it is a near-duplicate of a better kept one), but
-  // epsilon (costly) is computed lazily: grasps are taken in order of their cheap
-  // upper bound, and an evaluated grasp is final once no unevaluated bound
-  // exceeds its epsilon. The pass stops after top_k kept grasps and those tied
-  // with the last (for the min_mu tie-break).
+  // Stage 3: rank (merging near-duplicates, then best first, see below).
   const Clock::time_point rank_start = Clock::now();
   // The time budget covers ranking too: once spent, grasps whose epsilon is not
   // yet known are left out of the ranking rather than delaying the answer.
@@ -806,19 +945,26 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       }
     }
   }
-  // Screening. (1) A coarse bound for every set. (2) In order of coarse bound,
-  // each worker (taking every threads-th set) keeps the top_k epsilons it has
-  // seen; a set whose bound is below its top_k-th cannot rank there and is left
-  // pending; otherwise its bound is refined until it falls below that, or up to
-  // the cap, and then the set is evaluated by an epsilon search that stops as
-  // soon as it proves the set below that threshold. The best candidates come first, so
-  // the threshold rises fast and most sets need no more than the coarse bound.
-  // The thresholds depend on the thread count, which changes only how much is
-  // evaluated: the ranking below is exact for any valid bounds.
+  // Best first. The result is what a greedy pass in epsilon order would give
+  // (each grasp kept unless it is a near-duplicate of a better kept one), but
+  // epsilon (costly) is computed lazily. Every set starts with the bound of its
+  // start directions (in parallel); then the set with the highest bound is
+  // taken, one at a time: while its descent can go on, it takes steps until its
+  // bound is below kRefineBelowNext of the next set's (or below the target), and
+  // goes back; once spent, it is evaluated by an epsilon search that stops early
+  // once it proves the set below the top_k-th epsilon found so far (and goes back
+  // with that lower bound). An evaluated grasp is final once no pending bound
+  // exceeds its epsilon. So each set's bound is refined only as far as its turn
+  // needs, the costly searches go to the sets whose tight bounds are highest,
+  // and the threshold that prunes the rest is near its final value after a few
+  // of them. Serial: the order of the work is what saves it. The pass stops
+  // after top_k kept grasps and those tied with the last (for the min_mu
+  // tie-break).
   const std::size_t top_k = static_cast<std::size_t>(request.top_k);
   std::vector<Grasp> scratch;
   for (int w = 0; w < threads; ++w) scratch.push_back(MakeScratchGrasp(n));
   const double length = solver_options.characteristic_length;
+  constexpr double kNone = -std::numeric_limits<double>::infinity();
   {
     const int workers = static_cast<int>(std::max<std::size_t>(
         1, std::min<std::size_t>(static_cast<std::size_t>(threads), found.size() / 64)));
@@ -830,63 +976,15 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       for (std::size_t r = begin; r < end; ++r) {
         if ((r - begin) % kCancelCheckPeriod == 0 && cancelled()) break;  // bounds stay +inf
         FillGrasp(found[r], contacts, n, &grasp);
-        found[r].upper = internal::CalcEpsilonUpperBound(grasp, length, kCoarseBoundIterations);
+        internal::UpperBoundSearch& bound = found[r].bound;
+        internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
+        found[r].upper = internal::ContinueEpsilonUpperBound(grasp, length, kBoundIterations, kNone,
+                                                             0, &bound);
       }
     });
-    std::vector<int> by_coarse(found.size());
-    for (std::size_t r = 0; r < found.size(); ++r) by_coarse[r] = static_cast<int>(r);
-    std::sort(by_coarse.begin(), by_coarse.end(), [&](int a, int b) {
-      const Found& fa = found[static_cast<std::size_t>(a)];
-      const Found& fb = found[static_cast<std::size_t>(b)];
-      if (fa.upper != fb.upper) return fa.upper > fb.upper;
-      return fa.set < fb.set;
-    });
-    std::vector<std::int64_t> evaluations(static_cast<std::size_t>(workers), 0);
-    RunWorkers(workers, [&](int w) {
-      std::vector<double> best;  // min-heap of this worker's top_k epsilons
-      best.reserve(top_k);
-      std::int64_t searches = 0;  // local: workers' counters side by side would share a line
-      Grasp& grasp = scratch[static_cast<std::size_t>(w)];
-      ForceClosureSolver& solver = solvers[static_cast<std::size_t>(w)];
-      for (std::size_t i = static_cast<std::size_t>(w); i < by_coarse.size(); i += static_cast<std::size_t>(workers)) {
-        Found& g = found[static_cast<std::size_t>(by_coarse[i])];
-        const bool full = best.size() >= top_k;
-        if (full && g.upper < best.front()) continue;
-        if ((full && over_budget()) || cancelled()) break;  // always rank a first top_k
-        FillGrasp(g, contacts, n, &grasp);
-        if (full) {
-          g.upper = std::min(g.upper, internal::CalcEpsilonUpperBound(grasp, length, kBoundIterations,
-                                                                      best.front(), kBoundStarts));
-          if (g.upper < best.front()) continue;
-          // The bound's descent is local; the expanding polytope is not, and it
-          // stops as soon as it proves the grasp below the threshold.
-          ++searches;
-          bool below = false;
-          const double value = solver.CalcEpsilonUnlessBelow(grasp, best.front(), &below);
-          if (below) {
-            g.upper = std::min(g.upper, value);
-            continue;
-          }
-          g.epsilon = value;
-        } else {
-          ++searches;
-          g.epsilon = solver.CalcEpsilon(grasp);
-        }
-        if (!full) {
-          best.push_back(g.epsilon);
-          std::push_heap(best.begin(), best.end(), std::greater<double>());
-        } else if (g.epsilon > best.front()) {
-          std::pop_heap(best.begin(), best.end(), std::greater<double>());
-          best.back() = g.epsilon;
-          std::push_heap(best.begin(), best.end(), std::greater<double>());
-        }
-      }
-      evaluations[static_cast<std::size_t>(w)] = searches;
-    });
-    for (const std::int64_t e : evaluations) stats.epsilons += e;
   }
 
-  // Unevaluated grasps in a max-heap by bound, evaluated ones by epsilon.
+  // Pending grasps in a max-heap by bound, evaluated ones by epsilon.
   const auto by_upper = [&](int a, int b) {
     const Found& fa = found[static_cast<std::size_t>(a)];
     const Found& fb = found[static_cast<std::size_t>(b)];
@@ -899,24 +997,22 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     if (fa.epsilon != fb.epsilon) return fa.epsilon < fb.epsilon;
     return fa.set > fb.set;
   };
-  std::vector<int> pending, evaluated;
-  for (std::size_t r = 0; r < found.size(); ++r) {
-    (found[r].epsilon >= 0.0 ? evaluated : pending).push_back(static_cast<int>(r));
-  }
+  std::vector<int> pending(found.size()), evaluated;
+  for (std::size_t r = 0; r < found.size(); ++r) pending[r] = static_cast<int>(r);
   std::make_heap(pending.begin(), pending.end(), by_upper);
-  std::make_heap(evaluated.begin(), evaluated.end(), by_epsilon);
+  // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
+  // not: a target for the bounds and the searches, never a reason to drop a set.
+  std::vector<double> best;
+  best.reserve(top_k);
   std::vector<int> kept;
   DuplicateIndex kept_index(found, samples, n, key_finger, tolerance);
-  // One grasp at a time on one thread; on several, batches big enough to pay
-  // for starting the threads.
-  const std::size_t batch_size = threads == 1 ? 1 : static_cast<std::size_t>(8 * threads);
   double kth = 0.0;  // epsilon of the top_k-th kept grasp
-  std::vector<int> batch;
-  constexpr double kNone = -std::numeric_limits<double>::infinity();
+  Grasp& grasp = scratch[0];
+  ForceClosureSolver& solver = solvers[0];
   for (;;) {
     const double bound = pending.empty() ? kNone : found[static_cast<std::size_t>(pending.front())].upper;
     if (!evaluated.empty() && found[static_cast<std::size_t>(evaluated.front())].epsilon >= bound) {
-      // No unevaluated grasp can beat it: it is the next in epsilon order.
+      // No pending grasp can beat it: it is the next in epsilon order.
       std::pop_heap(evaluated.begin(), evaluated.end(), by_epsilon);
       const int r = evaluated.back();
       evaluated.pop_back();
@@ -931,38 +1027,59 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     if (pending.empty()) break;
     if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
-    if ((kept.size() + evaluated.size() >= top_k && over_budget()) || cancelled()) {
+    // Always rank a first top_k, whatever the budget.
+    if (cancelled() ||
+        (kept.size() + evaluated.size() >= top_k && over_budget())) {
       pending.clear();  // rank what is evaluated
       continue;
     }
-    // Evaluate the best pending bounds (already pushed to the cap).
-    batch.clear();
-    while (!pending.empty() && batch.size() < batch_size) {
-      std::pop_heap(pending.begin(), pending.end(), by_upper);
-      batch.push_back(pending.back());
-      pending.pop_back();
-    }
-    const int workers = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(threads), batch.size()));
-    // Once top_k are kept, a grasp proved below the last of them cannot rank.
-    const double threshold = kept.size() >= top_k ? kth - kEpsilonTie : kNone;
-    RunWorkers(workers, [&](int w) {
-      Grasp& grasp = scratch[static_cast<std::size_t>(w)];
-      for (std::size_t j = static_cast<std::size_t>(w); j < batch.size(); j += static_cast<std::size_t>(workers)) {
-        Found& g = found[static_cast<std::size_t>(batch[j])];
-        FillGrasp(g, contacts, n, &grasp);
-        bool below = false;
-        const double value = solvers[static_cast<std::size_t>(w)].CalcEpsilonUnlessBelow(grasp, threshold, &below);
-        if (!below) g.epsilon = value;
+    std::pop_heap(pending.begin(), pending.end(), by_upper);
+    const int r = pending.back();
+    pending.pop_back();
+    Found& g = found[static_cast<std::size_t>(r)];
+    // Once top_k are kept, a grasp proved below the last of them cannot rank;
+    // before, the top_k-th epsilon seen is a target that only orders the work.
+    const bool final_threshold = kept.size() >= top_k;
+    const double target = final_threshold ? kth - kEpsilonTie
+                          : best.size() >= top_k ? best.front()
+                                                 : kNone;
+    FillGrasp(g, contacts, n, &grasp);
+    if (g.stage == Found::Stage::kDescending) {
+      const double next = pending.empty() ? kNone : kRefineBelowNext * found[static_cast<std::size_t>(pending.front())].upper;
+      const double aim = std::max(target, next);
+      g.upper = std::min(g.upper, internal::ContinueEpsilonUpperBound(
+                                      grasp, length, kBoundIterations, aim,
+                                      std::numeric_limits<int>::max(), &g.bound));
+      if (g.bound.done()) g.stage = Found::Stage::kDescended;
+    } else {
+      // A set proved below an earlier target and on top again is searched to the
+      // end unless the threshold is final.
+      const double threshold = final_threshold || g.stage == Found::Stage::kDescended ? target : kNone;
+      ++stats.epsilons;
+      bool below = false;
+      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below);
+      if (below) {
+        g.upper = std::min(g.upper, value);
+        g.stage = Found::Stage::kProvedBelow;
+        if (final_threshold) continue;  // cannot rank: dropped
+      } else {
+        g.epsilon = value;
+        evaluated.push_back(r);
+        std::push_heap(evaluated.begin(), evaluated.end(), by_epsilon);
+        if (best.size() < top_k) {
+          best.push_back(value);
+          std::push_heap(best.begin(), best.end(), std::greater<double>());
+        } else if (value > best.front()) {
+          std::pop_heap(best.begin(), best.end(), std::greater<double>());
+          best.back() = value;
+          std::push_heap(best.begin(), best.end(), std::greater<double>());
+        }
+        continue;
       }
-    });
-    for (const int r : batch) {
-      if (found[static_cast<std::size_t>(r)].epsilon < 0.0) continue;  // proved below: dropped
-      evaluated.push_back(r);
-      std::push_heap(evaluated.begin(), evaluated.end(), by_epsilon);
     }
-    stats.epsilons += static_cast<std::int64_t>(batch.size());
+    pending.push_back(r);
+    std::push_heap(pending.begin(), pending.end(), by_upper);
   }
-
   // min_mu for the kept grasps (top_k and ties with the last).
   const std::size_t scored = kept.size();
   for (std::size_t i = 0; i < scored; ++i) {

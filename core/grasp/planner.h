@@ -16,16 +16,19 @@
 //  3. the exact test (ForceClosureSolver) for the rest.
 // Method::kGeometric runs step 1 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
-// Epsilon is computed only for force-closure sets whose cheap upper bound
-// (internal::CalcEpsilonUpperBound) could still place them among the top_k, and
-// its search stops early once it proves a set below the current top_k; min_mu
-// only for the returned ones (and ties with the last).
+// Ranking is best first on a cheap upper bound of epsilon
+// (internal::CalcEpsilonUpperBound): the set with the highest bound has its
+// bound refined, or once refined its epsilon computed, by a search that stops
+// early once it proves the set below the top_k-th epsilon found so far. So
+// epsilon is computed only for sets whose tight bounds reach the top; min_mu only
+// for the returned ones (and ties with the last).
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
 // and results are merged in set order, so without a time budget the result
 // depends only on (object, request minus threads). With a time budget the number
 // of sets drawn, hence the result, depends on the machine's speed.
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -199,12 +202,37 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp);
 /// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
 /// at any u bounds it. h_W is minimised approximately by at most `iterations`
 /// projected subgradient steps (~40 ns each for four contacts) from each of the
-/// `starts` (1..12) best coordinate directions in turn. With a finite
-/// `stop_below` the steps are at least Polyak's toward that level, and the
-/// descent stops once the bound is below it.
+/// `starts` (1..12) best start directions in turn: the 12 coordinate directions
+/// and, for each pair of contacts, +- the moment about the line through them
+/// (which only the other contacts resist). With a finite `stop_below` the steps
+/// are Polyak's toward that level, and the descent stops once the bound is
+/// below it.
 double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
                              double stop_below = -std::numeric_limits<double>::infinity(),
                              int starts = 1);
+
+/// The state of CalcEpsilonUpperBound's descent, so that it can be run in
+/// pieces: the ranking refines a set's bound only as far as its turn needs.
+struct UpperBoundSearch {
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  static constexpr int kAxes = 12;  ///< the +-coordinate directions of R^6
+  Vector6d u{Vector6d::Zero()};     ///< current point of the descent (unit)
+  double upper{std::numeric_limits<double>::infinity()};  ///< best h so far (unpadded)
+  int start{0}, start_count{1};     ///< current start and number of starts
+  int iteration{0};                 ///< steps taken from the current start
+  std::array<std::uint8_t, kAxes> order{};  ///< starting axes, best first
+  bool done() const { return start >= start_count; }
+};
+
+/// CalcEpsilonUpperBound in two parts. Start evaluates the axes and picks the
+/// `starts` best; Continue takes at most `max_steps` more steps (each one
+/// evaluation of h; `iterations` per start) toward `stop_below` and returns the
+/// padded bound, as CalcEpsilonUpperBound would after the same steps.
+void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int starts,
+                            UpperBoundSearch* search);
+double ContinueEpsilonUpperBound(const Grasp& grasp, double characteristic_length,
+                                 int iterations, double stop_below, int max_steps,
+                                 UpperBoundSearch* search);
 
 }  // namespace internal
 }  // namespace grasp
