@@ -459,8 +459,8 @@ class CellTable {
 
 // Near-duplicate test against the grasps kept so far: two grasps are near
 // duplicates when every finger's contacts are within `tolerance`. Kept grasps
-// are hashed by the grid cell (cell = tolerance) of their contact of
-// `key_finger`, so a query looks at the 27 neighbouring cells only; the finger
+// are hashed by the grid cell (two tolerances wide) of their contact of
+// `key_finger`, so a query looks at 8 cells only; the finger
 // with the widest region spreads the grasps best (a thumb confined to a small
 // cap would put thousands of grasps into a few cells).
 class DuplicateIndex {
@@ -472,20 +472,25 @@ class DuplicateIndex {
         fingers_(fingers),
         key_finger_(key_finger),
         tolerance2_(tolerance * tolerance),
-        cell_size_(tolerance > 0.0 ? tolerance : 1.0),
+        cell_size_(tolerance > 0.0 ? 2.0 * tolerance : 1.0),
         table_(found.size()),
         next_(found.size(), -1) {}
 
+  // Cells are two tolerances wide, so the ball of one tolerance around the
+  // point meets its own cell and, per axis, at most the neighbour on the side
+  // of the cell's half it lies in: 8 cells, not 27.
   bool IsNearKept(int r) const {
-    const Eigen::Vector3i cell = CellOf(r);
-    for (int dx = -1; dx <= 1; ++dx) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dz = -1; dz <= 1; ++dz) {
-          const std::size_t slot = table_.Find(cell + Eigen::Vector3i(dx, dy, dz));
-          for (int k = table_.head(slot); k >= 0; k = next_[static_cast<std::size_t>(k)]) {
-            if (Near(k, r)) return true;
-          }
-        }
+    const Eigen::Vector3d scaled = Point(r, key_finger_) / cell_size_;
+    const Eigen::Vector3d floor = scaled.array().floor();
+    const Eigen::Vector3i cell = floor.cast<int>();
+    Eigen::Vector3i side;
+    for (int a = 0; a < 3; ++a) side[a] = scaled[a] - floor[a] < 0.5 ? -1 : 1;
+    for (int corner = 0; corner < 8; ++corner) {
+      const Eigen::Vector3i offset((corner & 1) ? side.x() : 0, (corner & 2) ? side.y() : 0,
+                                   (corner & 4) ? side.z() : 0);
+      const std::size_t slot = table_.Find(cell + offset);
+      for (int k = table_.head(slot); k >= 0; k = next_[static_cast<std::size_t>(k)]) {
+        if (Near(k, r)) return true;
       }
     }
     return false;
@@ -771,7 +776,6 @@ void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, in
   const WrenchSupport support(grasp, characteristic_length);
   constexpr int kMaxDirections = UpperBoundSearch::kAxes + kMaxContacts * (kMaxContacts - 1);
   std::array<double, kMaxDirections> axis_h{};
-  std::array<int, kMaxDirections> order{};
   std::array<double, UpperBoundSearch::kAxes> axes{};
   support.EvalAxes(&axes);
   std::copy(axes.begin(), axes.end(), axis_h.begin());
@@ -788,18 +792,24 @@ void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, in
       axis_h[static_cast<std::size_t>(count++)] = h.second;
     }
   }
-  search->upper = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < count; ++k) {
-    order[static_cast<std::size_t>(k)] = k;
-    search->upper = std::min(search->upper, axis_h[static_cast<std::size_t>(k)]);
-  }
+  // The start_count lowest by insertion into a short sorted list (ties: the
+  // lower index first, as a stable sort would).
   search->start_count = std::clamp(starts, 1, UpperBoundSearch::kAxes);
-  std::partial_sort(order.begin(), order.begin() + search->start_count, order.begin() + count, [&](int a, int b) {
-    return axis_h[static_cast<std::size_t>(a)] < axis_h[static_cast<std::size_t>(b)];
-  });
-  for (int k = 0; k < search->start_count; ++k) {
-    search->order[static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(order[static_cast<std::size_t>(k)]);
+  std::array<double, UpperBoundSearch::kAxes> lowest{};
+  int kept = 0;
+  for (int k = 0; k < count; ++k) {
+    const double h = axis_h[static_cast<std::size_t>(k)];
+    if (kept == search->start_count && !(h < lowest[static_cast<std::size_t>(kept - 1)])) continue;
+    int at = kept < search->start_count ? kept++ : kept - 1;
+    for (; at > 0 && h < lowest[static_cast<std::size_t>(at - 1)]; --at) {
+      lowest[static_cast<std::size_t>(at)] = lowest[static_cast<std::size_t>(at - 1)];
+      search->order[static_cast<std::size_t>(at)] = search->order[static_cast<std::size_t>(at - 1)];
+    }
+    lowest[static_cast<std::size_t>(at)] = h;
+    search->order[static_cast<std::size_t>(at)] = static_cast<std::uint8_t>(k);
   }
+  search->start_count = kept;
+  search->upper = lowest[0];
   search->start = 0;
   search->iteration = 0;
   search->u = StartDirection(grasp, characteristic_length, search->order[0]);
