@@ -45,15 +45,12 @@ constexpr double kMinRelVolume = 1e-12;
 constexpr std::size_t kMaxAssimpMessages = kMaxMeshSoupWarnings;
 
 using internal::FormatVector;
-std::string FormatDouble(double value) { return internal::FormatNumber(value); }
+using internal::FormatNumber;
 
-void CheckSampling(const SamplingOptions& sampling, const std::string& source) {
-  CheckSamplingOptions(sampling, source);
-}
 
 void CheckDimension(double value, const char* primitive, const char* key) {
   if (!std::isfinite(value) || !(value > 0.0)) {
-    throw std::invalid_argument(std::string(primitive) + ": " + key + "=" + FormatDouble(value) +
+    throw std::invalid_argument(std::string(primitive) + ": " + key + "=" + FormatNumber(value) +
                                 " is not finite and > 0");
   }
 }
@@ -630,7 +627,7 @@ struct ObjectModelBuilder {
   static std::shared_ptr<const ObjectModel> FromSoup(MeshSoup soup, const std::string& source,
                                                      const SamplingOptions& sampling,
                                                      const std::string& name) {
-    CheckSampling(sampling, source);
+    CheckSamplingOptions(sampling, source);
     GatheredMesh gathered = WeldSoup(&soup, source);
     return FromGathered(std::move(gathered), source, name, sampling, std::move(soup.warnings));
   }
@@ -737,7 +734,7 @@ std::shared_ptr<const ObjectModel> ObjectModel::FromMeshSoup(MeshSoup soup,
 std::shared_ptr<const ObjectModel> ObjectModel::LoadMesh(const std::string& path, LengthUnit unit,
                                                          const SamplingOptions& sampling,
                                                          const std::string& name) {
-  CheckSampling(sampling, path);
+  CheckSamplingOptions(sampling, path);
   return FromMeshSoup(ReadMeshSoup(path, unit), path, sampling, name);
 }
 
@@ -745,7 +742,7 @@ std::shared_ptr<const ObjectModel> ObjectModel::LoadMeshFromMemory(
     const std::string& bytes, const std::string& format_hint, LengthUnit unit,
     const SamplingOptions& sampling, const std::string& name) {
   const std::string source = MemoryMeshSource(format_hint);
-  CheckSampling(sampling, source);
+  CheckSamplingOptions(sampling, source);
   return FromMeshSoup(ReadMeshSoupFromMemory(bytes, format_hint, unit), source, sampling, name);
 }
 
@@ -757,8 +754,8 @@ std::shared_ptr<const ObjectModel> ObjectModel::MakeSphere(double radius,
                                                            const SamplingOptions& sampling,
                                                            const std::string& name) {
   CheckDimension(radius, "sphere", "radius");
-  const std::string source = "sphere:radius=" + FormatDouble(radius);
-  CheckSampling(sampling, source);
+  const std::string source = "sphere:radius=" + FormatNumber(radius);
+  CheckSamplingOptions(sampling, source);
   auto model = internal::ObjectModelBuilder::New();
   model->shape_ = Shape::kSphere;
   model->sphere_radius_ = radius;
@@ -793,8 +790,8 @@ std::shared_ptr<const ObjectModel> ObjectModel::MakeCylinder(double radius, doub
   CheckDimension(radius, "cylinder", "radius");
   CheckDimension(height, "cylinder", "height");
   const std::string source =
-      "cylinder:radius=" + FormatDouble(radius) + ",height=" + FormatDouble(height);
-  CheckSampling(sampling, source);
+      "cylinder:radius=" + FormatNumber(radius) + ",height=" + FormatNumber(height);
+  CheckSamplingOptions(sampling, source);
   auto model = internal::ObjectModelBuilder::New();
   model->shape_ = Shape::kCylinder;
   model->cylinder_radius_ = radius;
@@ -840,9 +837,9 @@ std::shared_ptr<const ObjectModel> ObjectModel::MakeBox(const Eigen::Vector3d& s
   CheckDimension(size.x(), "box", "x");
   CheckDimension(size.y(), "box", "y");
   CheckDimension(size.z(), "box", "z");
-  const std::string source = "box:x=" + FormatDouble(size.x()) + ",y=" + FormatDouble(size.y()) +
-                             ",z=" + FormatDouble(size.z());
-  CheckSampling(sampling, source);
+  const std::string source = "box:x=" + FormatNumber(size.x()) + ",y=" + FormatNumber(size.y()) +
+                             ",z=" + FormatNumber(size.z());
+  CheckSamplingOptions(sampling, source);
   auto model = internal::ObjectModelBuilder::New();
   model->shape_ = Shape::kBox;
   model->box_size_ = size;

@@ -66,7 +66,7 @@ double MsSince(Clock::time_point start) {
 }
 
 using internal::FormatVector;
-std::string Format(double value) { return internal::FormatNumber(value); }
+using internal::FormatNumber;
 
 std::string FingerWhat(const FingerRegion& region, std::size_t index) {
   return "finger " + std::to_string(index) + " '" + region.finger + "'";
@@ -127,7 +127,7 @@ void CheckFields(const PlanRequest& request) {
                                       " has a NaN or infinite coordinate");
         }
         if (!std::isfinite(region.radius) || !(region.radius > 0.0)) {
-          throw std::invalid_argument(what + ": sphere radius " + Format(region.radius) +
+          throw std::invalid_argument(what + ": sphere radius " + FormatNumber(region.radius) +
                                       " is not finite and > 0");
         }
         break;
@@ -144,7 +144,7 @@ void CheckFields(const PlanRequest& request) {
       }
       if (!std::isfinite(region.approach_angle) || region.approach_angle < 0.0 ||
           region.approach_angle > std::numbers::pi) {
-        throw std::invalid_argument(what + ": approach angle " + Format(region.approach_angle) +
+        throw std::invalid_argument(what + ": approach angle " + FormatNumber(region.approach_angle) +
                                     " rad is not in [0, pi]");
       }
     }
@@ -174,7 +174,7 @@ void CheckFields(const PlanRequest& request) {
   if (orthonormality > kRotationTolerance || std::abs(det - 1.0) > kRotationTolerance) {
     throw std::invalid_argument(
         "plan request: X_PO rotation is not a rotation (max |R^T R - I| = " +
-        Format(orthonormality) + ", det = " + Format(det) +
+        FormatNumber(orthonormality) + ", det = " + FormatNumber(det) +
         "); build it from a unit quaternion (|q| = 1 to 1e-6)");
   }
   if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0.0) {

@@ -12,7 +12,7 @@ namespace {
 
 using nlohmann::json;
 
-std::string Format(double value) { return internal::FormatNumber(value); }
+using internal::FormatNumber;
 
 [[noreturn]] void Fail(const std::string& where, const std::string& message) {
   throw std::invalid_argument("workspace: " + where + message);
@@ -46,7 +46,7 @@ const json& Require(const json& object, const char* key, const std::string& wher
 double Number(const json& value, const std::string& where, const std::string& field) {
   if (!value.is_number()) Fail(where, field + " must be a number, got " + value.dump());
   const double x = value.get<double>();
-  if (!std::isfinite(x)) Fail(where, field + " must be finite, got " + Format(x));
+  if (!std::isfinite(x)) Fail(where, field + " must be finite, got " + FormatNumber(x));
   return x;
 }
 
@@ -76,8 +76,8 @@ Eigen::Isometry3d ParsePose(const json& pose) {
     const Eigen::Vector4d q = Numbers<4>(pose["orientation"], where, "pose.orientation");
     const double norm = q.norm();
     if (!(std::abs(norm - 1.0) <= kUnitQuaternionTolerance)) {
-      Fail(where, "pose.orientation [w, x, y, z] = [" + Format(q[0]) + ", " + Format(q[1]) +
-                      ", " + Format(q[2]) + ", " + Format(q[3]) + "] has norm " + Format(norm) +
+      Fail(where, "pose.orientation [w, x, y, z] = [" + FormatNumber(q[0]) + ", " + FormatNumber(q[1]) +
+                      ", " + FormatNumber(q[2]) + ", " + FormatNumber(q[3]) + "] has norm " + FormatNumber(norm) +
                       "; a unit quaternion is required (|q| within 1e-3 of 1)");
     }
     // Within the tolerance, normalising removes the residual (rounding, or
@@ -111,9 +111,9 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
     region.box_max_P = Numbers<3>(Require(box, "max", where, "box.max"), where, "box.max");
     for (int i = 0; i < 3; ++i) {
       if (region.box_min_P[i] > region.box_max_P[i]) {
-        Fail(where, "box.min[" + std::to_string(i) + "] " + Format(region.box_min_P[i]) +
+        Fail(where, "box.min[" + std::to_string(i) + "] " + FormatNumber(region.box_min_P[i]) +
                         " exceeds box.max[" + std::to_string(i) + "] " +
-                        Format(region.box_max_P[i]));
+                        FormatNumber(region.box_max_P[i]));
       }
     }
   }
@@ -126,7 +126,7 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
         Numbers<3>(Require(sphere, "center", where, "sphere.center"), where, "sphere.center");
     region.radius = Number(Require(sphere, "radius", where, "sphere.radius"), where, "sphere.radius");
     if (!(region.radius > 0.0)) {
-      Fail(where, "sphere.radius " + Format(region.radius) + " must be finite and > 0");
+      Fail(where, "sphere.radius " + FormatNumber(region.radius) + " must be finite and > 0");
     }
   }
   if (finger.contains("approach")) {
@@ -143,7 +143,7 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
     const double degrees = Number(Require(approach, "angle_deg", where, "approach.angle_deg"),
                                   where, "approach.angle_deg");
     if (degrees < 0.0 || degrees > 180.0) {
-      Fail(where, "approach.angle_deg " + Format(degrees) + " is not in [0, 180]");
+      Fail(where, "approach.angle_deg " + FormatNumber(degrees) + " is not in [0, 180]");
     }
     region.approach_angle = degrees * std::numbers::pi / 180.0;
   }
