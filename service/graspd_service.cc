@@ -29,10 +29,12 @@
 namespace grasp::service {
 
 void ValidateServiceOptions(const ServiceOptions& o) {
-  const auto fail = [](const std::string& field, const std::string& value, const char* rule) {
+  const auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
     throw std::invalid_argument("service option " + field + " " + value + " " + rule);
   };
-  if (o.domain_id < 0 || o.domain_id > 232) fail("domain", std::to_string(o.domain_id), "must be in 0..232");
+  if (o.domain_id < 0 || o.domain_id > kMaxDomainId) {
+    fail("domain", std::to_string(o.domain_id), "must be in 0.." + std::to_string(kMaxDomainId));
+  }
   if (o.threads < 0 || o.threads > 256) fail("threads", std::to_string(o.threads), "must be in 0..256");
   if (o.queue_capacity < 0) fail("queue_capacity", std::to_string(o.queue_capacity), "must be >= 0");
   const ServiceLimits& l = o.limits;
@@ -52,7 +54,10 @@ void ValidateServiceOptions(const ServiceOptions& o) {
   if (l.max_mesh_bytes < 0 || l.max_mesh_bytes > graspd_MAX_MESH_BYTES) {
     fail("limits.max_mesh_bytes", std::to_string(l.max_mesh_bytes), "must be in 0..16777216");
   }
-  if (l.max_objects < 1) fail("limits.max_objects", std::to_string(l.max_objects), "must be >= 1");
+  if (l.max_objects < 1 || l.max_objects > kMaxCatalogueObjects) {
+    fail("limits.max_objects", std::to_string(l.max_objects),
+         "must be in 1.." + std::to_string(kMaxCatalogueObjects));
+  }
   if (o.default_sample_count < 1 || o.default_sample_count > o.max_sample_count) {
     fail("sample_count", std::to_string(o.default_sample_count), "must be in 1..max_sample_count");
   }
@@ -232,23 +237,37 @@ class ServiceImpl {
   // listeners only take, check and queue (or answer at once; reply writes never
   // block, see ReplyWriterQos()). Cyclone runs one reader's listener at a time.
 
-  static void OnRequests(dds_entity_t /*reader*/, void* arg) {
+  // Each reader's listener takes from its own reader only, so that a plan
+  // request never waits behind the decoding of an upload of many MiB.
+  static void OnPlanRequests(dds_entity_t /*reader*/, void* arg) {
     auto* self = static_cast<ServiceImpl*>(arg);
     try {
-      self->DrainRequests();
+      self->DrainPlanRequests();
     } catch (const std::exception& e) {
-      Log(std::string("taking requests failed: ") + e.what());  // retried on the next arrival
+      Log(std::string("taking plan requests failed: ") + e.what());  // retried on the next arrival
     }
   }
 
-  void StartIntake() {
-    dds_listener_t* listener = dds_create_listener(this);
-    dds_lset_data_available(listener, &ServiceImpl::OnRequests);
-    const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
-    const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
+  static void OnObjectRequests(dds_entity_t /*reader*/, void* arg) {
+    auto* self = static_cast<ServiceImpl*>(arg);
+    try {
+      self->DrainObjectRequests();
+    } catch (const std::exception& e) {
+      Log(std::string("taking object requests failed: ") + e.what());
+    }
+  }
+
+  static dds_return_t SetListener(dds_entity_t reader, dds_on_data_available_fn on_data, void* arg) {
+    dds_listener_t* listener = dds_create_listener(arg);
+    dds_lset_data_available(listener, on_data);
+    const dds_return_t rc = dds_set_listener(reader, listener);
     dds_delete_listener(listener);
-    dds::Check(plan_rc, "dds_set_listener");
-    dds::Check(object_rc, "dds_set_listener");
+    return rc;
+  }
+
+  void StartIntake() {
+    dds::Check(SetListener(plan_reader_.handle(), &ServiceImpl::OnPlanRequests, this), "dds_set_listener");
+    dds::Check(SetListener(object_reader_.handle(), &ServiceImpl::OnObjectRequests, this), "dds_set_listener");
     DrainRequests();  // what arrived before the listeners were set
   }
 
@@ -259,10 +278,15 @@ class ServiceImpl {
   }
 
   void DrainRequests() {
-    std::lock_guard<std::mutex> lock(intake_mutex_);  // the two readers' listeners and Run()
+    DrainPlanRequests();
+    DrainObjectRequests();
+  }
+
+  void DrainPlanRequests() {
+    std::lock_guard<std::mutex> lock(plan_intake_mutex_);  // its listener and Run()
     for (;;) {
       const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take();
-      if (samples.empty()) break;
+      if (samples.empty()) return;
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data) {
           TakePlanRequest(samples[i]);
@@ -271,9 +295,13 @@ class ServiceImpl {
         }
       }
     }
+  }
+
+  void DrainObjectRequests() {
+    std::lock_guard<std::mutex> lock(object_intake_mutex_);
     for (;;) {
       const dds::LoanedSamples<graspd_ObjectRequest> samples = object_reader_.Take();
-      if (samples.empty()) break;
+      if (samples.empty()) return;
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data) {
           TakeObjectRequest(samples[i]);
@@ -619,9 +647,15 @@ class ServiceImpl {
   // Sends a reply from the thread that finished it (no hand-off) when the
   // client's reply reader is matched; else the reply thread sends it once matched.
   void Deliver(Outgoing o) {
+    if (!TrySend(o, /*unmatched_too=*/false)) Push(std::move(o));
+  }
+
+  // Sends `o` if its client's reply reader is matched (or regardless, with
+  // `unmatched_too`), drops it if the client has left; false: it must wait.
+  bool TrySend(const Outgoing& o, bool unmatched_too) {
     if (reply_instances_.Gone(o.client)) {  // nobody to read it
       if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
-      return;
+      return true;
     }
     bool matched = false;
     try {
@@ -629,11 +663,9 @@ class ServiceImpl {
     } catch (const dds::DdsError& e) {
       Log(std::string("matching query failed: ") + e.what());
     }
-    if (!matched) {
-      Push(std::move(o));
-      return;
-    }
+    if (!matched && !unmatched_too) return false;
     Write(o);
+    return true;
   }
 
   // Writes `o`, then unregisters a client that left meanwhile.
@@ -685,21 +717,7 @@ class ServiceImpl {
       const Clock::time_point now = Clock::now();
       std::deque<Outgoing> still;
       for (Outgoing& o : waiting) {
-        if (reply_instances_.Gone(o.client)) {  // nobody to read it
-          if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
-          continue;
-        }
-        bool matched = false;
-        try {
-          matched = o.plan ? plan_matched_.Contains(o.client) : object_matched_.Contains(o.client);
-        } catch (const dds::DdsError& e) {
-          Log(std::string("matching query failed: ") + e.what());
-        }
-        if (!matched && now - o.since < options_.reply_match_timeout) {
-          still.push_back(std::move(o));
-          continue;
-        }
-        Write(o);
+        if (!TrySend(o, now - o.since >= options_.reply_match_timeout)) still.push_back(std::move(o));
       }
       waiting.swap(still);
     }
@@ -768,7 +786,7 @@ class ServiceImpl {
   dds::GuardCondition stop_;
   dds::WaitSet waitset_;
   dds::MatchedParticipants plan_matched_, object_matched_;
-  std::mutex intake_mutex_;
+  std::mutex plan_intake_mutex_, object_intake_mutex_;  // one drain of each reader at a time
 
   mutable std::shared_mutex catalogue_mutex_;
   std::map<std::string, Entry> catalogue_;

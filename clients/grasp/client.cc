@@ -1,8 +1,11 @@
 #include "grasp/client.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 #include <unordered_map>
@@ -22,7 +25,6 @@ constexpr milliseconds kMatchPoll{10};
 constexpr milliseconds kRetryPoll{50};
 // How long a call waits for a matched service's status before sending to any service.
 constexpr milliseconds kStatusWait{500};
-constexpr int kMaxCatalogue = 1024;  // objects read at once (all services together)
 
 class ClientImpl {
  public:
@@ -34,7 +36,7 @@ class ClientImpl {
         plan_reader_(participant_, topics_.plan_reply, dds::RequestReplyQos()),
         object_writer_(participant_, topics_.object_request, dds::RequestReplyQos()),
         object_reader_(participant_, topics_.object_reply, dds::RequestReplyQos()),
-        catalogue_reader_(participant_, topics_.catalogue, dds::CatalogueQos(), kMaxCatalogue),
+        catalogue_reader_(participant_, topics_.catalogue, dds::CatalogueQos(), kMaxCatalogueObjects),
         status_reader_(participant_, topics_.status, dds::StatusReaderQos()),
         plan_request_matched_(plan_writer_.handle()),
         object_request_matched_(object_writer_.handle()) {
@@ -44,11 +46,14 @@ class ClientImpl {
     dds_listener_t* listener = dds_create_listener(this);
     dds_lset_data_available(listener, &ClientImpl::OnReplies);
     dds_lset_liveliness_changed(listener, &ClientImpl::OnReplyWriterLiveliness);
+    dds_lset_subscription_matched(listener, &ClientImpl::OnReplyWriterMatched);
     const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
     const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
     dds_delete_listener(listener);
     dds::Check(plan_rc, "dds_set_listener");
     dds::Check(object_rc, "dds_set_listener");
+    NoteMatchedReplyWriters(plan_reader_.handle());
+    NoteMatchedReplyWriters(object_reader_.handle());
   }
 
   ~ClientImpl() {
@@ -161,10 +166,17 @@ class ClientImpl {
       std::lock_guard<std::mutex> lock(mutex_);
       future = pending[id].get_future();
     }
-    const auto forget = [&] {
-      std::lock_guard<std::mutex> lock(mutex_);
-      pending.erase(id);
-    };
+    // However the call ends (a reply, a timeout, a lost service, a DDS error
+    // thrown mid-call), its entry goes; a reply already delivered erased it.
+    struct Forget {
+      ClientImpl* self;
+      Pending<Reply>* pending;
+      std::uint64_t id;
+      ~Forget() {
+        std::lock_guard<std::mutex> lock(self->mutex_);
+        pending->erase(id);
+      }
+    } forget{this, &pending, id};
     // The service's status (transient-local) follows its match closely: wait a
     // little for it, so the request names its service and a loss is noticed.
     Id16 target = ChooseService();  // all zero: none known yet, any service
@@ -192,14 +204,12 @@ class ClientImpl {
         return future.get();
       }
       if (Clock::now() >= deadline) {
-        forget();
         throw TimeoutError(std::string("no reply to ") + what + " " + std::to_string(id) + " from graspd in time");
       }
       // Sent to any service: watch the one that will most likely answer.
       if (target == Id16{}) target = ChooseService();
       if (target != Id16{} && Lost(target)) {
         if (options_.fail_when_service_lost) {
-          forget();
           throw ServiceLostError("graspd " + dds::ToHex(target) + " lost (no sign of life within its " +
                                  std::to_string(dds::kServiceLease.count()) + " ms liveliness lease) before it answered " +
                                  what + " " + std::to_string(id));
@@ -231,18 +241,60 @@ class ClientImpl {
   // Liveliness of the service's reply writers, reported per writer: the
   // participant (service) of a writer that lost it is lost until it shows life.
   static void OnReplyWriterLiveliness(dds_entity_t reader, dds_liveliness_changed_status_t status, void* arg) {
-    if (status.alive_count_change == 0 && status.not_alive_count_change == 0) return;
-    dds_builtintopic_endpoint_t* data = dds_get_matched_publication_data(reader, status.last_publication_handle);
-    if (data == nullptr) return;  // unmatched meanwhile
+    if (status.alive_count_change == 0) return;
+    auto* self = static_cast<ClientImpl*>(arg);
+    const std::optional<Id16> service = self->OwnerOf(reader, status.last_publication_handle);
+    if (!service) return;
+    std::lock_guard<std::mutex> lock(self->services_mutex_);
+    if (status.alive_count_change < 0) {
+      self->lost_.insert(*service);
+    } else {
+      self->lost_.erase(*service);
+    }
+  }
+
+  // A reply writer unmatched (its participant's lease ran out, or it left) is
+  // lost too: by then Cyclone no longer says whose it was, so owners are noted
+  // when writers match. Otherwise a writer unmatched before its liveliness
+  // change is reported would leave its service looking alive.
+  static void OnReplyWriterMatched(dds_entity_t reader, dds_subscription_matched_status_t status, void* arg) {
+    auto* self = static_cast<ClientImpl*>(arg);
+    if (status.current_count_change > 0) {
+      self->OwnerOf(reader, status.last_publication_handle);  // notes it
+      return;
+    }
+    if (status.current_count_change == 0) return;
+    std::lock_guard<std::mutex> lock(self->services_mutex_);
+    const auto it = self->owners_.find(status.last_publication_handle);
+    if (it == self->owners_.end()) return;
+    self->lost_.insert(it->second);
+    self->owners_.erase(it);
+  }
+
+  // The participant of a matched reply writer, noted for when it is unmatched.
+  std::optional<Id16> OwnerOf(dds_entity_t reader, dds_instance_handle_t publication) {
+    {
+      std::lock_guard<std::mutex> lock(services_mutex_);
+      const auto it = owners_.find(publication);
+      if (it != owners_.end()) return it->second;
+    }
+    dds_builtintopic_endpoint_t* data = dds_get_matched_publication_data(reader, publication);
+    if (data == nullptr) return std::nullopt;  // unmatched meanwhile
     Id16 service{};
     for (std::size_t i = 0; i < service.size(); ++i) service[i] = data->participant_key.v[i];
     dds_builtintopic_free_endpoint(data);
-    auto* self = static_cast<ClientImpl*>(arg);
-    std::lock_guard<std::mutex> lock(self->services_mutex_);
-    if (status.alive_count_change < 0) {
-      self->lost_.insert(service);
-    } else if (status.alive_count_change > 0) {
-      self->lost_.erase(service);
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    owners_[publication] = service;
+    lost_.erase(service);  // matched: alive (a lost service's writers do not match again)
+    return service;
+  }
+
+  // Writers matched before the listeners were set.
+  void NoteMatchedReplyWriters(dds_entity_t reader) {
+    std::array<dds_instance_handle_t, 64> handles{};
+    const dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
+    for (dds_return_t i = 0; i < std::min<dds_return_t>(n, static_cast<dds_return_t>(handles.size())); ++i) {
+      OwnerOf(reader, handles[static_cast<std::size_t>(i)]);
     }
   }
 
@@ -339,6 +391,7 @@ class ClientImpl {
   dds::MatchedParticipants plan_request_matched_, object_request_matched_;
   mutable std::mutex services_mutex_;
   std::set<Id16> lost_;
+  std::map<dds_instance_handle_t, Id16> owners_;  // matched reply writers' participants
   mutable Id16 chosen_{};
   mutable std::array<std::uint32_t, 3> chosen_signature_{};
 };

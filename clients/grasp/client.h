@@ -56,7 +56,7 @@ class ServiceLostError : public std::runtime_error {
 };
 
 struct ClientOptions {
-  int domain_id{0};  ///< DDS domain of the service (0..232, as graspd accepts)
+  int domain_id{0};  ///< DDS domain of the service (0..kMaxDomainId, as graspd accepts)
   /// Interval after which a request still unanswered is sent again (same id).
   std::chrono::milliseconds retry_interval{std::chrono::seconds(5)};
   /// When the service serving a pending call loses its liveliness (its lease,

@@ -76,6 +76,16 @@ struct ObjectReply {
   ObjectInfo object;  ///< kOk on load: the loaded object; on unload: name and id
 };
 
+/// Highest DDS domain id graspd and its clients accept: Cyclone's port mapping
+/// (7400 + 250 * domain + 10 + 2 * participant index, with up to 60
+/// participants in the shipped configurations) fits 16 bits up to here.
+inline constexpr int kMaxDomainId = 232;
+
+/// Most objects one service may hold (ServiceLimits::max_objects): the client
+/// reads the whole catalogue, of all services on the domain, at once, up to
+/// this many entries.
+inline constexpr int kMaxCatalogueObjects = 1024;
+
 /// The service's limits; requests beyond them are answered kBadRequest.
 struct ServiceLimits {
   std::int64_t max_sets{1000000};
@@ -84,7 +94,7 @@ struct ServiceLimits {
   double max_deadline_ms{60000};
   int max_top_k{64};
   std::int64_t max_mesh_bytes{16 * 1024 * 1024};
-  int max_objects{256};
+  int max_objects{256};  ///< 1..kMaxCatalogueObjects
 };
 
 /// graspd's published status (graspd::ServiceStatus).

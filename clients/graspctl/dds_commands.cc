@@ -42,13 +42,11 @@ namespace {
 using nlohmann::json;
 using std::chrono::milliseconds;
 
-// Cyclone's port mapping (7400 + 250 * domain + 10 + 2 * participant index, with up
-// to 60 participants in the shipped configurations) fits 16 bits up to 232, as graspd checks.
-constexpr std::int64_t kMaxDomainId = 232;
 constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's default 30 s deadline
 constexpr std::int64_t kDefaultTimeoutMs = 10000;
 constexpr std::int64_t kDefaultSets = 10000;  // as plan --local
 
+static_assert(grasp::kMaxDomainId == 232, "the --domain help below names the limit");
 constexpr const char* kCommonHelp =
     "  --domain ID       DDS domain of graspd (0..232, default 0)\n"
     "  --timeout-ms T    give up when graspd has not answered within T ms\n"
@@ -92,8 +90,9 @@ bool WantsHelp(Args args, const char* help) {
 
 int DomainOf(const ArgParser& parser) {
   const std::int64_t domain = parser.Int("domain").value_or(0);
-  if (domain < 0 || domain > kMaxDomainId) {
-    throw UsageError{"option --domain must be in 0..232, got " + std::to_string(domain)};
+  if (domain < 0 || domain > grasp::kMaxDomainId) {
+    throw UsageError{"option --domain must be in 0.." + std::to_string(grasp::kMaxDomainId) + ", got " +
+                     std::to_string(domain)};
   }
   return static_cast<int>(domain);
 }

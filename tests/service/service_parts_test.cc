@@ -282,6 +282,16 @@ TEST(GraspdConfigTest, LimitsAreValidated) {
   options = ServiceOptions{};
   options.limits.default_deadline_ms = options.limits.max_deadline_ms * 2;
   EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(options); }).find("limits.default_deadline_ms"), std::string::npos);
+  // More objects than a client reads of the catalogue at once.
+  options = ServiceOptions{};
+  options.limits.max_objects = kMaxCatalogueObjects + 1;
+  EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(options); }).find("limits.max_objects 1025 must be in 1..1024"),
+            std::string::npos);
+  options.limits.max_objects = kMaxCatalogueObjects;
+  EXPECT_NO_THROW(ValidateServiceOptions(options));
+  options = ServiceOptions{};
+  options.domain_id = kMaxDomainId + 1;
+  EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(options); }).find("domain 233 must be in 0..232"), std::string::npos);
 }
 
 // Without CYCLONEDDS_URI the project's loopback configuration is found from the
