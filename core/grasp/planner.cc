@@ -183,22 +183,34 @@ void CheckFields(const PlanRequest& request) {
   ValidateForceClosureOptions(request.exact);
 }
 
-// Per finger, the indices of the object's samples inside its region.
-std::vector<std::vector<std::int32_t>> BuildCandidates(const ObjectModel& object,
-                                                       const PlanRequest& request) {
+// One finger's candidates: the object's samples inside its region, or all of
+// them without a list (an unconstrained finger, the common case: writing out
+// every index cost more than a small search).
+struct FingerCandidates {
+  bool all{false};
+  std::size_t sample_count{0};        // used iff all
+  std::vector<std::int32_t> indices;  // used iff !all
+  std::size_t size() const { return all ? sample_count : indices.size(); }
+  bool empty() const { return size() == 0; }
+  std::int32_t operator[](std::size_t i) const {
+    return all ? static_cast<std::int32_t>(i) : indices[i];
+  }
+};
+
+// Per finger, the object's samples inside its region.
+std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const PlanRequest& request) {
   const std::vector<SurfaceSample>& samples = object.samples();
   const Eigen::Matrix3d R_PO = request.X_PO.linear();
   const Eigen::Vector3d p_PO = request.X_PO.translation();
-  std::vector<std::vector<std::int32_t>> candidates(request.fingers.size());
-  // Unconstrained fingers take every sample without a test (the common case).
+  std::vector<FingerCandidates> candidates(request.fingers.size());
   std::vector<std::size_t> tested;
   for (std::size_t f = 0; f < request.fingers.size(); ++f) {
     const FingerRegion& region = request.fingers[f];
     if (region.shape == FingerRegion::Shape::kAnywhere && !region.has_approach) {
-      candidates[f].resize(samples.size());
-      for (std::size_t s = 0; s < samples.size(); ++s) candidates[f][s] = static_cast<std::int32_t>(s);
+      candidates[f].all = true;
+      candidates[f].sample_count = samples.size();
     } else {
-      candidates[f].reserve(samples.size());
+      candidates[f].indices.reserve(samples.size());
       tested.push_back(f);
     }
   }
@@ -208,7 +220,7 @@ std::vector<std::vector<std::int32_t>> BuildCandidates(const ObjectModel& object
       const Eigen::Vector3d n_P = R_PO * samples[s].n_O;
       for (const std::size_t f : tested) {
         if (RegionContains(request.fingers[f], p_PS, n_P)) {
-          candidates[f].push_back(static_cast<std::int32_t>(s));
+          candidates[f].indices.push_back(static_cast<std::int32_t>(s));
         }
       }
     }
@@ -319,7 +331,7 @@ constexpr std::array<std::array<int, 4>, 4> kThumbSubsets = {
 // Everything a worker needs, read-only and shared.
 struct SearchInput {
   const PlanRequest* request{nullptr};
-  const std::vector<std::vector<std::int32_t>>* candidates{nullptr};
+  const std::vector<FingerCandidates>* candidates{nullptr};
   ContactSource contacts;
   std::uint64_t seed_base{0};
   Clock::time_point start;
@@ -373,7 +385,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
     for (std::int64_t s = begin; s < end; ++s) {
       std::uint64_t state = in.seed_base ^ (static_cast<std::uint64_t>(s) * 0xD1B54A32D192ED03ULL);
       for (int f = 0; f < n; ++f) {
-        const std::vector<std::int32_t>& list = candidates[static_cast<std::size_t>(f)];
+        const FingerCandidates& list = candidates[static_cast<std::size_t>(f)];
         const std::int32_t sample = list[SplitMix64(&state) % list.size()];
         pick[static_cast<std::size_t>(f)] = sample;
         contacts.Fill(sample, &grasp[f]);
@@ -876,7 +888,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const ObjectReport& report = object.report();
 
   // Stage 1: candidate lists.
-  const std::vector<std::vector<std::int32_t>> candidates = BuildCandidates(object, request);
+  const std::vector<FingerCandidates> candidates = BuildCandidates(object, request);
   const std::vector<SurfaceSample>& samples = object.samples();
   ContactSource contacts;
   contacts.samples = &samples;
