@@ -96,8 +96,8 @@ TEST(EvaluateCommandTest, VerdictsQualityAndSummary) {
   EXPECT_EQ(s.at("antipodal"), antipodal);
   EXPECT_EQ(s.at("geometric"), geometric);
   EXPECT_EQ(s.at("force_closure"), closed);
-  EXPECT_GE(s.at("classify_ns").get<std::int64_t>(), 0);
-  EXPECT_GE(s.at("quality_ns").get<std::int64_t>(), 0);
+  EXPECT_GT(s.at("classify_ns").get<std::int64_t>(), 0);  // four grasps take microseconds
+  EXPECT_GT(s.at("quality_ns").get<std::int64_t>(), 0);   // two of them closed
 }
 
 TEST(EvaluateCommandTest, MinMuIsTheClosingThreshold) {
@@ -131,6 +131,10 @@ TEST(EvaluateCommandTest, MethodsThreadsAndNoQuality) {
   const json exact = Evaluate(doc, "--method exact");
   const json geometric = Evaluate(doc, "--method geometric --no-quality");
   const json threaded = Evaluate(doc, "--threads 2 --cone-edges 32");
+  ASSERT_EQ(all.at("grasps").size(), 40u);
+  ASSERT_EQ(exact.at("grasps").size(), 40u);
+  ASSERT_EQ(geometric.at("grasps").size(), 40u);
+  ASSERT_EQ(threaded.at("grasps").size(), 40u);
   for (std::size_t i = 0; i < all.at("grasps").size(); ++i) {
     EXPECT_TRUE(exact.at("grasps")[i].at("geometric").is_null());
     EXPECT_EQ(exact.at("grasps")[i].at("force_closure"), all.at("grasps")[i].at("force_closure"));
@@ -145,9 +149,22 @@ TEST(EvaluateCommandTest, MethodsThreadsAndNoQuality) {
 }
 
 TEST(EvaluateCommandTest, HugeButValidNormalsAreNormalised) {
-  const json out = Evaluate(R"({"mu": 0.5, "grasps": [[{"point":[1,0,0],"normal":[-1e200,0,0]},
-                                                       {"point":[-1,0,0],"normal":[1e-200,0,0]}]]})");
-  EXPECT_FALSE(out.at("grasps")[0].at("force_closure").get<bool>());  // two contacts never close
+  // The tetrahedron grasp with its normals scaled by 1e200 and 1e-200: only
+  // their directions count, so verdict and quality are those of unit normals.
+  json scaled = json::parse(TetrahedronGrasp());
+  for (std::size_t i = 0; i < scaled.size(); ++i) {
+    const double factor = i % 2 == 0 ? 1e200 : 1e-200;
+    for (json& component : scaled[i].at("normal")) component = component.get<double>() * factor;
+  }
+  const json out = Evaluate(R"({"mu": 0.5, "grasps": [)" + TetrahedronGrasp() + "," + scaled.dump() + "]}");
+  const json& g = out.at("grasps");
+  ASSERT_EQ(g.size(), 2u);
+  ASSERT_TRUE(g[0].at("force_closure").get<bool>());
+  EXPECT_TRUE(g[1].at("force_closure").get<bool>());
+  EXPECT_EQ(g[1].at("geometric"), g[0].at("geometric"));
+  constexpr double kScaledTolerance = 1e-12;  // normalising rounds in the last bits
+  EXPECT_NEAR(g[1].at("epsilon").get<double>(), g[0].at("epsilon").get<double>(), kScaledTolerance);
+  EXPECT_NEAR(g[1].at("min_mu").get<double>(), g[0].at("min_mu").get<double>(), kScaledTolerance);
 }
 
 TEST(EvaluateCommandTest, ReadsStandardInput) {

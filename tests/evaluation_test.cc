@@ -65,8 +65,8 @@ TEST(EvaluationTest, ThreadCountDoesNotChangeResults) {
   }
   EXPECT_GT(closed, 0);
   EXPECT_LT(closed, kGrasps);
-  EXPECT_GE(timings.classify_ns, 0);
-  EXPECT_GE(timings.quality_ns, 0);
+  EXPECT_GT(timings.classify_ns, 0);  // hundreds of grasps take microseconds
+  EXPECT_GT(timings.quality_ns, 0);   // some closed (above)
 }
 
 TEST(EvaluationTest, GeometricOnlyRunsMeasureTheGraspsItAccepts) {

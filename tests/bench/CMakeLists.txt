@@ -4,8 +4,12 @@ target_include_directories(bench_force_closure PRIVATE ${PROJECT_SOURCE_DIR}/tes
 target_link_libraries(bench_force_closure PRIVATE grasp_core Qhull::qhull_r)
 # DDS overhead: starts its own graspd child; needs the service and the client library.
 if(TARGET grasp_client AND TARGET graspd)
+  if(NOT TARGET graspd_test_domain)  # benchmarks built without the tests
+    add_library(graspd_test_domain STATIC ${PROJECT_SOURCE_DIR}/tests/test_domain.cc)
+    target_include_directories(graspd_test_domain PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+  endif()
   add_executable(bench_dds dds_bench.cc)
-  target_link_libraries(bench_dds PRIVATE grasp_client grasp_core)
+  target_link_libraries(bench_dds PRIVATE grasp_client grasp_core graspd_test_domain)
   target_compile_definitions(bench_dds PRIVATE GRASPD_BIN="$<TARGET_FILE:graspd>"
                                                GRASPD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(bench_dds graspd)

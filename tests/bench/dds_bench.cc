@@ -13,7 +13,6 @@
 // CYCLONEDDS_URI, when unset, is set to the project's loopback configuration.
 #include <fcntl.h>
 #include <signal.h>
-#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -31,6 +30,7 @@
 #include <thread>
 #include <vector>
 
+#include "test_domain.h"
 #include "grasp/client.h"
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
@@ -44,7 +44,6 @@ using std::chrono::milliseconds;
 
 constexpr const char* kCylinderSpec = "cylinder:radius=0.3,height=1.0";
 constexpr milliseconds kCallTimeout{120000};
-constexpr int kFirstDomain = 20, kLastDomain = 230;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -54,21 +53,6 @@ double Percentile(std::vector<double> values, double p) {
   return values[std::min(i, values.size() - 1)];
 }
 
-/// A domain no other graspd test or benchmark on this machine holds (same lock
-/// files as the integration tests).
-int ClaimDomain() {
-  const int span = kLastDomain - kFirstDomain + 1;
-  const int start = static_cast<int>(getpid() % span);
-  for (int k = 0; k < span; ++k) {
-    const int domain = kFirstDomain + (start + k) % span;
-    const std::string path = "/tmp/graspd-test-domain-" + std::to_string(domain) + ".lock";
-    const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-    if (fd < 0) continue;
-    if (flock(fd, LOCK_EX | LOCK_NB) == 0) return domain;  // held until exit
-    close(fd);
-  }
-  throw std::runtime_error("no free DDS domain id");
-}
 
 /// graspd as a child that dies with this process and is stopped on destruction.
 class Graspd {
@@ -235,7 +219,7 @@ int main(int argc, char** argv) {
       if (std::strcmp(argv[i], "--graspd") == 0) graspd_path = argv[i + 1];
     }
     const std::int64_t sets = std::max(1, ArgInt(argc, argv, "--sets", 1000));
-    const int domain = ArgInt(argc, argv, "--domain", -1) >= 0 ? ArgInt(argc, argv, "--domain", -1) : ClaimDomain();
+    const int domain = ArgInt(argc, argv, "--domain", -1) >= 0 ? ArgInt(argc, argv, "--domain", -1) : grasp::testing::ClaimTestDomain();
     if (std::getenv("CYCLONEDDS_URI") == nullptr) {
       const std::string uri = std::string("file://") + GRASPD_SOURCE_DIR + "/deploy/cyclonedds-loopback.xml";
       setenv("CYCLONEDDS_URI", uri.c_str(), 1);  // before any DDS entity and before graspd starts

@@ -7,6 +7,7 @@
 // loopback DDS configuration (deploy/cyclonedds-loopback.xml): CYCLONEDDS_URI is
 // set explicitly, never inherited.
 
+#include "test_domain.h"  // ClaimTestDomain
 #include <sys/types.h>
 
 #include <chrono>
@@ -33,15 +34,6 @@ std::string ProjectDdsUri();
 /// entity exists (the fixtures do it in SetUp).
 void UseProjectDdsConfig();
 
-/// A DDS domain id no other test process on this machine holds: ids are claimed by
-/// an exclusive lock on /tmp/graspd-test-domain-ID.lock, kept until this process
-/// exits, so concurrent tests (ctest -j) and concurrent runs never share one. The
-/// search starts at GRASPD_TEST_DOMAIN_BASE when set (0..230), else at a value
-/// derived from the process id, and each call claims a new id.
-/// @throws std::runtime_error when every id of kFirstTestDomain..230 is taken.
-int ClaimTestDomain();
-inline constexpr int kFirstTestDomain = 20;
-inline constexpr int kLastTestDomain = 230;
 
 /// A scratch folder under /tmp, removed on destruction.
 class TempDir {

@@ -1,7 +1,5 @@
 // graspd and grasp::Client in one process, over DDS on loopback, each test on its
 // own domain id.
-#include <fcntl.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -20,6 +18,7 @@
 #include "grasp/dds_entities.h"
 #include "grasp/graspd_topics.h"
 #include "grasp/wire_codec.h"
+#include "test_domain.h"
 
 namespace grasp::service {
 namespace {
@@ -28,23 +27,7 @@ using std::chrono::milliseconds;
 constexpr milliseconds kCallTimeout{20000};
 constexpr double kTol = 1e-12;
 
-// Domain ids are claimed with the same lock files as the multi-process tests, so
-// concurrent test processes never share a domain.
-int ClaimDomain() {
-  static int next = 20 + static_cast<int>(getpid() % 211);
-  for (int attempt = 0; attempt < 211; ++attempt) {
-    const int domain = 20 + (next - 20 + attempt) % 211;
-    const std::string path = "/tmp/graspd-test-domain-" + std::to_string(domain) + ".lock";
-    const int fd = open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-    if (fd < 0) continue;
-    if (flock(fd, LOCK_EX | LOCK_NB) == 0) {
-      next = domain + 1;
-      return domain;  // held until the process exits
-    }
-    close(fd);
-  }
-  throw std::runtime_error("no free test domain");
-}
+using grasp::testing::ClaimTestDomain;
 
 PlanCall SphereCall(std::int64_t max_sets = 300) {
   PlanCall call;
@@ -103,7 +86,7 @@ class GraspdServiceTest : public ::testing::Test {
     return *client_;
   }
 
-  const int domain_ = ClaimDomain();
+  const int domain_ = ClaimTestDomain();
   std::shared_ptr<const ObjectModel> ball_;
   std::unique_ptr<Service> service_;
   std::thread runner_;
@@ -580,7 +563,7 @@ TEST_F(GraspdServiceTest, ACrashingMeshParserCostsOnlyThatLoad) {
 
 TEST(GraspClient, TimesOutWithoutAService) {
   ClientOptions options;
-  options.domain_id = ClaimDomain();
+  options.domain_id = ClaimTestDomain();
   Client client(options);
   EXPECT_FALSE(client.WaitForService(milliseconds(200)));
   try {
@@ -597,7 +580,7 @@ TEST(GraspClient, TimesOutWithoutAService) {
 
 TEST(GraspClient, NoticesADeadService) {
   ServiceOptions options;
-  options.domain_id = ClaimDomain();
+  options.domain_id = ClaimTestDomain();
   options.threads = 1;
   ClientOptions client_options;
   client_options.domain_id = options.domain_id;

@@ -106,9 +106,9 @@ TEST(WireCodec, PlanReplyRoundTrips) {
       PlannedContact contact;
       contact.finger = "f" + std::to_string(c);
       contact.p_OC = Eigen::Vector3d(g, c, 1);
-      contact.n_O = Eigen::Vector3d(0, 0, 1);
+      contact.n_O = Eigen::Vector3d(c, 1, g).normalized();  // every field distinct, so a swap shows
       contact.p_PC = Eigen::Vector3d(c, g, 2);
-      contact.n_P = Eigen::Vector3d(1, 0, 0);
+      contact.n_P = Eigen::Vector3d(1, c, g).normalized();
       contact.triangle = c - 1;
       contact.sample = 10 * g + c;
       grasp.contacts.push_back(contact);
@@ -129,13 +129,17 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   ASSERT_EQ(out.result.grasps.size(), 3u);
   for (std::size_t g = 0; g < 3; ++g) {
     EXPECT_EQ(out.result.grasps[g].rank, in.result.grasps[g].rank);
+    EXPECT_EQ(out.result.grasps[g].epsilon, in.result.grasps[g].epsilon);
     EXPECT_EQ(out.result.grasps[g].min_mu, in.result.grasps[g].min_mu);
     EXPECT_EQ(out.result.grasps[g].geometric, in.result.grasps[g].geometric);
     EXPECT_EQ(out.result.grasps[g].set, in.result.grasps[g].set);
     ASSERT_EQ(out.result.grasps[g].contacts.size(), 4u);
     for (std::size_t c = 0; c < 4; ++c) {
       EXPECT_EQ(out.result.grasps[g].contacts[c].finger, in.result.grasps[g].contacts[c].finger);
+      EXPECT_EQ(out.result.grasps[g].contacts[c].p_OC, in.result.grasps[g].contacts[c].p_OC);
+      EXPECT_EQ(out.result.grasps[g].contacts[c].n_O, in.result.grasps[g].contacts[c].n_O);
       EXPECT_EQ(out.result.grasps[g].contacts[c].p_PC, in.result.grasps[g].contacts[c].p_PC);
+      EXPECT_EQ(out.result.grasps[g].contacts[c].n_P, in.result.grasps[g].contacts[c].n_P);
       EXPECT_EQ(out.result.grasps[g].contacts[c].triangle, in.result.grasps[g].contacts[c].triangle);
       EXPECT_EQ(out.result.grasps[g].contacts[c].sample, in.result.grasps[g].contacts[c].sample);
     }
@@ -145,6 +149,8 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   EXPECT_EQ(out.result.stats.cheap_rejected, 40);
   EXPECT_EQ(out.result.stats.force_closure, 11);
   EXPECT_EQ(out.result.stats.epsilons, 7);
+  EXPECT_EQ(out.result.stats.total_ms, 12.5);
+  EXPECT_EQ(out.message, in.message);
   EXPECT_EQ(out.queue_ms, 3);
   EXPECT_EQ(out.service_ms, 20);
 }
