@@ -98,8 +98,10 @@ struct PlanRequest {
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
-  /// Worker threads (1..1024); at most one per 2048 sets of max_sets is used,
-  /// since small searches run faster on fewer threads (PlanStats::threads).
+  /// Worker threads (1..1024) of the search and of the ranking's first bounds;
+  /// at most one per 2048 sets of max_sets is used, since small searches run
+  /// faster on fewer threads (PlanStats::threads). The rest of the ranking is
+  /// one best-first pass on the calling thread.
   int threads{1};
   /// Cone model and L for the exact test and the quality measures;
   /// characteristic_length <= 0 means the object's (ObjectReport).
