@@ -385,6 +385,36 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   EXPECT_EQ(busy, 3);
 }
 
+// A flood of plans fills the plan lane only: a load still gets a place in its
+// own lane, and lanes are served in turn, so it is answered after the running
+// plan, before the queued ones (in one FIFO it would wait for all of them).
+TEST_F(GraspdServiceTest, PlanFloodNeitherFillsNorStarvesTheObjectLane) {
+  ServiceOptions options;
+  options.threads = 1;
+  options.queue_capacity = 2;  // per lane
+  StartService(options);
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 1000;  // each keeps the single worker busy 1 s
+  std::vector<std::future<PlanReply>> plans;
+  plans.push_back(client().PlanAsync(slow, kCallTimeout));
+  WaitForInFlight();
+  for (int i = 0; i < 3; ++i) plans.push_back(client().PlanAsync(slow, kCallTimeout));  // 2 queued, 1 BUSY
+  const ObjectReply load = client().LoadPrimitive("extra", "sphere:radius=0.04", kCallTimeout);
+  EXPECT_EQ(load.status, ReplyStatus::kOk) << load.message;
+  int pending = 0;
+  for (auto& f : plans) pending += f.wait_for(milliseconds(0)) == std::future_status::ready ? 0 : 1;
+  EXPECT_GE(pending, 1) << "the load waited for every queued plan";
+  int ok = 0, busy = 0;
+  for (auto& f : plans) {
+    const ReplyStatus status = f.get().status;
+    ok += status == ReplyStatus::kOk ? 1 : 0;
+    busy += status == ReplyStatus::kBusy ? 1 : 0;
+  }
+  EXPECT_EQ(ok, 3);  // the running one and the two queued
+  EXPECT_EQ(busy, 1);
+}
+
 TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
   ServiceOptions options;
   options.threads = 1;
