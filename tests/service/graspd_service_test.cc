@@ -143,6 +143,21 @@ class RawClient {
   std::vector<std::pair<std::uint64_t, PlanReply>> received_;
 };
 
+// A status the service published after this call: the latest one is read, and
+// the next different one (the uptime changes every period) was published after
+// that read. So counts in it include every reply received before the call.
+ServiceInfo FreshStatus(Client& client) {
+  const std::vector<ServiceInfo> first = client.Services(kCallTimeout);
+  if (first.empty()) return ServiceInfo{};
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::vector<ServiceInfo> now = client.Services(kCallTimeout);
+    if (!now.empty() && now[0].uptime_s != first[0].uptime_s) return now[0];
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  return ServiceInfo{};
+}
+
 TEST_F(GraspdServiceTest, LateJoinerSeesCatalogueAndStatus) {
   StartService();
   std::this_thread::sleep_for(milliseconds(200));  // the client joins late
@@ -264,10 +279,7 @@ TEST_F(GraspdServiceTest, RetriedRequestIdGetsTheSameReplyWithoutPlanningAgain) 
     EXPECT_EQ(second.result.grasps[g].epsilon, first.result.grasps[g].epsilon);
   }
   // The service counted one request served.
-  std::this_thread::sleep_for(milliseconds(300));  // a status period or two
-  const std::vector<ServiceInfo> services = client().Services(milliseconds(5000));
-  ASSERT_EQ(services.size(), 1u);
-  EXPECT_EQ(services[0].requests_served, 1u);
+  EXPECT_EQ(FreshStatus(client()).requests_served, 1u);
   // A different id from the same client is planned anew.
   const wire::PlanRequestEncoder other(raw.id(), 43, SphereCall());
   raw.Send(other.sample());
@@ -286,11 +298,12 @@ TEST_F(GraspdServiceTest, ClientRetriesWhileServingAreNotPlannedTwice) {
   slow.request.time_budget_ms = 600;
   const PlanReply reply = eager.Plan(slow, kCallTimeout);
   ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
-  std::this_thread::sleep_for(milliseconds(300));  // a status period or two
-  const std::vector<ServiceInfo> services = eager.Services(milliseconds(5000));
-  ASSERT_EQ(services.size(), 1u);
-  EXPECT_EQ(services[0].requests_served, 1u);
-  EXPECT_EQ(services[0].errors, 0u);
+  // A retry planned a second time would have run concurrently (two workers) and
+  // ended within the same time budget: wait that long, then read a fresh status.
+  std::this_thread::sleep_for(milliseconds(static_cast<int>(slow.request.time_budget_ms)));
+  const ServiceInfo status = FreshStatus(eager);
+  EXPECT_EQ(status.requests_served, 1u);
+  EXPECT_EQ(status.errors, 0u);
 }
 
 TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
@@ -302,10 +315,7 @@ TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
     const PlanReply reply = raw.Receive(1);
     EXPECT_EQ(reply.status, ReplyStatus::kOk) << "round " << round << ": " << reply.message;
   }  // each raw client leaves: the service drops its replies and instances
-  std::this_thread::sleep_for(milliseconds(300));
-  const std::vector<ServiceInfo> services = client().Services(milliseconds(5000));
-  ASSERT_EQ(services.size(), 1u);
-  EXPECT_EQ(services[0].requests_served, 4u);
+  EXPECT_EQ(FreshStatus(client()).requests_served, 4u);
   EXPECT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
 }
 
@@ -346,11 +356,21 @@ TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
   }
   // A client that stays keeps its instance: the observer does see instances.
   ASSERT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
-  std::this_thread::sleep_for(milliseconds(1500));  // beyond the service's reply_match_timeout
-  replies.PurgeNotAlive();
+  // Unregistrations travel like data: wait until the departed clients' instances
+  // are gone (a leaked one never goes, and the check below names it).
   std::vector<Id16> alive;
-  const dds::LoanedSamples<graspd_PlanReply> samples = replies.ReadAlive();
-  for (int i = 0; i < samples.size(); ++i) alive.push_back(wire::ToId16(samples[i].client_id));
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  for (;;) {
+    alive.clear();
+    replies.PurgeNotAlive();
+    const dds::LoanedSamples<graspd_PlanReply> samples = replies.ReadAlive();
+    for (int i = 0; i < samples.size(); ++i) alive.push_back(wire::ToId16(samples[i].client_id));
+    const bool any_departed = std::any_of(departed.begin(), departed.end(), [&](const Id16& id) {
+      return std::find(alive.begin(), alive.end(), id) != alive.end();
+    });
+    if (!any_departed || std::chrono::steady_clock::now() >= deadline) break;
+    std::this_thread::sleep_for(milliseconds(20));
+  }
   EXPECT_NE(std::find(alive.begin(), alive.end(), client().client_id()), alive.end());
   for (const Id16& id : departed) {
     EXPECT_EQ(std::find(alive.begin(), alive.end(), id), alive.end()) << "leaked instance of " << dds::ToHex(id);
@@ -466,7 +486,14 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   replies.push_back(client().PlanAsync(slow, kCallTimeout));
   WaitForInFlight();
   for (int i = 0; i < 3; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
-  std::this_thread::sleep_for(milliseconds(100));  // queued (or not yet arrived: answered SHUTTING_DOWN too)
+  // Until the three are queued (the status counts them), so that the queued
+  // path is the one tested; requests arriving later are answered alike.
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::vector<ServiceInfo> services = client().Services(kCallTimeout);
+    if (!services.empty() && services[0].queue_depth >= 3) break;
+    std::this_thread::sleep_for(milliseconds(10));
+  }
   StopService();  // returns only after every reply is sent
   int shutting_down = 0, cancelled = 0;
   for (auto& f : replies) {
