@@ -14,7 +14,7 @@ foreach(test_source ${GRASP_UNIT_TESTS})
     add_dependencies(${test_name} graspctl)  # these run the graspctl binary
   endif()
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "GRASPD_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                       PROPERTIES ENVIRONMENT "GRASPD_SOURCE_DIR=${PROJECT_SOURCE_DIR}" TIMEOUT 300)
 endforeach()
 if(TARGET graspd_service)
   add_subdirectory(service)

@@ -709,6 +709,7 @@ TEST(PlannerTest, LazyRankingMatchesBruteForce) {
     std::shared_ptr<const ObjectModel> object;
     int fingers, top_k;
     bool caps;  // fingers confined to small caps at a tetrahedron's corners
+    std::int64_t sets{600};
   };
   const auto cylinder = ObjectModel::MakeCylinder(0.3, 1.0, SamplingOptions{3000, 3});
   const std::vector<Case> cases = {
@@ -719,10 +720,13 @@ TEST(PlannerTest, LazyRankingMatchesBruteForce) {
       // near-duplicates, so the merging skips grasps among the best and keeps
       // some below the top_k-th epsilon evaluated.
       {"sphere caps, 4 fingers, top 20", Sphere(100000), 4, 20, true},
+      // 20 samples: sets repeat and merge, and the top_k-th epsilon evaluated rises
+      // above bounds that must still be refined (this once looped for ever).
+      {"sphere of 20 samples, 4000 sets, top 100", Sphere(20), 4, 100, false, 4000},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
-    PlanRequest request = FourAnywhere(0.5, 600);
+    PlanRequest request = FourAnywhere(0.5, c.sets);
     request.fingers = MakeUnconstrainedFingers(c.fingers);
     request.top_k = c.top_k;
     if (c.caps) {

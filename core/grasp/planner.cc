@@ -1068,11 +1068,16 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     FillGrasp(g, contacts, n, &grasp);
     if (g.stage == Found::Stage::kDescending) {
       const double next = pending.empty() ? kNone : kRefineBelowNext * found[static_cast<std::size_t>(pending.front())].upper;
-      const double aim = std::max(target, next);
+      // A target the bound is already below (top_k epsilons seen, but merged
+      // near-duplicates among them) cannot order this set: aim below the next.
+      const double aim = target < g.upper ? std::max(target, next) : next;
+      const int start = g.bound.start, iteration = g.bound.iteration;
       g.upper = std::min(g.upper, internal::ContinueEpsilonUpperBound(
                                       grasp, length, kBoundIterations, aim,
                                       std::numeric_limits<int>::max(), &g.bound));
-      if (g.bound.done()) g.stage = Found::Stage::kDescended;
+      // Every turn makes progress, so the pass ends: steps, or else the search.
+      const bool stepped = g.bound.start != start || g.bound.iteration != iteration;
+      if (g.bound.done() || !stepped) g.stage = Found::Stage::kDescended;
     } else {
       // A set proved below an earlier target and on top again is searched to the
       // end unless the threshold is final.
