@@ -758,6 +758,90 @@ TEST(PlannerTest, LazyRankingMatchesBruteForce) {
   }
 }
 
+// Finger i confined to a ball of radius `radius_factor` merging tolerances
+// around sample centers[i] (so near-duplicates abound when the balls are small).
+void ConfineFingersToBalls(const ObjectModel& object, const std::vector<int>& centers, double radius_factor,
+                           PlanRequest* request) {
+  request->fingers = MakeUnconstrainedFingers(static_cast<int>(centers.size()));
+  const double radius = radius_factor * kDuplicateFraction * object.report().characteristic_length;
+  for (std::size_t f = 0; f < centers.size(); ++f) {
+    request->fingers[f].shape = FingerRegion::Shape::kSphere;
+    request->fingers[f].center_P = object.samples()[static_cast<std::size_t>(centers[f])].p_OS;
+    request->fingers[f].radius = radius;
+  }
+}
+
+// The lazy ranking against brute force (top_k beyond the number of sets) on
+// random requests: objects, friction, finger counts and balls, cone models,
+// budgets of sets and top_k all drawn from a fixed seed.
+TEST(PlannerTest, LazyRankingMatchesBruteForceOnRandomRequests) {
+  constexpr int kRequests = 40;
+  std::mt19937_64 rng(2024);
+  const auto uniform = [&](double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng); };
+  const auto integer = [&](int lo, int hi) { return std::uniform_int_distribution<int>(lo, hi)(rng); };
+  int compared = 0, ranked = 0;
+  for (int trial = 0; trial < kRequests; ++trial) {
+    const SamplingOptions sampling{integer(300, 3000), static_cast<std::uint64_t>(integer(1, 1000))};
+    std::shared_ptr<const ObjectModel> object;
+    switch (trial % 3) {
+      case 0: object = ObjectModel::MakeSphere(0.05, sampling); break;
+      case 1: object = ObjectModel::MakeCylinder(0.03, 0.1, sampling); break;
+      default: object = ObjectModel::MakeBox(Vector3d(0.06, 0.08, 0.1), sampling); break;
+    }
+    PlanRequest request;
+    const int fingers = integer(3, 5);
+    if (trial % 2 == 0) {
+      std::vector<int> centers;
+      for (int f = 0; f < fingers; ++f) centers.push_back(integer(0, sampling.count - 1));
+      ConfineFingersToBalls(*object, centers, uniform(1.0, 10.0), &request);
+    } else {
+      request.fingers = MakeUnconstrainedFingers(fingers);
+    }
+    request.mu = uniform(0.2, 1.0);
+    request.max_sets = integer(50, 800);
+    request.top_k = integer(1, 20);
+    request.seed = rng();
+    request.exact.cone_edges = std::array<int, 3>{0, 8, 12}[static_cast<std::size_t>(trial % 3)];
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const std::size_t top_k = static_cast<std::size_t>(request.top_k);
+    const PlanResult lazy = Plan(*object, request);
+    request.top_k = 100000;
+    const PlanResult all = Plan(*object, request);
+    ASSERT_EQ(lazy.grasps.size(), std::min(top_k, all.grasps.size()));
+    for (std::size_t g = 0; g < lazy.grasps.size(); ++g) {
+      EXPECT_EQ(lazy.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
+      EXPECT_EQ(lazy.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
+    }
+    ++compared;
+    ranked += lazy.grasps.empty() ? 0 : 1;
+  }
+  EXPECT_EQ(compared, kRequests);
+  EXPECT_GT(ranked, kRequests / 2);  // most requests found grasps to compare
+}
+
+// Twin sets (the same contacts drawn twice) have the same epsilon: the lower set
+// index comes first, as in the brute force, also when the other twin's epsilon
+// is known first (found by a random search, linearised cones).
+TEST(PlannerTest, LazyRankingBreaksEpsilonTiesBySetLikeBruteForce) {
+  const auto sphere = ObjectModel::MakeSphere(0.05, SamplingOptions{1166, 19});
+  PlanRequest request;
+  ConfineFingersToBalls(*sphere, {350, 986, 1125, 714}, 8.8435036145347041, &request);
+  request.mu = 0.75325987981065046;
+  request.max_sets = 658;
+  request.top_k = 8;
+  request.seed = 4030476156471835860ULL;
+  request.exact.cone_edges = 12;
+  const PlanResult lazy = Plan(*sphere, request);
+  request.top_k = 100000;
+  const PlanResult all = Plan(*sphere, request);
+  ASSERT_EQ(lazy.grasps.size(), 8u);
+  ASSERT_GE(all.grasps.size(), 8u);
+  for (std::size_t g = 0; g < 8; ++g) {
+    EXPECT_EQ(lazy.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
+    EXPECT_EQ(lazy.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
+  }
+}
+
 TEST(PlannerTest, RegionContainsMatchesItsDefinition) {
   FingerRegion box;
   box.shape = FingerRegion::Shape::kBox;

@@ -787,10 +787,10 @@ void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, in
                             UpperBoundSearch* search) {
   const WrenchSupport support(grasp, characteristic_length);
   constexpr int kMaxDirections = UpperBoundSearch::kAxes + kMaxContacts * (kMaxContacts - 1);
-  std::array<double, kMaxDirections> axis_h{};
+  std::array<double, kMaxDirections> start_h{};  // h at each start direction
   std::array<double, UpperBoundSearch::kAxes> axes{};
   support.EvalAxes(&axes);
-  std::copy(axes.begin(), axes.end(), axis_h.begin());
+  std::copy(axes.begin(), axes.end(), start_h.begin());
   int count = UpperBoundSearch::kAxes;
   for (int i = 0; i < grasp.size(); ++i) {
     for (int j = i + 1; j < grasp.size(); ++j) {
@@ -800,17 +800,17 @@ void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, in
           u.isZero() ? std::pair<double, double>(std::numeric_limits<double>::infinity(),
                                                  std::numeric_limits<double>::infinity())
                      : support.EvalBothSigns(u);
-      axis_h[static_cast<std::size_t>(count++)] = h.first;
-      axis_h[static_cast<std::size_t>(count++)] = h.second;
+      start_h[static_cast<std::size_t>(count++)] = h.first;
+      start_h[static_cast<std::size_t>(count++)] = h.second;
     }
   }
   // The start_count lowest by insertion into a short sorted list (ties: the
   // lower index first, as a stable sort would).
-  search->start_count = std::clamp(starts, 1, UpperBoundSearch::kAxes);
-  std::array<double, UpperBoundSearch::kAxes> lowest{};
+  search->start_count = std::clamp(starts, 1, UpperBoundSearch::kMaxStarts);
+  std::array<double, UpperBoundSearch::kMaxStarts> lowest{};
   int kept = 0;
   for (int k = 0; k < count; ++k) {
-    const double h = axis_h[static_cast<std::size_t>(k)];
+    const double h = start_h[static_cast<std::size_t>(k)];
     if (kept == search->start_count && !(h < lowest[static_cast<std::size_t>(kept - 1)])) continue;
     int at = kept < search->start_count ? kept++ : kept - 1;
     for (; at > 0 && h < lowest[static_cast<std::size_t>(at - 1)]; --at) {
@@ -825,10 +825,6 @@ void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, in
   search->start = 0;
   search->iteration = 0;
   search->u = StartDirection(grasp, characteristic_length, search->order[0]);
-  if (grasp.size() < 2) {  // never force closure
-    search->upper = 0.0;
-    search->start = search->start_count;
-  }
 }
 
 double ContinueEpsilonUpperBound(const Grasp& grasp, double characteristic_length,
@@ -987,6 +983,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   for (int w = 0; w < threads; ++w) scratch.push_back(MakeScratchGrasp(n));
   const double length = solver_options.characteristic_length;
   constexpr double kNone = -std::numeric_limits<double>::infinity();
+  std::atomic<bool> bounds_cut{false};  // cancelled before every set had its first bound
   {
     const int workers = static_cast<int>(std::max<std::size_t>(
         1, std::min<std::size_t>(static_cast<std::size_t>(threads), found.size() / 64)));
@@ -996,7 +993,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       const std::size_t begin = found.size() * static_cast<std::size_t>(w) / static_cast<std::size_t>(workers);
       const std::size_t end = found.size() * static_cast<std::size_t>(w + 1) / static_cast<std::size_t>(workers);
       for (std::size_t r = begin; r < end; ++r) {
-        if ((r - begin) % kCancelCheckPeriod == 0 && cancelled()) break;  // bounds stay +inf
+        if ((r - begin) % kCancelCheckPeriod == 0 && cancelled()) {
+          bounds_cut.store(true, std::memory_order_relaxed);
+          break;
+        }
         FillGrasp(found[r], contacts, n, &grasp);
         internal::UpperBoundSearch& bound = found[r].bound;
         internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
@@ -1019,8 +1019,22 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     if (fa.epsilon != fb.epsilon) return fa.epsilon < fb.epsilon;
     return fa.set > fb.set;
   };
-  std::vector<int> pending(found.size()), evaluated;
-  for (std::size_t r = 0; r < found.size(); ++r) pending[r] = static_cast<int>(r);
+  // Whether evaluated grasp e is next in the brute force's order (epsilon
+  // descending, then set ascending) before pending set p: p's epsilon is at
+  // most its bound, and a tie goes to the lower set.
+  const auto final_before = [&](int e, int p) {
+    const Found& fe = found[static_cast<std::size_t>(e)];
+    const Found& fp = found[static_cast<std::size_t>(p)];
+    if (fe.epsilon != fp.upper) return fe.epsilon > fp.upper;
+    return fe.set < fp.set;
+  };
+  std::vector<int> pending, evaluated;
+  pending.reserve(found.size());
+  // A first-bounds pass cut short by cancel leaves sets without bounds: none
+  // goes into the pass (and cancel stops it at its first turn anyway).
+  if (!bounds_cut) {
+    for (std::size_t r = 0; r < found.size(); ++r) pending.push_back(static_cast<int>(r));
+  }
   std::make_heap(pending.begin(), pending.end(), by_upper);
   // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
   // not: a target for the bounds and the searches, never a reason to drop a set.
@@ -1033,8 +1047,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   ForceClosureSolver& solver = solvers[0];
   for (;;) {
     const double bound = pending.empty() ? kNone : found[static_cast<std::size_t>(pending.front())].upper;
-    if (!evaluated.empty() && found[static_cast<std::size_t>(evaluated.front())].epsilon >= bound) {
-      // No pending grasp can beat it: it is the next in epsilon order.
+    if (!evaluated.empty() && (pending.empty() || final_before(evaluated.front(), pending.front()))) {
+      // No pending grasp can come before it: it is the next in epsilon order.
       std::pop_heap(evaluated.begin(), evaluated.end(), by_epsilon);
       const int r = evaluated.back();
       evaluated.pop_back();
@@ -1059,18 +1073,23 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     const int r = pending.back();
     pending.pop_back();
     Found& g = found[static_cast<std::size_t>(r)];
-    // Once top_k are kept, a grasp proved below the last of them cannot rank;
-    // before, the top_k-th epsilon seen is a target that only orders the work.
-    const bool final_threshold = kept.size() >= top_k;
-    const double target = final_threshold ? kth - kEpsilonTie
-                          : best.size() >= top_k ? best.front()
-                                                 : kNone;
+    // Two kinds of target. Once top_k grasps are kept, a set below the last of
+    // them cannot rank: `final_target` drops what is proved below it. Before,
+    // the top_k-th epsilon evaluated (near-duplicates counted, so it can exceed
+    // the final value) only orders the work: a set proved below it goes back.
+    // A target at or above the set's own bound is of no use to it.
+    const bool final_target = kept.size() >= top_k;
+    const double candidate = final_target ? kth - kEpsilonTie
+                             : best.size() >= top_k ? best.front()
+                                                    : kNone;
+    const double target = candidate < g.upper ? candidate : kNone;
     FillGrasp(g, contacts, n, &grasp);
+    if (g.stage == Found::Stage::kDescending && pending.empty() && !final_target) {
+      g.stage = Found::Stage::kDescended;  // the last one: nothing to order it against
+    }
     if (g.stage == Found::Stage::kDescending) {
       const double next = pending.empty() ? kNone : kRefineBelowNext * found[static_cast<std::size_t>(pending.front())].upper;
-      // A target the bound is already below (top_k epsilons seen, but merged
-      // near-duplicates among them) cannot order this set: aim below the next.
-      const double aim = target < g.upper ? std::max(target, next) : next;
+      const double aim = std::max(target, next);
       const int start = g.bound.start, iteration = g.bound.iteration;
       g.upper = std::min(g.upper, internal::ContinueEpsilonUpperBound(
                                       grasp, length, kBoundIterations, aim,
@@ -1080,15 +1099,15 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       if (g.bound.done() || !stepped) g.stage = Found::Stage::kDescended;
     } else {
       // A set proved below an earlier target and on top again is searched to the
-      // end unless the threshold is final.
-      const double threshold = final_threshold || g.stage == Found::Stage::kDescended ? target : kNone;
+      // end unless the target is final.
+      const double threshold = final_target || g.stage == Found::Stage::kDescended ? target : kNone;
       ++stats.epsilons;
       bool below = false;
       const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below);
       if (below) {
         g.upper = std::min(g.upper, value);
         g.stage = Found::Stage::kProvedBelow;
-        if (final_threshold) continue;  // cannot rank: dropped
+        if (final_target) continue;  // cannot rank: dropped
       } else {
         g.epsilon = value;
         evaluated.push_back(r);

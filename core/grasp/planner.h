@@ -16,12 +16,15 @@
 //  3. the exact test (ForceClosureSolver) for the rest.
 // Method::kGeometric runs step 1 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
-// Ranking is best first on a cheap upper bound of epsilon
-// (internal::CalcEpsilonUpperBound): the set with the highest bound has its
-// bound refined, or once refined its epsilon computed, by a search that stops
-// early once it proves the set below the top_k-th epsilon found so far. So
-// epsilon is computed only for sets whose tight bounds reach the top; min_mu only
-// for the returned ones (and ties with the last).
+// Ranking is best first on a cheap upper bound of epsilon (the descent of
+// internal::CalcEpsilonUpperBound, resumed turn by turn): the set with the
+// highest bound has its bound refined, or once refined its epsilon computed, by
+// a search that stops early once it proves the set below the top_k-th epsilon
+// found so far (near-duplicates counted, so a set proved below it may be
+// searched again later). So epsilon is computed only for sets whose tight bounds
+// reach the top; min_mu only for the returned ones (and ties with the last). The
+// result is exactly a brute-force ranking's: every epsilon computed, sorted
+// (epsilon descending, then set), near-duplicates merged greedily.
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
 // and results are merged in set order, so without a time budget the result
@@ -93,7 +96,8 @@ struct PlanRequest {
   /// drawn whatever the budget), leaving the rest for ranking;
   /// once it is spent, grasps whose epsilon is not yet computed are left out of
   /// the ranking, except that a first top_k are always evaluated, so a budget
-  /// that found grasps always returns some.
+  /// that found grasps always returns some (fewer than top_k when near-duplicates
+  /// are among those first ones).
   double time_budget_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
@@ -148,7 +152,8 @@ struct PlanStats {
   /// the order-dependence of greedy merging).
   std::int64_t unique{0};
   /// Epsilon searches run: only for sets whose cheap upper bound could still
-  /// rank; those that prove a set below the current top_k stop early.
+  /// rank; those that prove a set below the current top_k stop early (and such a
+  /// set may be searched once more), so this can exceed force_closure.
   std::int64_t epsilons{0};
   /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
@@ -204,7 +209,7 @@ bool IsCheaplyNotForceClosure(const Grasp& grasp);
 /// (> 0): epsilon = min over unit u in R^6 of the support function h_W(u), so h_W
 /// at any u bounds it. h_W is minimised approximately by at most `iterations`
 /// projected subgradient steps (~40 ns each for four contacts) from each of the
-/// `starts` (1..12) best start directions in turn: the 12 coordinate directions
+/// `starts` (1..kMaxStarts) best start directions in turn: the 12 coordinate directions
 /// and, for each pair of contacts, +- the moment about the line through them
 /// (which only the other contacts resist). With a finite `stop_below` the steps
 /// are Polyak's toward that level, and the descent stops once the bound is
@@ -217,12 +222,13 @@ double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, i
 /// pieces: the ranking refines a set's bound only as far as its turn needs.
 struct UpperBoundSearch {
   using Vector6d = Eigen::Matrix<double, 6, 1>;
-  static constexpr int kAxes = 12;  ///< the +-coordinate directions of R^6
+  static constexpr int kAxes = 12;      ///< the +-coordinate directions of R^6
+  static constexpr int kMaxStarts = 12;  ///< most starts of one descent
   Vector6d u{Vector6d::Zero()};     ///< current point of the descent (unit)
   double upper{std::numeric_limits<double>::infinity()};  ///< best h so far (unpadded)
   int start{0}, start_count{1};     ///< current start and number of starts
   int iteration{0};                 ///< steps taken from the current start
-  std::array<std::uint8_t, kAxes> order{};  ///< starting axes, best first
+  std::array<std::uint8_t, kMaxStarts> order{};  ///< start directions, best first
   bool done() const { return start >= start_count; }
 };
 
