@@ -278,8 +278,11 @@ int main(int argc, char** argv) {
     std::printf("|---:|---:|---:|---:|\n");
     for (const int clients : {1, 2, 4, 8}) {
       const int per_client = std::max(1, total / clients);
-      const double dds = MeasureDdsThroughput(domain, clients, per_client, sets);
+      // In-process first: measured right after a DDS row, it came out 25 % slower
+      // than graspd for the same seeds (1 client: 124-132 plans/s against 166 when
+      // run first); the cause was not found.
       const double local = MeasureLocalThroughput(*object, clients, per_client, sets);
+      const double dds = MeasureDdsThroughput(domain, clients, per_client, sets);
       std::printf("| %d | %.2f | %.2f | %.2f |\n", clients, dds, local, dds / local);
     }
     std::printf("\nTransport: the client's round trip minus graspd's own receipt-to-reply time (DDS both ways,\n"
