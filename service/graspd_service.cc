@@ -237,8 +237,10 @@ class ServiceImpl {
   // listeners only take, check and queue (or answer at once; reply writes never
   // block, see ReplyWriterQos()). Cyclone runs one reader's listener at a time.
 
-  // Each reader's listener takes from its own reader only, so that a plan
-  // request never waits behind the decoding of an upload of many MiB.
+  // Each reader's listener takes from its own reader only, under its own lock:
+  // a local client's plan request (delivered on its own thread) then never waits
+  // behind the decoding of an upload of many MiB. Remote requests arrive on one
+  // receive thread, in order, either way.
   static void OnPlanRequests(dds_entity_t /*reader*/, void* arg) {
     auto* self = static_cast<ServiceImpl*>(arg);
     try {

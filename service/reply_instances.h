@@ -5,8 +5,9 @@
 // replies being computed. Unregistering at once and writing such a reply later
 // would register the instance again and leak it for good (every other reader of
 // the reply topic would keep an alive instance per departed client). So every
-// reply is bracketed: Expect() when its request is taken (on the intake thread,
-// which also sees the client leave, so the order is the DDS order), Done() after
+// reply is bracketed: Expect() when its request is taken (by the listener of its
+// request reader, which also sees the client leave from that reader after its
+// requests, so the order is the DDS order), Done() after
 // it was written or skipped. A departed client's replies are skipped, and its
 // instances are unregistered once the last of them is done. Thread-safe.
 

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <optional>
 #include <set>
 #include <thread>
 #include <unordered_map>
+#include <vector>
 
 #include "graspd.h"
 #include "grasp/dds_entities.h"
@@ -25,6 +27,7 @@ constexpr milliseconds kMatchPoll{10};
 constexpr milliseconds kRetryPoll{50};
 // How long a call waits for a matched service's status before sending to any service.
 constexpr milliseconds kStatusWait{500};
+constexpr std::size_t kMaxLostServices = 1024;
 
 class ClientImpl {
  public:
@@ -188,6 +191,7 @@ class ClientImpl {
     encoder.set_service_id(target);
     WaitForTarget(writer, target, deadline);
     bool unmatched = false;  // no service matched since the last send
+    std::set<Id16> sent_to;  // sent to any service: those that could answer it
     Clock::time_point next_send = Clock::now();
     for (;;) {
       if (Clock::now() >= next_send) {
@@ -199,6 +203,7 @@ class ClientImpl {
         writer.Write(encoder.sample());  // first send, or a retry with the same id (idempotent)
         next_send = Clock::now() + options_.retry_interval;
         unmatched = false;
+        if (target == Id16{}) sent_to = LiveReplyOwners();  // any of them may answer
       }
       if (future.wait_until(std::min(deadline, Clock::now() + kRetryPoll)) == std::future_status::ready) {
         return future.get();
@@ -208,11 +213,20 @@ class ClientImpl {
       }
       // Sent to any service: watch the one that will most likely answer.
       if (target == Id16{}) target = ChooseService();
+      // Addressed to nobody in particular (no status was known) and every
+      // service that could answer it has gone: as lost as a named one.
+      if (target == Id16{} && options_.fail_when_service_lost && !sent_to.empty() && AllLost(sent_to)) {
+        if (future.wait_for(milliseconds(0)) == std::future_status::ready) return future.get();
+        throw ServiceLostError("every graspd matched when " + std::string(what) + " " + std::to_string(id) +
+                               " was sent left or lost liveliness (lease " +
+                               std::to_string(dds::kServiceLease.count()) + " ms) before answering");
+      }
       if (target != Id16{} && Lost(target)) {
         if (options_.fail_when_service_lost) {
-          throw ServiceLostError("graspd " + dds::ToHex(target) + " lost (no sign of life within its " +
-                                 std::to_string(dds::kServiceLease.count()) + " ms liveliness lease) before it answered " +
-                                 what + " " + std::to_string(id));
+          if (future.wait_for(milliseconds(0)) == std::future_status::ready) return future.get();
+          throw ServiceLostError("graspd " + dds::ToHex(target) + " left or lost liveliness (lease " +
+                                 std::to_string(dds::kServiceLease.count()) + " ms) before it answered " + what +
+                                 " " + std::to_string(id));
         }
         const Id16 next = ChooseService();
         if (next != Id16{} && next != target) next_send = Clock::now();  // another live service: move there
@@ -247,9 +261,9 @@ class ClientImpl {
     if (!service) return;
     std::lock_guard<std::mutex> lock(self->services_mutex_);
     if (status.alive_count_change < 0) {
-      self->lost_.insert(*service);
+      self->MarkLost(*service);
     } else {
-      self->lost_.erase(*service);
+      self->MarkAlive(*service);
     }
   }
 
@@ -267,7 +281,7 @@ class ClientImpl {
     std::lock_guard<std::mutex> lock(self->services_mutex_);
     const auto it = self->owners_.find(status.last_publication_handle);
     if (it == self->owners_.end()) return;
-    self->lost_.insert(it->second);
+    self->MarkLost(it->second);
     self->owners_.erase(it);
   }
 
@@ -285,13 +299,15 @@ class ClientImpl {
     dds_builtintopic_free_endpoint(data);
     std::lock_guard<std::mutex> lock(services_mutex_);
     owners_[publication] = service;
-    lost_.erase(service);  // matched: alive (a lost service's writers do not match again)
+    MarkAlive(service);  // matched (again, after a partition): alive
     return service;
   }
 
   // Writers matched before the listeners were set.
   void NoteMatchedReplyWriters(dds_entity_t reader) {
-    std::array<dds_instance_handle_t, 64> handles{};
+    const dds_return_t count = dds_get_matched_publications(reader, nullptr, 0);
+    if (count <= 0) return;
+    std::vector<dds_instance_handle_t> handles(static_cast<std::size_t>(count) + 8);  // room for late ones
     const dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
     for (dds_return_t i = 0; i < std::min<dds_return_t>(n, static_cast<dds_return_t>(handles.size())); ++i) {
       OwnerOf(reader, handles[static_cast<std::size_t>(i)]);
@@ -301,6 +317,36 @@ class ClientImpl {
   bool Lost(const Id16& service) const {
     std::lock_guard<std::mutex> lock(services_mutex_);
     return lost_.count(service) > 0;
+  }
+
+  bool AllLost(const std::set<Id16>& services) const {
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    return std::all_of(services.begin(), services.end(), [&](const Id16& s) { return lost_.count(s) > 0; });
+  }
+
+  // The participants of the matched reply writers not known to be lost.
+  std::set<Id16> LiveReplyOwners() const {
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    std::set<Id16> out;
+    for (const auto& [handle, owner] : owners_) {
+      if (lost_.count(owner) == 0) out.insert(owner);
+    }
+    return out;
+  }
+
+  // Lost services are remembered (a restarted graspd comes back with a new id),
+  // the oldest forgotten past kMaxLostServices. Under services_mutex_.
+  void MarkLost(const Id16& service) {
+    if (!lost_.insert(service).second) return;
+    lost_order_.push_back(service);
+    while (lost_order_.size() > kMaxLostServices) {
+      lost_.erase(lost_order_.front());
+      lost_order_.pop_front();
+    }
+  }
+  void MarkAlive(const Id16& service) {
+    if (lost_.erase(service) == 0) return;
+    lost_order_.erase(std::find(lost_order_.begin(), lost_order_.end(), service));
   }
 
   // The live service with the fewest requests queued and running (then the
@@ -391,6 +437,7 @@ class ClientImpl {
   dds::MatchedParticipants plan_request_matched_, object_request_matched_;
   mutable std::mutex services_mutex_;
   std::set<Id16> lost_;
+  std::deque<Id16> lost_order_;  // lost_ in the order of loss
   std::map<dds_instance_handle_t, Id16> owners_;  // matched reply writers' participants
   mutable Id16 chosen_{};
   mutable std::array<std::uint32_t, 3> chosen_signature_{};

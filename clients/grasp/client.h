@@ -48,8 +48,9 @@ class TimeoutError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// The service serving a pending call lost its liveliness (died, or hangs) before
-/// it answered (ClientOptions::fail_when_service_lost).
+/// The service serving a pending call left or lost its liveliness (died, or
+/// hangs) before it answered; for a call sent before any service's status was
+/// known, every service matched then did (ClientOptions::fail_when_service_lost).
 class ServiceLostError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -59,8 +60,8 @@ struct ClientOptions {
   int domain_id{0};  ///< DDS domain of the service (0..kMaxDomainId, as graspd accepts)
   /// Interval after which a request still unanswered is sent again (same id).
   std::chrono::milliseconds retry_interval{std::chrono::seconds(5)};
-  /// When the service serving a pending call loses its liveliness (its lease,
-  /// grasp::dds::kServiceLease, passes without a sign of life): true: the call
+  /// When the service serving a pending call leaves or loses its liveliness (its
+  /// lease, grasp::dds::kServiceLease, passes without a sign of life): true: the call
   /// fails at once with ServiceLostError; false: it is re-sent to another live
   /// service as soon as there is one (e.g. the restarted service), until its
   /// timeout. Later calls go to live services either way.

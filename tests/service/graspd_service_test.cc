@@ -659,5 +659,61 @@ TEST(GraspClient, NoticesADeadService) {
   EXPECT_TRUE(client.Services(milliseconds(100)).empty());
 }
 
+// A service that matches and never answers: the endpoints of graspd, and its
+// RUNNING status if asked for.
+struct MuteService {
+  MuteService(int domain, bool with_status)
+      : participant(domain),
+        topics(participant),
+        plan_requests(participant, topics.plan_request, dds::RequestReplyQos()),
+        object_requests(participant, topics.object_request, dds::RequestReplyQos()),
+        plan_replies(participant, topics.plan_reply, dds::ReplyWriterQos(dds::kServiceLease)),
+        object_replies(participant, topics.object_reply, dds::ReplyWriterQos(dds::kServiceLease)),
+        status(participant, topics.status, dds::StatusWriterQos()) {
+    if (with_status) {
+      ServiceInfo info;
+      info.service_id = participant.guid();
+      status.Write(wire::EncodeServiceStatus(info));
+    }
+  }
+  dds::Participant participant;
+  dds::GraspdTopics topics;
+  dds::Reader<graspd_PlanRequest> plan_requests;
+  dds::Reader<graspd_ObjectRequest> object_requests;
+  dds::Writer<graspd_PlanReply> plan_replies;
+  dds::Writer<graspd_ObjectReply> object_replies;
+  dds::Writer<graspd_ServiceStatus> status;
+};
+
+// A service that leaves (its reply writers unmatched) while a call waits for
+// it fails the call at once, whether the call named it (its status was known)
+// or was sent to any service (none known), and whichever joined first.
+TEST(GraspClient, ACallFailsSoonWhenItsServiceLeaves) {
+  constexpr milliseconds kSoon{3000};  // far below the call's timeout
+  for (const bool with_status : {true, false}) {
+    for (const bool service_first : {true, false}) {
+      SCOPED_TRACE(std::string(with_status ? "status known" : "no status") +
+                   (service_first ? ", service first" : ", client first"));
+      const int domain = ClaimTestDomain();
+      ClientOptions options;
+      options.domain_id = domain;
+      std::unique_ptr<MuteService> mute;
+      if (service_first) mute = std::make_unique<MuteService>(domain, with_status);
+      Client client(options);
+      if (!mute) mute = std::make_unique<MuteService>(domain, with_status);
+      ASSERT_TRUE(client.WaitForService(kCallTimeout));
+      PlanCall call = SphereCall();
+      std::future<PlanReply> reply = client.PlanAsync(call, kCallTimeout);
+      std::this_thread::sleep_for(milliseconds(800));  // past the client's wait for a status
+      ASSERT_NE(reply.wait_for(milliseconds(0)), std::future_status::ready);
+      const auto left = std::chrono::steady_clock::now();
+      mute.reset();
+      ASSERT_EQ(reply.wait_for(kCallTimeout), std::future_status::ready);
+      EXPECT_THROW(reply.get(), ServiceLostError);
+      EXPECT_LT(std::chrono::steady_clock::now() - left, kSoon);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace grasp::service
