@@ -659,13 +659,15 @@ class ServiceImpl {
       if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
       return true;
     }
-    bool matched = false;
-    try {
-      matched = o.plan ? plan_matched_.Contains(o.client) : object_matched_.Contains(o.client);
-    } catch (const dds::DdsError& e) {
-      Log(std::string("matching query failed: ") + e.what());
+    if (!unmatched_too) {
+      bool matched = false;
+      try {
+        matched = o.plan ? plan_matched_.Contains(o.client) : object_matched_.Contains(o.client);
+      } catch (const dds::DdsError& e) {
+        Log(std::string("matching query failed: ") + e.what());
+      }
+      if (!matched) return false;
     }
-    if (!matched && !unmatched_too) return false;
     Write(o);
     return true;
   }

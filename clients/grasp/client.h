@@ -15,9 +15,9 @@
 // running, then the lowest id, chosen when services come or go and kept until
 // then); the others ignore it, so exactly one answers.
 // Before any status has arrived a request is addressed to any service (then the
-// first reply is kept and duplicates are dropped). A service whose liveliness
-// is lost while serving a call fails the call with ServiceLostError (or the call
-// moves to another service, see ClientOptions::fail_when_service_lost).
+// first reply is kept and duplicates are dropped). A service that leaves or
+// loses its liveliness while serving a call fails the call with ServiceLostError
+// (or the call moves to another service, see ClientOptions::fail_when_service_lost).
 //
 // Errors: a service's answer, good or bad, is returned in the reply's status and
 // message (never thrown). Thrown are:

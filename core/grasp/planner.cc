@@ -778,10 +778,10 @@ UpperBoundSearch::Vector6d StartDirection(const Grasp& grasp, double length, int
   return Axis(0);
 }
 
-// Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
-double Padded(double h) { return h * (1.0 + 1e-9) + 1e-12; }
-
 }  // namespace
+
+// Rounding in h is ~1e-16; the margin keeps the bound an upper bound.
+double UpperBoundSearch::padded_upper() const { return upper * (1.0 + 1e-9) + 1e-12; }
 
 void StartEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int starts,
                             UpperBoundSearch* search) {
@@ -833,7 +833,7 @@ double ContinueEpsilonUpperBound(const Grasp& grasp, double characteristic_lengt
   const WrenchSupport support(grasp, characteristic_length);
   UpperBoundSearch::Vector6d w;
   UpperBoundSearch& s = *search;
-  for (int steps = 0; steps < max_steps && !s.done() && Padded(s.upper) >= stop_below; ++steps) {
+  for (int steps = 0; steps < max_steps && !s.done() && s.padded_upper() >= stop_below; ++steps) {
     if (s.iteration >= iterations) {
       // This start is spent: its last point counts, then the next start.
       s.upper = std::min(s.upper, support.Eval(s.u, &w));
@@ -857,7 +857,7 @@ double ContinueEpsilonUpperBound(const Grasp& grasp, double characteristic_lengt
     s.u = (s.u - step * tangent).normalized();
     ++s.iteration;
   }
-  return Padded(s.upper);
+  return s.padded_upper();
 }
 
 double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, int iterations,
@@ -1000,8 +1000,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         FillGrasp(found[r], contacts, n, &grasp);
         internal::UpperBoundSearch& bound = found[r].bound;
         internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
-        found[r].upper = internal::ContinueEpsilonUpperBound(grasp, length, kBoundIterations, kNone,
-                                                             0, &bound);
+        found[r].upper = bound.padded_upper();
       }
     });
   }
@@ -1130,8 +1129,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const std::size_t scored = kept.size();
   for (std::size_t i = 0; i < scored; ++i) {
     Found& g = found[static_cast<std::size_t>(kept[i])];
-    FillGrasp(g, contacts, n, &scratch[0]);
-    g.min_mu = solvers[0].CalcMinFriction(scratch[0]);
+    FillGrasp(g, contacts, n, &grasp);
+    g.min_mu = solver.CalcMinFriction(grasp);
   }
   // Tie groups: runs whose epsilon is within kEpsilonTie of the run's first.
   std::vector<std::pair<int, int>> order;  // (group, index into kept)

@@ -230,6 +230,8 @@ struct UpperBoundSearch {
   int iteration{0};                 ///< steps taken from the current start
   std::array<std::uint8_t, kMaxStarts> order{};  ///< start directions, best first
   bool done() const { return start >= start_count; }
+  /// `upper` with the margin for rounding: a valid upper bound of epsilon.
+  double padded_upper() const;
 };
 
 /// CalcEpsilonUpperBound in two parts. Start evaluates the axes and picks the
