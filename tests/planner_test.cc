@@ -699,6 +699,26 @@ TEST(PlannerTest, EpsilonUpperBoundResumesWhereItStopped) {
   EXPECT_EQ(compared, 100);
 }
 
+// Finger i confined to a ball of radius `radius_factor` merging tolerances
+// around centers_O[i] (so near-duplicates abound when the balls are small).
+void ConfineFingersToBalls(const ObjectModel& object, const std::vector<Vector3d>& centers_O,
+                           double radius_factor, PlanRequest* request) {
+  request->fingers = MakeUnconstrainedFingers(static_cast<int>(centers_O.size()));
+  const double radius = radius_factor * kDuplicateFraction * object.report().characteristic_length;
+  for (std::size_t f = 0; f < centers_O.size(); ++f) {
+    request->fingers[f].shape = FingerRegion::Shape::kSphere;
+    request->fingers[f].center_P = centers_O[f];
+    request->fingers[f].radius = radius;
+  }
+}
+
+// The surface points of the given samples.
+std::vector<Vector3d> SamplePoints(const ObjectModel& object, const std::vector<int>& samples) {
+  std::vector<Vector3d> points;
+  for (const int s : samples) points.push_back(object.samples()[static_cast<std::size_t>(s)].p_OS);
+  return points;
+}
+
 // Lazy evaluation returns the grasps that ranking every force-closure set by
 // epsilon would: compare with a brute-force greedy pass over all of them, on
 // both primitives, for one and several grasps, four and five fingers, and with
@@ -730,14 +750,12 @@ TEST(PlannerTest, LazyRankingMatchesBruteForce) {
     request.fingers = MakeUnconstrainedFingers(c.fingers);
     request.top_k = c.top_k;
     if (c.caps) {
-      const double radius = 3.0 * kDuplicateFraction * c.object->report().characteristic_length;
-      const std::array<Vector3d, 4> corners = {Vector3d(1, 1, 1), Vector3d(1, -1, -1),
-                                               Vector3d(-1, 1, -1), Vector3d(-1, -1, 1)};
-      for (std::size_t f = 0; f < 4; ++f) {
-        request.fingers[f].shape = FingerRegion::Shape::kSphere;
-        request.fingers[f].center_P = 0.5 * corners[f].normalized();
-        request.fingers[f].radius = radius;
+      std::vector<Vector3d> corners;
+      for (const Vector3d& corner : {Vector3d(1, 1, 1), Vector3d(1, -1, -1), Vector3d(-1, 1, -1),
+                                     Vector3d(-1, -1, 1)}) {
+        corners.push_back(0.5 * corner.normalized());
       }
+      ConfineFingersToBalls(*c.object, corners, 3.0, &request);
     }
     const PlanResult result = Plan(*c.object, request);
     ASSERT_EQ(result.grasps.size(), static_cast<std::size_t>(c.top_k));
@@ -755,19 +773,6 @@ TEST(PlannerTest, LazyRankingMatchesBruteForce) {
       EXPECT_EQ(result.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
       EXPECT_EQ(result.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
     }
-  }
-}
-
-// Finger i confined to a ball of radius `radius_factor` merging tolerances
-// around sample centers[i] (so near-duplicates abound when the balls are small).
-void ConfineFingersToBalls(const ObjectModel& object, const std::vector<int>& centers, double radius_factor,
-                           PlanRequest* request) {
-  request->fingers = MakeUnconstrainedFingers(static_cast<int>(centers.size()));
-  const double radius = radius_factor * kDuplicateFraction * object.report().characteristic_length;
-  for (std::size_t f = 0; f < centers.size(); ++f) {
-    request->fingers[f].shape = FingerRegion::Shape::kSphere;
-    request->fingers[f].center_P = object.samples()[static_cast<std::size_t>(centers[f])].p_OS;
-    request->fingers[f].radius = radius;
   }
 }
 
@@ -793,7 +798,7 @@ TEST(PlannerTest, LazyRankingMatchesBruteForceOnRandomRequests) {
     if (trial % 2 == 0) {
       std::vector<int> centers;
       for (int f = 0; f < fingers; ++f) centers.push_back(integer(0, sampling.count - 1));
-      ConfineFingersToBalls(*object, centers, uniform(1.0, 10.0), &request);
+      ConfineFingersToBalls(*object, SamplePoints(*object, centers), uniform(1.0, 10.0), &request);
     } else {
       request.fingers = MakeUnconstrainedFingers(fingers);
     }
@@ -825,7 +830,7 @@ TEST(PlannerTest, LazyRankingMatchesBruteForceOnRandomRequests) {
 TEST(PlannerTest, LazyRankingBreaksEpsilonTiesBySetLikeBruteForce) {
   const auto sphere = ObjectModel::MakeSphere(0.05, SamplingOptions{1166, 19});
   PlanRequest request;
-  ConfineFingersToBalls(*sphere, {350, 986, 1125, 714}, 8.8435036145347041, &request);
+  ConfineFingersToBalls(*sphere, SamplePoints(*sphere, {350, 986, 1125, 714}), 8.8435036145347041, &request);
   request.mu = 0.75325987981065046;
   request.max_sets = 658;
   request.top_k = 8;

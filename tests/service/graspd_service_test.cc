@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 #include <thread>
 
@@ -44,6 +45,18 @@ PlanCall SphereCall(std::int64_t max_sets = 300) {
   return call;
 }
 
+// Waits until the service's status satisfies `done` (the status is republished
+// every period), so tests do not depend on how fast requests travel.
+bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done) {
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const std::vector<ServiceInfo> services = client.Services(milliseconds(1000));
+    if (!services.empty() && done(services[0])) return true;
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  return false;
+}
+
 class GraspdServiceTest : public ::testing::Test {
  protected:
   void StartService(ServiceOptions options = {}) {
@@ -66,16 +79,10 @@ class GraspdServiceTest : public ::testing::Test {
     service_.reset();
   }
   void TearDown() override { StopService(); }
-  // Waits until the service's status shows a request being planned (the status is
-  // republished every 100 ms), so tests do not depend on how fast requests travel.
+  // Waits until the service's status shows a request being planned.
   void WaitForInFlight() {
-    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      const std::vector<ServiceInfo> services = client().Services(milliseconds(1000));
-      if (!services.empty() && services[0].in_flight > 0) return;
-      std::this_thread::sleep_for(milliseconds(20));
-    }
-    FAIL() << "no request started";
+    ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight > 0; }))
+        << "no request started";
   }
   Client& client() {
     if (!client_) {
@@ -319,17 +326,6 @@ TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
   EXPECT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
 }
 
-// Waits until the service's status counts `served` OK replies.
-bool WaitForServed(Client& client, std::uint64_t served) {
-  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const std::vector<ServiceInfo> services = client.Services(milliseconds(1000));
-    if (!services.empty() && services[0].requests_served >= served) return true;
-    std::this_thread::sleep_for(milliseconds(20));
-  }
-  return false;
-}
-
 TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
   StartService();
   // Every client's reply reader sees every reply: an instance the service never
@@ -352,7 +348,9 @@ TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
     raw->Send(encoder.sample());
     WaitForInFlight();
     raw.reset();  // leaves while its plan runs
-    ASSERT_TRUE(WaitForServed(client(), static_cast<std::uint64_t>(round + 1))) << "round " << round;
+    ASSERT_TRUE(WaitForStatus(client(), [&](const ServiceInfo& s) {
+      return s.requests_served >= static_cast<std::uint64_t>(round + 1);
+    })) << "round " << round;
   }
   // A client that stays keeps its instance: the observer does see instances.
   ASSERT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
@@ -488,12 +486,7 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   for (int i = 0; i < 3; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
   // Until the three are queued (the status counts them), so that the queued
   // path is the one tested; requests arriving later are answered alike.
-  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const std::vector<ServiceInfo> services = client().Services(kCallTimeout);
-    if (!services.empty() && services[0].queue_depth >= 3) break;
-    std::this_thread::sleep_for(milliseconds(10));
-  }
+  WaitForStatus(client(), [](const ServiceInfo& s) { return s.queue_depth >= 3; });
   StopService();  // returns only after every reply is sent
   int shutting_down = 0, cancelled = 0;
   for (auto& f : replies) {
