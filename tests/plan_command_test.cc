@@ -147,7 +147,7 @@ TEST(WorkspaceJsonTest, PlanResultJsonHasTheDocumentedFields) {
     EXPECT_TRUE(g.at("contacts")[0].contains(key)) << key;
   }
   EXPECT_EQ(g.at("contacts")[0].at("finger"), "thumb");
-  for (const char* key : {"sets", "coplanar", "antipodal", "geometric", "exact", "sample_ms", "classify_ms",
+  for (const char* key : {"sets", "coplanar", "antipodal", "geometric", "exact", "unverified", "sample_ms", "classify_ms",
                           "rank_ms", "total_ms"}) {
     EXPECT_TRUE(out.at("stats").contains(key)) << key;
   }
@@ -193,6 +193,30 @@ TEST(PlanCommandTest, LocalJsonOnASphere) {
   for (std::size_t g = 0; g < 3; ++g) {
     EXPECT_EQ(out2.at("grasps")[g].at("set"), out.at("grasps")[g].at("set"));
     EXPECT_EQ(out2.at("grasps")[g].at("epsilon"), out.at("grasps")[g].at("epsilon"));
+  }
+}
+
+// --classify-all gives every set the exact test: complete counts, the same grasps.
+TEST(PlanCommandTest, ClassifyAllCountsEverySetAndKeepsTheGrasps) {
+  const std::string base =
+      "plan --local --object cylinder:radius=0.3,height=1.0 --mu 0.5 --candidates 600 --top 2 --seed 3 "
+      "--threads 1 --samples 3000 --json";
+  const CommandRun lazy_run = RunGraspctl(base);
+  const CommandRun all_run = RunGraspctl(base + " --classify-all");
+  ASSERT_EQ(lazy_run.status, 0) << lazy_run.err;
+  ASSERT_EQ(all_run.status, 0) << all_run.err;
+  const json lazy = json::parse(lazy_run.out);
+  const json all = json::parse(all_run.out);
+  EXPECT_EQ(lazy.at("request").at("classify_all"), false);
+  EXPECT_EQ(all.at("request").at("classify_all"), true);
+  EXPECT_GT(lazy.at("stats").at("unverified").get<int>(), 0);
+  EXPECT_EQ(all.at("stats").at("unverified").get<int>(), 0);
+  EXPECT_GT(all.at("stats").at("exact").get<int>(), lazy.at("stats").at("exact").get<int>());
+  ASSERT_EQ(lazy.at("grasps").size(), 2u);
+  ASSERT_EQ(all.at("grasps").size(), 2u);
+  for (std::size_t g = 0; g < 2; ++g) {
+    EXPECT_EQ(lazy.at("grasps")[g].at("set"), all.at("grasps")[g].at("set"));
+    EXPECT_EQ(lazy.at("grasps")[g].at("epsilon"), all.at("grasps")[g].at("epsilon"));
   }
 }
 

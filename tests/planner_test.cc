@@ -405,7 +405,8 @@ TEST(PlannerTest, AnalyticAndMeshedSpheresAgree) {
   const auto meshed = ObjectModel::LoadMeshFromMemory(IcosphereObj(0.5, 3), "obj",
                                                       LengthUnit::kMetre, SamplingOptions{20000, 11});
   ASSERT_EQ(meshed->report().triangles, 1280);
-  const PlanRequest request = FourAnywhere(0.5, 5000);
+  PlanRequest request = FourAnywhere(0.5, 5000);
+  request.classify_all = true;  // complete force-closure counts, compared below
   const PlanResult a = Plan(*analytic, request);
   const PlanResult m = Plan(*meshed, request);
   ASSERT_EQ(a.grasps.size(), 10u);
@@ -759,15 +760,21 @@ TEST(PlannerTest, LazyRankingMatchesBruteForce) {
     }
     const PlanResult result = Plan(*c.object, request);
     ASSERT_EQ(result.grasps.size(), static_cast<std::size_t>(c.top_k));
-    EXPECT_LT(result.stats.epsilons, result.stats.force_closure);  // the point of it
-    if (c.caps) {
-      EXPECT_LT(result.stats.unique, result.stats.force_closure - 20);  // merging at work
-    }
-    // Brute force: with top_k beyond the number of sets, every force-closure set
-    // is evaluated and the greedy merging runs over all of them.
+    // Brute force: every set given the exact test, and with top_k beyond the
+    // number of sets, every force-closure set is evaluated and the greedy
+    // merging runs over all of them.
     request.top_k = 100000;
+    request.classify_all = true;
     const PlanResult all = Plan(*c.object, request);
     EXPECT_EQ(all.stats.epsilons, all.stats.force_closure);
+    EXPECT_EQ(all.stats.unverified, 0);
+    EXPECT_LT(result.stats.epsilons, all.stats.force_closure);  // the point of it
+    if (c.caps) {
+      // (The paper's test accepts these sets, so none waits for the exact test.)
+      EXPECT_LT(all.stats.unique, all.stats.force_closure - 20);  // merging at work
+    } else {
+      EXPECT_GT(result.stats.unverified, 0);  // the point of the lazy exact test
+    }
     ASSERT_GE(all.grasps.size(), static_cast<std::size_t>(c.top_k));
     for (std::size_t g = 0; g < static_cast<std::size_t>(c.top_k); ++g) {
       EXPECT_EQ(result.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
@@ -811,12 +818,26 @@ TEST(PlannerTest, LazyRankingMatchesBruteForceOnRandomRequests) {
     const std::size_t top_k = static_cast<std::size_t>(request.top_k);
     const PlanResult lazy = Plan(*object, request);
     request.top_k = 100000;
+    request.classify_all = true;
     const PlanResult all = Plan(*object, request);
     ASSERT_EQ(lazy.grasps.size(), std::min(top_k, all.grasps.size()));
     for (std::size_t g = 0; g < lazy.grasps.size(); ++g) {
       EXPECT_EQ(lazy.grasps[g].set, all.grasps[g].set) << "rank " << g + 1;
       EXPECT_EQ(lazy.grasps[g].epsilon, all.grasps[g].epsilon) << "rank " << g + 1;
+      EXPECT_EQ(lazy.grasps[g].min_mu, all.grasps[g].min_mu) << "rank " << g + 1;
     }
+    // The lazy funnel brackets the complete one: its exact "yes" sets are some of
+    // all of them, the rest are among the unverified, and sets rejected by a
+    // negative epsilon bound are exact "no"s of the complete count.
+    EXPECT_EQ(all.stats.unverified, 0);
+    EXPECT_EQ(lazy.stats.sets, all.stats.sets);
+    EXPECT_EQ(lazy.stats.geometric, all.stats.geometric);
+    EXPECT_LE(lazy.stats.exact, all.stats.exact);
+    EXPECT_LE(all.stats.exact, lazy.stats.exact + lazy.stats.unverified);
+    EXPECT_GE(lazy.stats.cheap_rejected, all.stats.cheap_rejected);
+    EXPECT_EQ(lazy.stats.force_closure, lazy.stats.geometric + lazy.stats.exact);
+    EXPECT_LE(lazy.stats.geometric + lazy.stats.cheap_rejected + lazy.stats.exact + lazy.stats.unverified,
+              lazy.stats.sets);
     ++compared;
     ranked += lazy.grasps.empty() ? 0 : 1;
   }

@@ -151,6 +151,7 @@ PlanRequestEncoder::PlanRequestEncoder(const Id16& client_id, std::uint64_t requ
   sample_.cone_edges = r.exact.cone_edges;
   sample_.characteristic_length = r.exact.characteristic_length;
   sample_.deadline_ms = call.deadline_ms;
+  sample_.classify_all = r.classify_all;
 }
 
 PlanCall DecodePlanRequest(const graspd_PlanRequest& s) {
@@ -201,6 +202,7 @@ PlanCall DecodePlanRequest(const graspd_PlanRequest& s) {
                  : Method::kExact;
   r.exact.cone_edges = s.cone_edges;
   r.exact.characteristic_length = s.characteristic_length;
+  r.classify_all = s.classify_all;
   r.threads = 1;
   call.deadline_ms = s.deadline_ms;
   return call;
@@ -253,6 +255,7 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
   ws.antipodal = st.antipodal;
   ws.geometric = st.geometric;
   ws.exact = st.exact;
+  ws.unverified = st.unverified;
   ws.unique = st.unique;
   ws.sample_ms = st.sample_ms;
   ws.classify_ms = st.classify_ms;
@@ -300,6 +303,7 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
   st.antipodal = ws.antipodal;
   st.geometric = ws.geometric;
   st.exact = ws.exact;
+  st.unverified = ws.unverified;
   st.unique = ws.unique;
   st.sample_ms = ws.sample_ms;
   st.classify_ms = ws.classify_ms;

@@ -58,13 +58,14 @@ constexpr const char* kPlanHelp =
     "usage: graspctl plan --object NAME --mu X [--candidates N] [--time-ms T] [--top K]\n"
     "                     [--seed S] [--method geometric|exact] [--workspace FILE.json | --fingers N]\n"
     "                     [--cone-edges N] [--deadline-ms T] [--threads N] [--domain ID]\n"
-    "                     [--timeout-ms T] [--wait-through-restart] [--json]\n"
+    "                     [--timeout-ms T] [--wait-through-restart] [--classify-all] [--json]\n"
     "  plans on graspd's catalogue object NAME (see 'graspctl objects'); without --local\n"
     "  --candidates N    contact sets drawn (default 10000)\n"
     "  --time-ms T       planner wall-time budget, ms (default none); alone, the sets are\n"
     "                    bounded by graspd's limit only\n"
     "  --deadline-ms T   longest time graspd may take from receipt to reply (default: graspd's)\n"
-    "  --threads N       accepted for compatibility with --local; graspd sizes its own pool\n";
+    "  --threads N       accepted for compatibility with --local; graspd sizes its own pool\n"
+    "  --classify-all    exact test on every set, for complete statistics (as with --local)\n";
 
 constexpr const char* kObjectsHelp = "usage: graspctl objects [--domain ID] [--timeout-ms T] [--json]\n";
 constexpr const char* kLoadHelp =
@@ -173,7 +174,7 @@ int RunPlanOnline(Args args) {
   const ArgParser parser(args,
                          {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "fingers",
                           "threads", "cone-edges", "deadline-ms", "domain", "timeout-ms"},
-                         {"json", "wait-through-restart"});
+                         {"json", "wait-through-restart", "classify-all"});
   const std::optional<std::string> object = parser.String("object");
   if (!object || object->empty()) throw UsageError{"option --object NAME is required (a catalogue name)"};
   const std::optional<double> mu = parser.Double("mu");
@@ -190,6 +191,7 @@ int RunPlanOnline(Args args) {
   r.max_sets = parser.Int("candidates").value_or(kDefaultSets);
   r.time_budget_ms = parser.Double("time-ms").value_or(0.0);
   r.top_k = static_cast<int>(parser.Int("top").value_or(r.top_k));
+  r.classify_all = parser.Has("classify-all");
   if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
     if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
     r.seed = static_cast<std::uint64_t>(*seed);

@@ -33,7 +33,7 @@ constexpr const char* kPlanLocalHelp =
     "usage: graspctl plan --local --object SPEC --mu X [--scale mm|cm|m] [--candidates N]\n"
     "                     [--time-ms T] [--top K] [--seed S] [--method geometric|exact]\n"
     "                     [--workspace FILE.json] [--fingers N] [--threads N] [--cone-edges N]\n"
-    "                     [--samples N] [--sample-seed S] [--json]\n"
+    "                     [--samples N] [--sample-seed S] [--classify-all] [--json]\n"
     "  SPEC            PATH[:scale=mm|cm|m] (any format assimp reads), sphere:radius=R,\n"
     "                  cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
     "  --scale U       unit of the mesh file (same as :scale=U)\n"
@@ -48,7 +48,9 @@ constexpr const char* kPlanLocalHelp =
     "                  planning frame, --fingers fingers (default 4) anywhere on the surface\n"
     "  --threads N     worker threads (default: all cores)\n"
     "  --cone-edges N  0 exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
-    "  --samples N     surface samples of the object (default 20000), --sample-seed S their seed\n";
+    "  --samples N     surface samples of the object (default 20000), --sample-seed S their seed\n"
+    "  --classify-all  exact test on every set, for complete statistics (default: only on the\n"
+    "                  sets that could rank; the same grasps)\n";
 
 constexpr std::int64_t kDefaultSets = 10000;
 // "Unlimited" sets when only a time budget is given.
@@ -87,7 +89,7 @@ int RunPlanLocal(Args args) {
   const ArgParser parser(args,
                          {"object", "scale", "mu", "candidates", "time-ms", "top", "seed", "method",
                           "workspace", "fingers", "threads", "cone-edges", "samples", "sample-seed"},
-                         {"local", "json"});
+                         {"local", "json", "classify-all"});
   std::optional<std::string> spec = parser.String("object");
   if (!spec || spec->empty()) throw UsageError{"option --object SPEC is required"};
   const std::optional<double> mu = parser.Double("mu");
@@ -115,6 +117,7 @@ int RunPlanLocal(Args args) {
     if (!has_sets) request.max_sets = kUnlimitedSets;
   }
   request.top_k = static_cast<int>(PositiveInt(parser, "top", request.top_k));
+  request.classify_all = parser.Has("classify-all");
   if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
     if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
     request.seed = static_cast<std::uint64_t>(*seed);

@@ -41,10 +41,10 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
   }
   const grasp::PlanStats& s = result.stats;
   std::printf("sets %lld: coplanar %lld, antipodal %lld, geometric yes %lld, cheap-rejected %lld, "
-              "exact yes %lld, force closure %lld, unique %lld\n",
+              "unverified %lld, exact yes %lld, force closure %lld, unique %lld\n",
               static_cast<long long>(s.sets), static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),
               static_cast<long long>(s.geometric), static_cast<long long>(s.cheap_rejected),
-              static_cast<long long>(s.exact),
+              static_cast<long long>(s.unverified), static_cast<long long>(s.exact),
               static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
   std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f%s\n", s.sample_ms,
               s.classify_ms, s.rank_ms, s.total_ms, context.time_suffix.c_str());
@@ -58,7 +58,8 @@ nlohmann::json PlanRequestToJson(const grasp::PlanRequest& request) {
           {"max_sets", request.max_sets},
           {"time_budget_ms", request.time_budget_ms},
           {"top_k", request.top_k},
-          {"cone_edges", request.exact.cone_edges}};
+          {"cone_edges", request.exact.cone_edges},
+          {"classify_all", request.classify_all}};
 }
 
 }  // namespace graspctl

@@ -175,18 +175,20 @@ GraspQuality ForceClosureSolver::CalcQuality(const Grasp& grasp) {
 }
 
 double ForceClosureSolver::CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold,
-                                                  bool* below) {
+                                                  bool* below, bool* closed) {
   double upper = 0.0;
-  const double lower = CalcEpsilonBounds(grasp, &upper, threshold, below);
+  const double lower = CalcEpsilonBounds(grasp, &upper, threshold, below, closed);
   return *below ? upper : lower;
 }
 
 double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, double stop_below,
-                                             bool* below) {
+                                             bool* below, bool* closed) {
   *upper = 0.0;
   if (below != nullptr) *below = false;
   internal::ForceClosureScratch* s = scratch_.get();
-  if (!CalcForceClosure(grasp)) return 0.0;
+  const bool is_closed = CalcForceClosure(grasp);
+  if (closed != nullptr) *closed = is_closed;
+  if (!is_closed) return 0.0;
   ++s->stats.epsilons;
   // The expanding polytope starts from a 6-simplex of points of W around a point
   // near the origin. Not the origin itself: many 6-point sets of primitive

@@ -138,8 +138,11 @@ class ForceClosureSolver {
   /// Epsilon as CalcEpsilon(), unless the search proves first that it is below
   /// `threshold`: then *below is set and the value returned is an upper bound of
   /// epsilon that is < threshold (cheaper: for ranking, where only grasps that
-  /// can reach a threshold need their epsilon).
-  double CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold, bool* below);
+  /// can reach a threshold need their epsilon). The search starts with the exact
+  /// verdict; when `closed` is non-null it receives it (false: not force closure,
+  /// 0 returned and *below false), so a caller need not decide it beforehand.
+  double CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold, bool* below,
+                                bool* closed = nullptr);
 
   const ForceClosureStats& stats() const;
   void ResetStats();
@@ -147,7 +150,7 @@ class ForceClosureSolver {
  private:
   double CalcEpsilonBounds(const Grasp& grasp, double* upper,
                            double stop_below = -std::numeric_limits<double>::infinity(),
-                           bool* below = nullptr);
+                           bool* below = nullptr, bool* closed = nullptr);
 
   ForceClosureOptions options_;
   std::unique_ptr<internal::ForceClosureScratch> scratch_;

@@ -298,7 +298,8 @@ struct ContactSource {
   }
 };
 
-// A force-closure set found by the search.
+// A set found by the search that is force closure, or may be: the exact test of
+// the sets that pass the cheap rejections waits until the ranking needs it.
 struct Found {
   std::int64_t set{0};
   std::array<std::int32_t, kMaxFingers> sample{};
@@ -306,6 +307,9 @@ struct Found {
   double epsilon{-1.0};  // computed lazily, only for grasps that may rank
   double min_mu{std::numeric_limits<double>::quiet_NaN()};
   bool geometric{false};
+  // What is known of its closure. kOpenByBound: the epsilon bound went negative
+  // (a wrench direction no contact can push along); kOpen: the exact test said no.
+  enum class Verdict : std::uint8_t { kClosed, kUnknown, kOpen, kOpenByBound } verdict{Verdict::kClosed};
   // How far the ranking has got with it: the bound's descent can go on, is
   // spent, or the bound is from an epsilon search that stopped below a target.
   enum class Stage : std::uint8_t { kDescending, kDescended, kProvedBelow } stage{Stage::kDescending};
@@ -417,6 +421,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         counts.antipodal += any_antipodal ? 1 : 0;
       }
       bool closure = geometric;
+      Found::Verdict verdict = Found::Verdict::kClosed;
       if (geometric) {
         ++counts.geometric;
       } else if (exact) {
@@ -424,14 +429,20 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
           ++counts.cheap_rejected;
           continue;
         }
-        closure = solver->CalcForceClosure(grasp);
-        counts.exact += closure ? 1 : 0;
+        if (request.classify_all) {
+          closure = solver->CalcForceClosure(grasp);
+          counts.exact += closure ? 1 : 0;
+        } else {
+          closure = true;  // may be: the ranking decides, if the set can rank
+          verdict = Found::Verdict::kUnknown;
+        }
       }
       if (!closure) continue;
       Found found;
       found.set = s;
       found.sample = pick;
       found.geometric = geometric;
+      found.verdict = verdict;
       out->found.push_back(found);
     }
   }
@@ -892,7 +903,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   contacts.mu = request.mu;
   stats.sample_ms = MsSince(start);
 
-  // Stage 2: draw and classify, in parallel; quality of force-closure sets.
+  // Stage 2: draw and classify, in parallel (the exact test waits for the ranking
+  // unless classify_all).
   const Clock::time_point classify_start = Clock::now();
   ForceClosureOptions solver_options = request.exact;
   if (!(solver_options.characteristic_length > 0.0)) {
@@ -929,8 +941,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     total_found += out.found.size();
   }
   std::vector<Found> found;
-  found.reserve(total_found);
-  for (WorkerOutput& out : outputs) found.insert(found.end(), out.found.begin(), out.found.end());
+  if (outputs.size() == 1) {
+    found = std::move(outputs[0].found);  // no copy of a large vector into fresh pages
+  } else {
+    found.reserve(total_found);
+    for (WorkerOutput& out : outputs) found.insert(found.end(), out.found.begin(), out.found.end());
+  }
   stats.classify_ms = MsSince(classify_start);
 
   // Stage 3: rank (merging near-duplicates, then best first, see below).
@@ -952,17 +968,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       key_finger = f;
     }
   }
-  {
-    // unique: the same merging in draw order, which needs no epsilon.
-    DuplicateIndex index(found, samples, n, key_finger, tolerance);
-    for (std::size_t r = 0; r < found.size(); ++r) {
-      if (r % kCancelCheckPeriod == 0 && cancelled()) break;
-      if (!index.IsNearKept(static_cast<int>(r))) {
-        index.Keep(static_cast<int>(r));
-        ++stats.unique;
-      }
-    }
-  }
   // Best first. The result is what a greedy pass in epsilon order would give
   // (each grasp kept unless it is a near-duplicate of a better kept one), but
   // epsilon (costly) is computed lazily. Every set starts with the bound of its
@@ -971,7 +976,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   // bound is below kRefineBelowNext of the next set's (or below the target), and
   // goes back; once spent, it is evaluated by an epsilon search that stops early
   // once it proves the set below the top_k-th epsilon found so far (and goes back
-  // with that lower bound). An evaluated grasp is final once no pending bound
+  // with that lower bound). A set not yet given the exact test gets it there (the
+  // search starts with it) and is dropped if open, or earlier if its bound goes
+  // negative; the sets left pending at the end never need it. An evaluated grasp is final once no pending bound
   // exceeds its epsilon. So each set's bound is refined only as far as its turn
   // needs, the costly searches go to the sets whose tight bounds are highest,
   // and the threshold that prunes the rest is near its final value after a few
@@ -1001,6 +1008,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         internal::UpperBoundSearch& bound = found[r].bound;
         internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
         found[r].upper = bound.padded_upper();
+        if (found[r].verdict == Found::Verdict::kUnknown && found[r].upper < 0.0) {
+          found[r].verdict = Found::Verdict::kOpenByBound;
+        }
       }
     });
   }
@@ -1032,7 +1042,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   // A first-bounds pass cut short by cancel leaves sets without bounds: none
   // goes into the pass (and cancel stops it at its first turn anyway).
   if (!bounds_cut) {
-    for (std::size_t r = 0; r < found.size(); ++r) pending.push_back(static_cast<int>(r));
+    for (std::size_t r = 0; r < found.size(); ++r) {
+      if (found[r].verdict != Found::Verdict::kOpenByBound) pending.push_back(static_cast<int>(r));
+    }
   }
   std::make_heap(pending.begin(), pending.end(), by_upper);
   // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
@@ -1093,6 +1105,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       g.upper = std::min(g.upper, internal::ContinueEpsilonUpperBound(
                                       grasp, length, kBoundIterations, aim,
                                       std::numeric_limits<int>::max(), &g.bound));
+      if (g.verdict == Found::Verdict::kUnknown && g.upper < 0.0) {
+        g.verdict = Found::Verdict::kOpenByBound;
+        continue;  // not force closure: dropped
+      }
       // Every turn makes progress, so the pass ends: steps, or else the search.
       const bool stepped = g.bound.start != start || g.bound.iteration != iteration;
       if (g.bound.done() || !stepped) g.stage = Found::Stage::kDescended;
@@ -1100,9 +1116,19 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       // A set proved below an earlier target and on top again is searched to the
       // end unless the target is final.
       const double threshold = final_target || g.stage == Found::Stage::kDescended ? target : kNone;
+      bool below = false, closed = true;
+      // The search decides the exact verdict first: a set not yet tested gets
+      // it here.
+      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below, &closed);
+      if (g.verdict == Found::Verdict::kUnknown) {
+        if (!closed) {
+          g.verdict = Found::Verdict::kOpen;
+          continue;  // not force closure: dropped
+        }
+        g.verdict = Found::Verdict::kClosed;
+        ++counts.exact;
+      }
       ++stats.epsilons;
-      bool below = false;
-      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below);
       if (below) {
         g.upper = std::min(g.upper, value);
         g.stage = Found::Stage::kProvedBelow;
@@ -1180,6 +1206,28 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     result.grasps.push_back(std::move(planned));
   }
+  {
+    // unique: the same merging in draw order over the sets known to close,
+    // which needs no epsilon.
+    DuplicateIndex index(found, samples, n, key_finger, tolerance);
+    for (std::size_t r = 0; r < found.size(); ++r) {
+      if (r % kCancelCheckPeriod == 0 && cancelled()) break;
+      if (found[r].verdict != Found::Verdict::kClosed) continue;
+      if (!index.IsNearKept(static_cast<int>(r))) {
+        index.Keep(static_cast<int>(r));
+        ++stats.unique;
+      }
+    }
+  }
+  std::int64_t closed_sets = 0;
+  for (const Found& g : found) {
+    switch (g.verdict) {
+      case Found::Verdict::kClosed: ++closed_sets; break;
+      case Found::Verdict::kUnknown: ++stats.unverified; break;
+      case Found::Verdict::kOpenByBound: ++counts.cheap_rejected; break;
+      case Found::Verdict::kOpen: break;
+    }
+  }
   stats.sets = counts.sets;
   stats.cheap_rejected = counts.cheap_rejected;
   stats.coplanar = counts.coplanar;
@@ -1187,7 +1235,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   stats.geometric = counts.geometric;
   stats.exact = counts.exact;
   stats.force_closure = counts.geometric + counts.exact;
-  assert(static_cast<std::size_t>(stats.force_closure) == found.size());
+  assert(stats.force_closure == closed_sets);
+  (void)closed_sets;
   stats.cancelled = cancelled();
   stats.threads = threads;
   stats.rank_ms = MsSince(rank_start);

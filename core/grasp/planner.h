@@ -13,7 +13,12 @@
 //     (internal::IsCheaplyNotForceClosure): a set whose friction cones cannot make
 //     some linear functional of the wrench negative is not force closure,
 //     whatever the exact test would say;
-//  3. the exact test (ForceClosureSolver) for the rest.
+//  3. the exact test (ForceClosureSolver) for the rest, lazily: only for the
+//     sets whose upper bound of epsilon brings them to the top of the ranking
+//     (below), since the others cannot rank whatever their verdict. A set whose
+//     bound is negative has a wrench direction no contact can push along, so it
+//     is not force closure either (counted with the cheap rejections).
+//     PlanRequest::classify_all runs the exact test on every set instead.
 // Method::kGeometric runs step 1 alone on every set, so its coplanar/antipodal/
 // geometric counts are the paper's Table 1 columns.
 // Ranking is best first on a cheap upper bound of epsilon (the descent of
@@ -23,8 +28,8 @@
 // found so far (near-duplicates counted, so a set proved below it may be
 // searched again later). So epsilon is computed only for sets whose tight bounds
 // reach the top; min_mu only for the returned ones (and ties with the last). The
-// result is exactly a brute-force ranking's: every epsilon computed, sorted
-// (epsilon descending, then set), near-duplicates merged greedily.
+// result is exactly a brute-force ranking's: every set classified, every epsilon
+// computed, sorted (epsilon descending, then set), near-duplicates merged greedily.
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
 // and results are merged in set order, so without a time budget the result
@@ -107,6 +112,11 @@ struct PlanRequest {
   /// faster on fewer threads (PlanStats::threads). The rest of the ranking is
   /// one best-first pass on the calling thread.
   int threads{1};
+  /// Run the exact test on every drawn set, so that PlanStats counts every
+  /// force-closure set (PlanStats::unverified is 0). Off by default: the
+  /// ranking then tests only the sets that could rank, which is what the grasps
+  /// need (the same grasps either way) and half of a small request's time.
+  bool classify_all{false};
   /// Cone model and L for the exact test and the quality measures;
   /// characteristic_length <= 0 means the object's (ObjectReport).
   ForceClosureOptions exact;
@@ -140,20 +150,28 @@ struct PlannedGrasp {
 
 /// Per-stage counts. Stages form a funnel under Method::kExact:
 /// sets -> (paper's test: coplanar, antipodal, geometric yes) -> cheap_rejected
-/// among the rest -> exact yes among the rest. So force_closure = geometric +
-/// exact, and coplanar/antipodal do not depend on the method. Under kGeometric
-/// nothing is cheaply rejected and exact is 0. coplanar/antipodal are counted for four and five
-/// fingers only (five: all points coplanar / some thumb subset antipodal).
+/// among the rest -> unverified (never given the exact test: their epsilon
+/// bound could not rank) -> exact yes among the rest. So sets = geometric +
+/// cheap_rejected + unverified + exact + exact "no", force_closure = geometric +
+/// exact is the number of sets KNOWN to be force closure, and coplanar/antipodal
+/// do not depend on the method. cheap_rejected includes sets whose epsilon bound
+/// went negative; it, exact and unverified depend on top_k unless
+/// PlanRequest::classify_all (then unverified is 0 and the counts are complete).
+/// Under kGeometric nothing is cheaply rejected or unverified and exact is 0.
+/// coplanar/antipodal are counted for four and five fingers only (five: all
+/// points coplanar / some thumb subset antipodal).
 struct PlanStats {
   std::int64_t sets{0}, cheap_rejected{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
+  std::int64_t unverified{0};     ///< left without a verdict, see above
   std::int64_t force_closure{0};  ///< geometric + exact
-  /// Force-closure sets left after merging near-duplicates, counted in draw order
-  /// (the returned grasps are merged in quality order; the counts agree up to
-  /// the order-dependence of greedy merging).
+  /// Known force-closure sets left after merging near-duplicates, counted in
+  /// draw order (the returned grasps are merged in quality order; the counts
+  /// agree up to the order-dependence of greedy merging).
   std::int64_t unique{0};
-  /// Epsilon searches run: only for sets whose cheap upper bound could still
-  /// rank; those that prove a set below the current top_k stop early (and such a
-  /// set may be searched once more), so this can exceed force_closure.
+  /// Epsilon searches run on force-closure sets: only for sets whose cheap upper
+  /// bound could still rank; those that prove a set below the current top_k stop
+  /// early (and such a set may be searched once more), so this can exceed
+  /// force_closure.
   std::int64_t epsilons{0};
   /// Wall times in ms: candidate lists; drawing, tests and epsilon of the
   /// force-closure sets; merging, sorting and min_mu; all of Plan().

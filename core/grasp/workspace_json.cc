@@ -263,6 +263,7 @@ json PlanStatsToJson(const PlanStats& stats) {
           {"antipodal", stats.antipodal},
           {"geometric", stats.geometric},
           {"exact", stats.exact},
+          {"unverified", stats.unverified},
           {"force_closure", stats.force_closure},
           {"unique", stats.unique},
           {"epsilons", stats.epsilons},

@@ -83,9 +83,10 @@ Timed Run(const grasp::ObjectModel& object, grasp::PlanRequest request, int thre
 
 void PrintRow(const char* name, const char* method, int threads, const Timed& t, const char* paper) {
   const grasp::PlanStats& s = t.stats;
-  std::printf("| %s | %s | %d | %lld | %lld | %lld | %lld | %lld | %.2f | %.2f | %.2f | %.2f | %.4f | %s |\n",
+  std::printf("| %s | %s | %d | %lld | %lld | %lld | %lld | %lld | %lld | %.2f | %.2f | %.2f | %.2f | %.4f | %s |\n",
               name, method, threads, static_cast<long long>(s.sets), static_cast<long long>(s.antipodal),
               static_cast<long long>(s.geometric), static_cast<long long>(s.force_closure),
+              static_cast<long long>(s.unverified),
               static_cast<long long>(s.epsilons), s.sample_ms, s.classify_ms, s.rank_ms, s.total_ms,
               t.best_epsilon, paper);
 }
@@ -143,18 +144,29 @@ int main(int argc, char** argv) {
 
   const auto cylinder = grasp::ObjectModel::MakeCylinder(0.3, 1.0);
   const auto sphere = grasp::ObjectModel::MakeSphere(0.5);
-  std::printf("| object | method | threads | sets | antipodal | geometric | force closure | epsilons | "
-              "sample ms | classify ms | rank ms | total ms | best epsilon | paper |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| object | method | threads | sets | antipodal | geometric | force closure | unverified | "
+              "epsilons | sample ms | classify ms | rank ms | total ms | best epsilon | paper |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  // "exact": the default, the exact test only on sets that could rank; "exact,
+  // all classified": classify_all, every set tested (complete force-closure
+  // counts, the same grasps).
+  struct Variant {
+    const char* name;
+    grasp::Method method;
+    bool classify_all;
+  };
   for (int threads : {1, cores}) {
-    for (grasp::Method method : {grasp::Method::kExact, grasp::Method::kGeometric}) {
-      const char* name = method == grasp::Method::kExact ? "exact" : "geometric";
+    for (const Variant v : {Variant{"exact", grasp::Method::kExact, false},
+                            Variant{"exact, all classified", grasp::Method::kExact, true},
+                            Variant{"geometric", grasp::Method::kGeometric, false}}) {
       grasp::PlanRequest c = FourFingersAnywhere(0.6, sets);
-      c.method = method;
-      PrintRow("cylinder d 0.6 h 1.0", name, threads, Run(*cylinder, c, threads, repeat), "103 ms");
+      c.method = v.method;
+      c.classify_all = v.classify_all;
+      PrintRow("cylinder d 0.6 h 1.0", v.name, threads, Run(*cylinder, c, threads, repeat), "103 ms");
       grasp::PlanRequest s = PaperSphere(sets);
-      s.method = method;
-      PrintRow("sphere r 0.5", name, threads, Run(*sphere, s, threads, repeat), "283 ms");
+      s.method = v.method;
+      s.classify_all = v.classify_all;
+      PrintRow("sphere r 0.5", v.name, threads, Run(*sphere, s, threads, repeat), "283 ms");
     }
     if (threads == cores && cores == 1) break;
   }

@@ -479,6 +479,7 @@ class Client {
               {"cheap_rejected", s.cheap_rejected()},
               {"geometric", s.geometric()},
               {"exact", s.exact()},
+              {"unverified", s.unverified()},
               {"force_closure", s.force_closure()},
               {"unique", s.unique()},
               {"total_ms", s.total_ms()},

@@ -50,6 +50,7 @@ PlanCall RandomCall(std::mt19937_64& rng) {
   call.request.method = Method::kGeometric;
   call.request.exact.cone_edges = 8;
   call.request.exact.characteristic_length = 0.07;
+  call.request.classify_all = rng() % 2 == 0;
   call.deadline_ms = 900;
   return call;
 }
@@ -86,6 +87,7 @@ TEST(WireCodec, PlanRequestRoundTripsAgainstTheInput) {
     EXPECT_EQ(out.request.method, in.request.method);
     EXPECT_EQ(out.request.exact.cone_edges, in.request.exact.cone_edges);
     EXPECT_EQ(out.request.exact.characteristic_length, in.request.exact.characteristic_length);
+    EXPECT_EQ(out.request.classify_all, in.request.classify_all);
     EXPECT_EQ(out.request.threads, 1);
     EXPECT_EQ(out.deadline_ms, in.deadline_ms);
   }
@@ -117,6 +119,7 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   }
   in.result.stats.sets = 100;
   in.result.stats.exact = 9;
+  in.result.stats.unverified = 13;
   in.result.stats.cheap_rejected = 40;
   in.result.stats.force_closure = 11;
   in.result.stats.epsilons = 7;
@@ -146,6 +149,7 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   }
   EXPECT_EQ(out.result.stats.sets, 100);
   EXPECT_EQ(out.result.stats.exact, 9);
+  EXPECT_EQ(out.result.stats.unverified, 13);
   EXPECT_EQ(out.result.stats.cheap_rejected, 40);
   EXPECT_EQ(out.result.stats.force_closure, 11);
   EXPECT_EQ(out.result.stats.epsilons, 7);
