@@ -53,17 +53,18 @@ class ClientImpl {
     const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
     const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
     dds_delete_listener(listener);
-    dds::Check(plan_rc, "dds_set_listener");
-    dds::Check(object_rc, "dds_set_listener");
-    NoteMatchedReplyWriters(plan_reader_.handle());
-    NoteMatchedReplyWriters(object_reader_.handle());
+    try {
+      dds::Check(plan_rc, "dds_set_listener");
+      dds::Check(object_rc, "dds_set_listener");
+      NoteMatchedReplyWriters(plan_reader_.handle());
+      NoteMatchedReplyWriters(object_reader_.handle());
+    } catch (...) {
+      ClearListeners();  // no destructor runs: the members go, the readers' listeners must not
+      throw;
+    }
   }
 
-  ~ClientImpl() {
-    // Waits for listener calls in progress, before the pending maps go.
-    dds_set_listener(plan_reader_.handle(), nullptr);
-    dds_set_listener(object_reader_.handle(), nullptr);
-  }
+  ~ClientImpl() { ClearListeners(); }
 
   Id16 client_id() const { return participant_.guid(); }
 
@@ -303,14 +304,33 @@ class ClientImpl {
     return service;
   }
 
-  // Writers matched before the listeners were set.
+  // Waits for listener calls in progress, before the pending maps go.
+  void ClearListeners() {
+    dds_set_listener(plan_reader_.handle(), nullptr);
+    dds_set_listener(object_reader_.handle(), nullptr);
+  }
+
+  // Writers matched before the listeners were set. Runs beside the listener: a
+  // writer unmatched between OwnerOf's look-up and its note found no owner to
+  // mark lost, so each noted writer is checked again and, if gone, lost here.
   void NoteMatchedReplyWriters(dds_entity_t reader) {
     const dds_return_t count = dds_get_matched_publications(reader, nullptr, 0);
     if (count <= 0) return;
     std::vector<dds_instance_handle_t> handles(static_cast<std::size_t>(count) + 8);  // room for late ones
     const dds_return_t n = dds_get_matched_publications(reader, handles.data(), handles.size());
     for (dds_return_t i = 0; i < std::min<dds_return_t>(n, static_cast<dds_return_t>(handles.size())); ++i) {
-      OwnerOf(reader, handles[static_cast<std::size_t>(i)]);
+      const dds_instance_handle_t publication = handles[static_cast<std::size_t>(i)];
+      if (!OwnerOf(reader, publication)) continue;
+      dds_builtintopic_endpoint_t* data = dds_get_matched_publication_data(reader, publication);
+      if (data != nullptr) {
+        dds_builtintopic_free_endpoint(data);
+        continue;
+      }
+      std::lock_guard<std::mutex> lock(services_mutex_);
+      const auto it = owners_.find(publication);
+      if (it == owners_.end()) continue;  // the listener saw it go
+      MarkLost(it->second);
+      owners_.erase(it);
     }
   }
 
