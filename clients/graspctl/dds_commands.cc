@@ -11,9 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <iterator>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -21,6 +19,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "input_files.h"
 #include "plan_table.h"
 
 #if __has_include("grasp/client.h")
@@ -111,12 +110,6 @@ grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
   // keeps re-sending (same request id) to a service that comes back, until the timeout.
   options.fail_when_service_lost = !parser.Has("wait-through-restart");
   return options;
-}
-
-std::string ReadFile(const std::string& path, const char* what) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw std::invalid_argument(std::string("cannot open ") + what + " '" + path + "'");
-  return std::string(std::istreambuf_iterator<char>(file), {});
 }
 
 int TimedOut(const char* verb, milliseconds timeout, int domain) {

@@ -6,9 +6,7 @@
 //   top-level one and --mu overrides both.
 // Output: one JSON object on stdout (see README.md, "graspctl evaluate").
 #include <cmath>
-#include <fstream>
 #include <iostream>
-#include <iterator>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -18,6 +16,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "input_files.h"
 #include "grasp/evaluation.h"
 
 namespace graspctl {
@@ -31,15 +30,6 @@ constexpr const char* kEvaluateHelp =
     "  --cone-edges N  0 = exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
     "  --length L      characteristic length (m) dividing torques; default: the largest\n"
     "                  contact distance from the reference point in the whole input\n";
-
-std::string ReadInput(const std::string& path) {
-  if (path == "-") {
-    return std::string(std::istreambuf_iterator<char>(std::cin), {});
-  }
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw std::invalid_argument("cannot open input file '" + path + "'");
-  return std::string(std::istreambuf_iterator<char>(file), {});
-}
 
 Eigen::Vector3d ReadVector(const json& contact, const char* field, const std::string& what) {
   const auto it = contact.find(field);
@@ -159,7 +149,7 @@ int RunEvaluate(Args args) {
   }
   grasp::ValidateEvaluationOptions(options);
 
-  const std::vector<grasp::Grasp> grasps = ParseGrasps(ReadInput(*input), mu_override);
+  const std::vector<grasp::Grasp> grasps = ParseGrasps(ReadFile(*input, "input file", /*stdin_dash=*/true), mu_override);
   if (!length) {
     // One L for the whole input, so that epsilons of different grasps compare.
     double largest = 0.0;

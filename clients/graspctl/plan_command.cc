@@ -8,9 +8,7 @@
 // grasp/workspace_json.h for the fields). Exit 0 also when no grasp is found.
 #include <cstdint>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <iterator>
 #include <limits>
 #include <optional>
 #include <string>
@@ -21,6 +19,7 @@
 
 #include "args.h"
 #include "commands.h"
+#include "input_files.h"
 #include "plan_table.h"
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
@@ -61,12 +60,6 @@ bool HasFlag(Args args, const char* flag) {
     if (a == flag) return true;
   }
   return false;
-}
-
-std::string ReadFile(const std::string& path, const char* what) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) throw std::invalid_argument(std::string("cannot open ") + what + " '" + path + "'");
-  return std::string(std::istreambuf_iterator<char>(file), {});
 }
 
 std::int64_t PositiveInt(const ArgParser& parser, const char* name, std::int64_t fallback,
