@@ -2,6 +2,12 @@ include(GoogleTest)
 # DDS domain ids claimed by lock files, for every test and benchmark that runs DDS.
 add_library(graspd_test_domain STATIC test_domain.cc)
 target_include_directories(graspd_test_domain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Waiting on a service's published status and catalogue, for tests that run one.
+if(TARGET grasp_client)
+  add_library(graspd_test_client STATIC test_client.cc)
+  target_include_directories(graspd_test_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(graspd_test_client PUBLIC grasp_client)
+endif()
 # Every tests/*_test.cc is its own GoogleTest binary, registered with CTest.
 file(GLOB GRASP_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 foreach(test_source ${GRASP_UNIT_TESTS})

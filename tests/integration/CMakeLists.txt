@@ -7,7 +7,7 @@ if(NOT (TARGET graspd AND TARGET grasp_client AND TARGET graspctl))
 endif()
 
 add_library(graspd_test_harness STATIC harness.cc)
-target_link_libraries(graspd_test_harness PUBLIC grasp_client graspd_test_domain GTest::gtest)
+target_link_libraries(graspd_test_harness PUBLIC grasp_client graspd_test_domain graspd_test_client GTest::gtest)
 target_compile_definitions(graspd_test_harness PRIVATE
   GRASPD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   GRASPD_BIN="$<TARGET_FILE:graspd>"

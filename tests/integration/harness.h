@@ -7,6 +7,7 @@
 // loopback DDS configuration (deploy/cyclonedds-loopback.xml): CYCLONEDDS_URI is
 // set explicitly, never inherited.
 
+#include "test_client.h"  // WaitForStatus, WaitForObjects
 #include "test_domain.h"  // ClaimTestDomain
 #include <sys/types.h>
 
@@ -89,16 +90,6 @@ inline const char* kSphereSpec = "sphere:radius=0.5";
 /// Starts graspd on `domain` with `extra` arguments (e.g. {"--object",
 /// "cylinder=cylinder:radius=0.3,height=1.0"}).
 std::unique_ptr<ChildProcess> StartGraspd(int domain, const std::vector<std::string>& extra);
-
-/// Polls `client`'s view of graspd's status until `done` holds for some service
-/// (the status is republished about once a second). @returns false at `timeout`.
-bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done,
-                   std::chrono::milliseconds timeout);
-
-/// The catalogue once it holds every one of `names` (graspd publishes its start-up
-/// objects one by one, possibly after a client has matched); what is there on timeout.
-std::vector<ObjectInfo> WaitForObjects(Client& client, const std::vector<std::string>& names,
-                                       std::chrono::milliseconds timeout);
 
 struct CommandResult {
   int exit_code{-1};  ///< -1 when killed by a signal (or on the time limit)

@@ -4,7 +4,7 @@ file(GLOB GRASPD_SERVICE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_t
 foreach(test_source ${GRASPD_SERVICE_TESTS})
   get_filename_component(test_name ${test_source} NAME_WE)
   add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE graspd_service graspd_test_domain GTest::gtest_main)
+  target_link_libraries(${test_name} PRIVATE graspd_service graspd_test_domain graspd_test_client GTest::gtest_main)
   set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endforeach()

@@ -19,6 +19,7 @@
 #include "grasp/dds_entities.h"
 #include "grasp/graspd_topics.h"
 #include "grasp/wire_codec.h"
+#include "test_client.h"
 #include "test_domain.h"
 
 namespace grasp::service {
@@ -48,13 +49,7 @@ PlanCall SphereCall(std::int64_t max_sets = 300) {
 // Waits until the service's status satisfies `done` (the status is republished
 // every period), so tests do not depend on how fast requests travel.
 bool WaitForStatus(Client& client, const std::function<bool(const ServiceInfo&)>& done) {
-  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    const std::vector<ServiceInfo> services = client.Services(milliseconds(1000));
-    if (!services.empty() && done(services[0])) return true;
-    std::this_thread::sleep_for(milliseconds(10));
-  }
-  return false;
+  return grasp::testing::WaitForStatus(client, done, kCallTimeout);
 }
 
 class GraspdServiceTest : public ::testing::Test {
