@@ -534,6 +534,54 @@ TEST(PlannerTest, UncancelledPlanSaysSo) {
   EXPECT_EQ(result.stats.sets, 500);
 }
 
+// Three fingers: no set is accepted by the paper's test, so every grasp needs the
+// exact test, which the lazy ranking runs after the budget is spent.
+TEST(PlannerTest, TinyTimeBudgetStillTestsAndRanksThreeFingers) {
+  const auto sphere = Sphere(500);
+  PlanRequest request = FourAnywhere(1.0, std::int64_t{1} << 40);
+  request.fingers = MakeUnconstrainedFingers(3);
+  request.time_budget_ms = 1e-6;
+  const PlanResult result = Plan(*sphere, request);
+  EXPECT_EQ(result.stats.geometric, 0);
+  EXPECT_GT(result.stats.exact, 0);
+  EXPECT_FALSE(result.grasps.empty());
+  ExpectValidGrasps(*sphere, request, result);
+}
+
+// Sets that pass the cheap rejections but none of which is force closure (3
+// fingers in small balls on a box, 3-edge cones): without a budget the ranking
+// tests every one; with a spent budget it stops after a few dozen open verdicts
+// rather than test them all.
+TEST(PlannerTest, SpentBudgetStopsTestingSetsThatAreAllOpen) {
+  const auto box = ObjectModel::MakeBox(Vector3d(0.06, 0.08, 0.1), SamplingOptions{270, 3});
+  PlanRequest request;
+  const std::vector<Vector3d> centers = {Vector3d(0.0093, -0.04, 0.0198), Vector3d(0.03, -0.0018, -0.0235),
+                                         Vector3d(-0.03, -0.0089, 0.0274)};
+  const std::vector<double> radii = {0.0211, 0.0099, 0.0052};
+  request.fingers = MakeUnconstrainedFingers(3);
+  for (std::size_t f = 0; f < 3; ++f) {
+    request.fingers[f].shape = FingerRegion::Shape::kSphere;
+    request.fingers[f].center_P = centers[f];
+    request.fingers[f].radius = radii[f];
+  }
+  request.mu = 1.37;
+  request.exact.cone_edges = 3;
+  request.top_k = 1;
+  request.max_sets = 3000;
+  request.seed = 3;
+  const PlanResult all = Plan(*box, request);
+  ASSERT_TRUE(all.grasps.empty());
+  ASSERT_GT(all.stats.sets - all.stats.cheap_rejected, 1000);  // many sets to test
+  EXPECT_EQ(all.stats.unverified, 0);
+  request.classify_all = true;
+  EXPECT_EQ(Plan(*box, request).stats.exact, 0);  // none closes: the case is as meant
+  request.classify_all = false;
+  request.time_budget_ms = 1e-6;
+  const PlanResult cut = Plan(*box, request);
+  EXPECT_TRUE(cut.grasps.empty());
+  EXPECT_GT(cut.stats.unverified, 0);
+}
+
 TEST(PlannerTest, TinyTimeBudgetStillSearchesAFirstChunk) {
   const auto sphere = Sphere(500);
   PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);

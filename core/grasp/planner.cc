@@ -52,6 +52,19 @@ constexpr int kBoundIterations = 120;
 constexpr int kBoundStarts = 5;
 constexpr double kRefineBelowNext = 0.9;
 constexpr double kPolyakFactor = 2.0;
+// A set not yet given the exact test gets it once its descent has taken this
+// many steps (about a verdict's cost) without proving it open: an open set whose
+// circular-cone bound stays positive (common with linearised cones) would
+// otherwise descend through all its starts before its verdict.
+constexpr int kVerifyAfterSteps = 48;
+// ... but at once, with no steps, once the exact tests of the ranking have found
+// more than this many open sets and twice as many open as closed ones: where
+// most sets are open, steps are wasted on them.
+constexpr int kOpenVerdictsBeforeTestingAtOnce = 16;
+// Once the time budget is spent, a ranking that has fewer than top_k grasps
+// evaluated still tests and evaluates pending sets, but after this many more
+// exact tests that found open sets it stops: the sets drawn are not all tested.
+constexpr int kOpenVerdictsAfterBudget = 64;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
@@ -312,7 +325,8 @@ struct Found {
   enum class Verdict : std::uint8_t { kClosed, kUnknown, kOpen, kOpenByBound } verdict{Verdict::kClosed};
   // How far the ranking has got with it: the bound's descent can go on, is
   // spent, or the bound is from an epsilon search that stopped below a target.
-  enum class Stage : std::uint8_t { kDescending, kDescended, kProvedBelow } stage{Stage::kDescending};
+  // kUnbounded: the time budget ran out before its first bound; not ranked.
+  enum class Stage : std::uint8_t { kDescending, kDescended, kProvedBelow, kUnbounded } stage{Stage::kDescending};
   internal::UpperBoundSearch bound;  // the descent behind `upper`, resumable
 };
 
@@ -548,6 +562,18 @@ class DuplicateIndex {
   CellTable table_;
   std::vector<int> next_;
 };
+
+// Steps of a bound's descent so far (each start takes kBoundIterations and one
+// more to move on).
+int StepsTaken(const internal::UpperBoundSearch& bound) {
+  return bound.start * (kBoundIterations + 1) + bound.iteration;
+}
+
+// Steps after which a set not yet tested gets the exact test, given the
+// verdicts of the ranking's exact tests so far.
+int VerifyAfter(int open, int closed) {
+  return open > kOpenVerdictsBeforeTestingAtOnce && open > 2 * closed ? 0 : kVerifyAfterSteps;
+}
 
 // A valid grasp of n contacts whose contacts are then overwritten in place.
 Grasp MakeScratchGrasp(int n) {
@@ -1004,6 +1030,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
           bounds_cut.store(true, std::memory_order_relaxed);
           break;
         }
+        // A spent budget leaves the sets not reached out of the ranking (the first
+        // block is always bounded, as the search always draws a first chunk).
+        if ((r - begin) % kCancelCheckPeriod == 0 && r - begin >= kCancelCheckPeriod && over_budget()) {
+          for (std::size_t rest = r; rest < end; ++rest) found[rest].stage = Found::Stage::kUnbounded;
+          break;
+        }
         FillGrasp(found[r], contacts, n, &grasp);
         internal::UpperBoundSearch& bound = found[r].bound;
         internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
@@ -1043,7 +1075,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   // goes into the pass (and cancel stops it at its first turn anyway).
   if (!bounds_cut) {
     for (std::size_t r = 0; r < found.size(); ++r) {
-      if (found[r].verdict != Found::Verdict::kOpenByBound) pending.push_back(static_cast<int>(r));
+      if (found[r].verdict != Found::Verdict::kOpenByBound && found[r].stage != Found::Stage::kUnbounded) {
+        pending.push_back(static_cast<int>(r));
+      }
     }
   }
   std::make_heap(pending.begin(), pending.end(), by_upper);
@@ -1054,6 +1088,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   std::vector<int> kept;
   DuplicateIndex kept_index(found, samples, n, key_finger, tolerance);
   double kth = 0.0;  // epsilon of the top_k-th kept grasp
+  int open_after_budget = 0;  // exact tests that found open sets once the budget was spent
+  int open_verdicts = 0, closed_verdicts = 0;  // of the ranking's exact tests
   Grasp& grasp = scratch[0];
   ForceClosureSolver& solver = solvers[0];
   for (;;) {
@@ -1074,9 +1110,11 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     if (pending.empty()) break;
     if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
-    // Always rank a first top_k, whatever the budget.
-    if (cancelled() ||
-        (kept.size() + evaluated.size() >= top_k && over_budget())) {
+    // Always rank a first top_k, whatever the budget (within a few more exact
+    // tests: see kOpenVerdictsAfterBudget).
+    const bool budget_spent = over_budget();
+    if (cancelled() || (budget_spent && (kept.size() + evaluated.size() >= top_k ||
+                                         open_after_budget >= kOpenVerdictsAfterBudget))) {
       pending.clear();  // rank what is evaluated
       continue;
     }
@@ -1094,6 +1132,23 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
                              : best.size() >= top_k ? best.front()
                                                     : kNone;
     const double target = candidate < g.upper ? candidate : kNone;
+    if (g.verdict == Found::Verdict::kUnknown) {
+      // Tested once its descent has had a verdict's worth of steps (fewer while
+      // there is no target), or at once when the budget leaves no time for steps.
+      if (budget_spent || StepsTaken(g.bound) >= VerifyAfter(open_verdicts, closed_verdicts)) {
+        FillGrasp(g, contacts, n, &grasp);
+        if (!solver.CalcForceClosure(grasp)) {
+          g.verdict = Found::Verdict::kOpen;
+          ++open_verdicts;
+          open_after_budget += budget_spent ? 1 : 0;
+          continue;  // not force closure: dropped
+        }
+        g.verdict = Found::Verdict::kClosed;
+        ++closed_verdicts;
+        ++counts.exact;
+        if (budget_spent) g.stage = Found::Stage::kDescended;  // straight to its epsilon
+      }
+    }
     FillGrasp(g, contacts, n, &grasp);
     if (g.stage == Found::Stage::kDescending && pending.empty() && !final_target) {
       g.stage = Found::Stage::kDescended;  // the last one: nothing to order it against
@@ -1102,9 +1157,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       const double next = pending.empty() ? kNone : kRefineBelowNext * found[static_cast<std::size_t>(pending.front())].upper;
       const double aim = std::max(target, next);
       const int start = g.bound.start, iteration = g.bound.iteration;
+      // An untested set descends only until its test is due (see above).
+      const int max_steps = g.verdict == Found::Verdict::kUnknown
+                                ? VerifyAfter(open_verdicts, closed_verdicts) - StepsTaken(g.bound)
+                                : std::numeric_limits<int>::max();
       g.upper = std::min(g.upper, internal::ContinueEpsilonUpperBound(
-                                      grasp, length, kBoundIterations, aim,
-                                      std::numeric_limits<int>::max(), &g.bound));
+                                      grasp, length, kBoundIterations, aim, max_steps, &g.bound));
       if (g.verdict == Found::Verdict::kUnknown && g.upper < 0.0) {
         g.verdict = Found::Verdict::kOpenByBound;
         continue;  // not force closure: dropped
@@ -1123,12 +1181,14 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       if (g.verdict == Found::Verdict::kUnknown) {
         if (!closed) {
           g.verdict = Found::Verdict::kOpen;
+          ++open_verdicts;
           continue;  // not force closure: dropped
         }
         g.verdict = Found::Verdict::kClosed;
+        ++closed_verdicts;
         ++counts.exact;
       }
-      ++stats.epsilons;
+      if (closed) ++stats.epsilons;  // (no search runs on a set the test finds open)
       if (below) {
         g.upper = std::min(g.upper, value);
         g.stage = Found::Stage::kProvedBelow;

@@ -98,11 +98,13 @@ struct PlanRequest {
   /// Wall-time budget of the search and the ranking, from the start of Plan();
   /// <= 0 means none (NaN is an error). The search draws sets for at most half of
   /// it (checked every few hundred sets per worker; the first few hundred are
-  /// drawn whatever the budget), leaving the rest for ranking;
-  /// once it is spent, grasps whose epsilon is not yet computed are left out of
-  /// the ranking, except that a first top_k are always evaluated, so a budget
-  /// that found grasps always returns some (fewer than top_k when near-duplicates
-  /// are among those first ones).
+  /// drawn whatever the budget), leaving the rest for ranking; sets whose first
+  /// bound the budget leaves no time for are not ranked (the first few hundred
+  /// always are). Once it is spent, grasps whose epsilon is not yet computed are
+  /// left out of the ranking, except that a first top_k are always evaluated
+  /// (given the exact test first if they have not had it, in bound order, until
+  /// some 64 have been found open), so a budget that found grasps returns some
+  /// (fewer than top_k when near-duplicates are among those first ones).
   double time_budget_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
