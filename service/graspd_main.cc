@@ -1,4 +1,5 @@
 // graspd: the grasp-planning service. See service_config.h for the options.
+#include <malloc.h>
 #include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
@@ -58,6 +59,13 @@ class SignalWatcher {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Keep freed memory in the process: each plan allocates and frees its solver
+  // scratch (~2 MB) and result vectors, and glibc's default gives such blocks
+  // back to the kernel, so every plan page-faulted them in afresh (measured
+  // ~150 faults per 4,000-set plan, which made graspd's plans 1.5-3x slower
+  // than the same plan in a benchmark's loop on a virtual machine).
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   using grasp::service::GraspdConfig;
   GraspdConfig config;
   try {

@@ -12,6 +12,7 @@
 //   bench_dds [--requests N] [--sets N] [--domain ID] [--graspd PATH] [--latency-only]
 // CYCLONEDDS_URI, when unset, is set to the project's loopback configuration.
 #include <fcntl.h>
+#include <malloc.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -203,6 +204,10 @@ int ArgInt(int argc, char** argv, const char* name, int fallback) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // The in-process side keeps freed memory as graspd does (see graspd_main.cc),
+  // so that both plan without page-faulting their scratch in afresh.
+  mallopt(M_MMAP_THRESHOLD, 64 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   try {
     for (int i = 1; i < argc; ++i) {
       if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
@@ -259,7 +264,9 @@ int main(int argc, char** argv) {
       int top_k;
     };
     // One set: almost pure round trip. Top 1 vs 10: what the reply's size costs.
-    for (const Row row : {Row{1, 10}, Row{sets, 1}, Row{sets, 10}}) {
+    // Four times the sets, top 1: the same reply after a longer plan (how long
+    // the waiting threads sit idle).
+    for (const Row row : {Row{1, 10}, Row{sets, 1}, Row{sets, 10}, Row{4 * sets, 1}}) {
       std::size_t grasps = 0;
       const Latency l = MeasureLatency(client, *object, row.sets, row.top_k, requests, &grasps);
       std::printf("| %lld set%s, top %d | %zu | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.2f | %.3f |\n",
