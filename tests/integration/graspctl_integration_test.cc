@@ -158,6 +158,21 @@ TEST_F(GraspctlTest, PlanPrintsTheRankedTableAndJson) {
   EXPECT_EQ(p["grasps"][0]["contacts"][0]["finger"], "thumb");
   EXPECT_EQ(p["stats"]["sets"], 1000);
   EXPECT_EQ(p["object"]["name"], "cylinder");
+  EXPECT_GT(p["stats"]["unverified"].get<int>(), 0);  // the lazy exact test, over DDS too
+
+  // --classify-all travels in the request: every set tested, the same grasps.
+  const CommandResult all = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--candidates", "1000", "--top",
+                                 "3", "--seed", "4", "--classify-all", "--json"});
+  ASSERT_EQ(all.exit_code, 0) << all.err;
+  const json a = ParseJson(all);
+  EXPECT_EQ(a["request"]["classify_all"], true);
+  EXPECT_EQ(a["stats"]["unverified"], 0);
+  EXPECT_GT(a["stats"]["exact"].get<int>(), p["stats"]["exact"].get<int>());
+  ASSERT_EQ(a["grasps"].size(), p["grasps"].size());
+  for (std::size_t g = 0; g < p["grasps"].size(); ++g) {
+    EXPECT_EQ(a["grasps"][g]["set"], p["grasps"][g]["set"]);
+    EXPECT_EQ(a["grasps"][g]["epsilon"], p["grasps"][g]["epsilon"]);
+  }
 
   // With a workspace file: two fingers on the sphere's upper half, two on the lower.
   TempDir dir;
