@@ -63,9 +63,12 @@ int main(int argc, char** argv) {
   // scratch (~2 MB) and result vectors, and glibc's default gives such blocks
   // back to the kernel, so every plan page-faulted them in afresh (measured
   // ~150 faults per 4,000-set plan, which made graspd's plans 1.5-3x slower
-  // than the same plan in a benchmark's loop on a virtual machine).
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  // than the same plan in a benchmark's loop on a virtual machine). 32 MiB is the
+  // largest mmap threshold every glibc accepts; the trim threshold is set only
+  // if it is, since alone it would freeze the mmap threshold at 128 KiB.
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) == 0 || mallopt(M_TRIM_THRESHOLD, 256 << 20) == 0) {
+    std::cerr << "graspd: warning: mallopt refused; plans may page-fault their scratch in afresh\n";
+  }
   using grasp::service::GraspdConfig;
   GraspdConfig config;
   try {

@@ -61,10 +61,6 @@ constexpr int kVerifyAfterSteps = 48;
 // more than this many open sets and twice as many open as closed ones: where
 // most sets are open, steps are wasted on them.
 constexpr int kOpenVerdictsBeforeTestingAtOnce = 16;
-// Once the time budget is spent, a ranking that has fewer than top_k grasps
-// evaluated still tests and evaluates pending sets, but after this many more
-// exact tests that found open sets it stops: the sets drawn are not all tested.
-constexpr int kOpenVerdictsAfterBudget = 64;
 constexpr std::array<const char*, kMaxFingers> kDefaultFingerNames = {"thumb", "index", "middle",
                                                                        "ring", "little"};
 
@@ -1088,7 +1084,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   std::vector<int> kept;
   DuplicateIndex kept_index(found, samples, n, key_finger, tolerance);
   double kth = 0.0;  // epsilon of the top_k-th kept grasp
-  int open_after_budget = 0;  // exact tests that found open sets once the budget was spent
+  std::int64_t open_after_budget = 0;  // exact tests that found open sets once the budget was spent
   int open_verdicts = 0, closed_verdicts = 0;  // of the ranking's exact tests
   Grasp& grasp = scratch[0];
   ForceClosureSolver& solver = solvers[0];
@@ -1110,11 +1106,14 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     }
     if (pending.empty()) break;
     if (kept.size() >= top_k && bound < kth - kEpsilonTie) break;
-    // Always rank a first top_k, whatever the budget (within a few more exact
-    // tests: see kOpenVerdictsAfterBudget).
+    // Always rank a first top_k, whatever the budget, but once it is spent stop
+    // after as many exact tests that found open sets as the search's first work
+    // items hold (kChunkSets per thread, drawn whatever the budget): a budget spent
+    // before the search tests what it drew, as testing every set did, and a larger
+    // one overruns by at most that many tests.
     const bool budget_spent = over_budget();
     if (cancelled() || (budget_spent && (kept.size() + evaluated.size() >= top_k ||
-                                         open_after_budget >= kOpenVerdictsAfterBudget))) {
+                                         open_after_budget >= kChunkSets * threads))) {
       pending.clear();  // rank what is evaluated
       continue;
     }
@@ -1153,6 +1152,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     if (g.stage == Found::Stage::kDescending && pending.empty() && !final_target) {
       g.stage = Found::Stage::kDescended;  // the last one: nothing to order it against
     }
+    // A spent budget leaves no time for ordering: straight to the epsilon search.
+    if (budget_spent && g.stage == Found::Stage::kDescending) g.stage = Found::Stage::kDescended;
     if (g.stage == Found::Stage::kDescending) {
       const double next = pending.empty() ? kNone : kRefineBelowNext * found[static_cast<std::size_t>(pending.front())].upper;
       const double aim = std::max(target, next);

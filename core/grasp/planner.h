@@ -103,7 +103,8 @@ struct PlanRequest {
   /// always are). Once it is spent, grasps whose epsilon is not yet computed are
   /// left out of the ranking, except that a first top_k are always evaluated
   /// (given the exact test first if they have not had it, in bound order, until
-  /// some 64 have been found open), so a budget that found grasps returns some
+  /// as many have been found open as the first few hundred sets per thread that
+  /// are always drawn), so a budget that found grasps among those returns some
   /// (fewer than top_k when near-duplicates are among those first ones).
   double time_budget_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
