@@ -548,38 +548,39 @@ TEST(PlannerTest, TinyTimeBudgetStillTestsAndRanksThreeFingers) {
   ExpectValidGrasps(*sphere, request, result);
 }
 
-// Sets that pass the cheap rejections but none of which is force closure (3
-// fingers in small balls on a box, 3-edge cones): without a budget the ranking
-// tests every one; with a spent budget it stops after a few dozen open verdicts
-// rather than test them all.
-TEST(PlannerTest, SpentBudgetStopsTestingSetsThatAreAllOpen) {
+// Three fingers in balls on a box: most sets that pass the cheap rejections are
+// open. A budget spent before the search still tests every set it drew (the
+// first work item), as testing every set in the search did, so it finds the same
+// grasp.
+TEST(PlannerTest, SpentBudgetStillTestsTheFirstWorkItem) {
   const auto box = ObjectModel::MakeBox(Vector3d(0.06, 0.08, 0.1), SamplingOptions{270, 3});
   PlanRequest request;
-  const std::vector<Vector3d> centers = {Vector3d(0.0093, -0.04, 0.0198), Vector3d(0.03, -0.0018, -0.0235),
-                                         Vector3d(-0.03, -0.0089, 0.0274)};
-  const std::vector<double> radii = {0.0211, 0.0099, 0.0052};
+  const std::vector<Vector3d> centers = {Vector3d(0.0026, 0.0400, -0.0016), Vector3d(0.0274, 0.0121, -0.0500),
+                                         Vector3d(0.0300, 0.0377, -0.0379)};
+  const std::vector<double> radii = {0.0253, 0.0133, 0.0056};
   request.fingers = MakeUnconstrainedFingers(3);
   for (std::size_t f = 0; f < 3; ++f) {
     request.fingers[f].shape = FingerRegion::Shape::kSphere;
     request.fingers[f].center_P = centers[f];
     request.fingers[f].radius = radii[f];
   }
-  request.mu = 1.37;
-  request.exact.cone_edges = 3;
+  request.mu = 1.9268;
+  request.exact.cone_edges = 4;
   request.top_k = 1;
   request.max_sets = 3000;
-  request.seed = 3;
-  const PlanResult all = Plan(*box, request);
-  ASSERT_TRUE(all.grasps.empty());
-  ASSERT_GT(all.stats.sets - all.stats.cheap_rejected, 1000);  // many sets to test
-  EXPECT_EQ(all.stats.unverified, 0);
-  request.classify_all = true;
-  EXPECT_EQ(Plan(*box, request).stats.exact, 0);  // none closes: the case is as meant
-  request.classify_all = false;
+  request.seed = 13909522999102955453ULL;
   request.time_budget_ms = 1e-6;
-  const PlanResult cut = Plan(*box, request);
-  EXPECT_TRUE(cut.grasps.empty());
-  EXPECT_GT(cut.stats.unverified, 0);
+  const PlanResult lazy = Plan(*box, request);
+  request.classify_all = true;
+  const PlanResult all = Plan(*box, request);
+  EXPECT_EQ(lazy.stats.sets, all.stats.sets);  // the first work item only
+  ASSERT_GT(all.stats.exact, 0);
+  ASSERT_EQ(all.grasps.size(), 1u);
+  // The 64 sets with the highest bounds are open here: a first version stopped
+  // testing there and returned nothing.
+  ASSERT_EQ(lazy.grasps.size(), 1u);
+  EXPECT_EQ(lazy.grasps[0].set, all.grasps[0].set);
+  ExpectValidGrasps(*box, request, lazy);
 }
 
 TEST(PlannerTest, TinyTimeBudgetStillSearchesAFirstChunk) {
