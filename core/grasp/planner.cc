@@ -1132,8 +1132,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
                                                     : kNone;
     const double target = candidate < g.upper ? candidate : kNone;
     if (g.verdict == Found::Verdict::kUnknown) {
-      // Tested once its descent has had a verdict's worth of steps (fewer while
-      // there is no target), or at once when the budget leaves no time for steps.
+      // Tested once its descent has had a verdict's worth of steps (none once the
+      // tests have found mostly open sets), or at once when the budget is spent.
       if (budget_spent || StepsTaken(g.bound) >= VerifyAfter(open_verdicts, closed_verdicts)) {
         FillGrasp(g, contacts, n, &grasp);
         if (!solver.CalcForceClosure(grasp)) {
@@ -1145,7 +1145,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         g.verdict = Found::Verdict::kClosed;
         ++closed_verdicts;
         ++counts.exact;
-        if (budget_spent) g.stage = Found::Stage::kDescended;  // straight to its epsilon
       }
     }
     FillGrasp(g, contacts, n, &grasp);
