@@ -323,7 +323,8 @@ struct Found {
   // spent, or the bound is from an epsilon search that stopped below a target.
   // kUnbounded: the time budget ran out before its first bound; not ranked.
   enum class Stage : std::uint8_t { kDescending, kDescended, kProvedBelow, kUnbounded } stage{Stage::kDescending};
-  internal::UpperBoundSearch bound;  // the descent behind `upper`, resumable
+  // (The descent behind `upper` lives in the ranking's own array: the search's
+  // outputs hold every set that passes the cheap rejections, so they stay small.)
 };
 
 struct Counts {
@@ -1013,6 +1014,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const double length = solver_options.characteristic_length;
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   std::atomic<bool> bounds_cut{false};  // cancelled before every set had its first bound
+  // Each set's resumable bound descent (set up by the first-bounds pass below).
+  std::vector<internal::UpperBoundSearch> bounds(found.size());
   {
     const int workers = static_cast<int>(std::max<std::size_t>(
         1, std::min<std::size_t>(static_cast<std::size_t>(threads), found.size() / 64)));
@@ -1033,7 +1036,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
           break;
         }
         FillGrasp(found[r], contacts, n, &grasp);
-        internal::UpperBoundSearch& bound = found[r].bound;
+        internal::UpperBoundSearch& bound = bounds[r];
         internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
         found[r].upper = bound.padded_upper();
         if (found[r].verdict == Found::Verdict::kUnknown && found[r].upper < 0.0) {
@@ -1134,7 +1137,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     if (g.verdict == Found::Verdict::kUnknown) {
       // Tested once its descent has had a verdict's worth of steps (none once the
       // tests have found mostly open sets), or at once when the budget is spent.
-      if (budget_spent || StepsTaken(g.bound) >= VerifyAfter(open_verdicts, closed_verdicts)) {
+      if (budget_spent || StepsTaken(bounds[static_cast<std::size_t>(r)]) >= VerifyAfter(open_verdicts, closed_verdicts)) {
         FillGrasp(g, contacts, n, &grasp);
         if (!solver.CalcForceClosure(grasp)) {
           g.verdict = Found::Verdict::kOpen;
@@ -1156,20 +1159,21 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
     if (g.stage == Found::Stage::kDescending) {
       const double next = pending.empty() ? kNone : kRefineBelowNext * found[static_cast<std::size_t>(pending.front())].upper;
       const double aim = std::max(target, next);
-      const int start = g.bound.start, iteration = g.bound.iteration;
+      internal::UpperBoundSearch& bound = bounds[static_cast<std::size_t>(r)];
+      const int start = bound.start, iteration = bound.iteration;
       // An untested set descends only until its test is due (see above).
       const int max_steps = g.verdict == Found::Verdict::kUnknown
-                                ? VerifyAfter(open_verdicts, closed_verdicts) - StepsTaken(g.bound)
+                                ? VerifyAfter(open_verdicts, closed_verdicts) - StepsTaken(bound)
                                 : std::numeric_limits<int>::max();
       g.upper = std::min(g.upper, internal::ContinueEpsilonUpperBound(
-                                      grasp, length, kBoundIterations, aim, max_steps, &g.bound));
+                                      grasp, length, kBoundIterations, aim, max_steps, &bound));
       if (g.verdict == Found::Verdict::kUnknown && g.upper < 0.0) {
         g.verdict = Found::Verdict::kOpenByBound;
         continue;  // not force closure: dropped
       }
       // Every turn makes progress, so the pass ends: steps, or else the search.
-      const bool stepped = g.bound.start != start || g.bound.iteration != iteration;
-      if (g.bound.done() || !stepped) g.stage = Found::Stage::kDescended;
+      const bool stepped = bound.start != start || bound.iteration != iteration;
+      if (bound.done() || !stepped) g.stage = Found::Stage::kDescended;
     } else {
       // A set proved below an earlier target and on top again is searched to the
       // end unless the target is final.
