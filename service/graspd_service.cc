@@ -241,35 +241,25 @@ class ServiceImpl {
   // a local client's plan request (delivered on its own thread) then never waits
   // behind the decoding of an upload of many MiB. Remote requests arrive on one
   // receive thread, in order, either way.
-  static void OnPlanRequests(dds_entity_t /*reader*/, void* arg) {
+  static void OnRequests(dds_entity_t reader, void* arg) {
     auto* self = static_cast<ServiceImpl*>(arg);
+    const bool plan = reader == self->plan_reader_.handle();
     try {
-      self->DrainPlanRequests();
+      plan ? self->DrainPlanRequests() : self->DrainObjectRequests();
     } catch (const std::exception& e) {
-      Log(std::string("taking plan requests failed: ") + e.what());  // retried on the next arrival
+      // Retried on the next arrival.
+      Log(std::string("taking ") + (plan ? "plan" : "object") + " requests failed: " + e.what());
     }
-  }
-
-  static void OnObjectRequests(dds_entity_t /*reader*/, void* arg) {
-    auto* self = static_cast<ServiceImpl*>(arg);
-    try {
-      self->DrainObjectRequests();
-    } catch (const std::exception& e) {
-      Log(std::string("taking object requests failed: ") + e.what());
-    }
-  }
-
-  static dds_return_t SetListener(dds_entity_t reader, dds_on_data_available_fn on_data, void* arg) {
-    dds_listener_t* listener = dds_create_listener(arg);
-    dds_lset_data_available(listener, on_data);
-    const dds_return_t rc = dds_set_listener(reader, listener);
-    dds_delete_listener(listener);
-    return rc;
   }
 
   void StartIntake() {
-    dds::Check(SetListener(plan_reader_.handle(), &ServiceImpl::OnPlanRequests, this), "dds_set_listener");
-    dds::Check(SetListener(object_reader_.handle(), &ServiceImpl::OnObjectRequests, this), "dds_set_listener");
+    dds_listener_t* listener = dds_create_listener(this);
+    dds_lset_data_available(listener, &ServiceImpl::OnRequests);
+    const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
+    const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
+    dds_delete_listener(listener);
+    dds::Check(plan_rc, "dds_set_listener");
+    dds::Check(object_rc, "dds_set_listener");
     DrainRequests();  // what arrived before the listeners were set
   }
 
@@ -284,31 +274,22 @@ class ServiceImpl {
     DrainObjectRequests();
   }
 
-  void DrainPlanRequests() {
-    std::lock_guard<std::mutex> lock(plan_intake_mutex_);  // its listener and Run()
+  void DrainPlanRequests() { Drain(plan_intake_mutex_, plan_reader_, &ServiceImpl::TakePlanRequest); }
+  void DrainObjectRequests() { Drain(object_intake_mutex_, object_reader_, &ServiceImpl::TakeObjectRequest); }
+
+  // Takes every request of one reader, under that reader's lock (its listener
+  // and Run() both drain).
+  template <typename Request>
+  void Drain(std::mutex& mutex, dds::Reader<Request>& reader, void (ServiceImpl::*take)(const Request&)) {
+    std::lock_guard<std::mutex> lock(mutex);
     for (;;) {
-      const dds::LoanedSamples<graspd_PlanRequest> samples = plan_reader_.Take();
+      const dds::LoanedSamples<Request> samples = reader.Take();
       if (samples.empty()) return;
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data) {
-          TakePlanRequest(samples[i]);
+          (this->*take)(samples[i]);
         } else if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) {
           ClientGone(wire::ToId16(samples[i].client_id));  // only the key is valid
-        }
-      }
-    }
-  }
-
-  void DrainObjectRequests() {
-    std::lock_guard<std::mutex> lock(object_intake_mutex_);
-    for (;;) {
-      const dds::LoanedSamples<graspd_ObjectRequest> samples = object_reader_.Take();
-      if (samples.empty()) return;
-      for (int i = 0; i < samples.size(); ++i) {
-        if (samples.info(i).valid_data) {
-          TakeObjectRequest(samples[i]);
-        } else if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) {
-          ClientGone(wire::ToId16(samples[i].client_id));
         }
       }
     }

@@ -279,11 +279,16 @@ class ClientImpl {
       return;
     }
     if (status.current_count_change == 0) return;
-    std::lock_guard<std::mutex> lock(self->services_mutex_);
-    const auto it = self->owners_.find(status.last_publication_handle);
-    if (it == self->owners_.end()) return;
-    self->MarkLost(it->second);
-    self->owners_.erase(it);
+    self->LoseOwner(status.last_publication_handle);
+  }
+
+  // An unmatched reply writer's service is lost, and the writer forgotten.
+  void LoseOwner(dds_instance_handle_t publication) {
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    const auto it = owners_.find(publication);
+    if (it == owners_.end()) return;  // never noted, or already lost
+    MarkLost(it->second);
+    owners_.erase(it);
   }
 
   // The participant of a matched reply writer, noted for when it is unmatched.
@@ -326,11 +331,7 @@ class ClientImpl {
         dds_builtintopic_free_endpoint(data);
         continue;
       }
-      std::lock_guard<std::mutex> lock(services_mutex_);
-      const auto it = owners_.find(publication);
-      if (it == owners_.end()) continue;  // the listener saw it go
-      MarkLost(it->second);
-      owners_.erase(it);
+      LoseOwner(publication);  // (a no-op if the listener saw it go)
     }
   }
 

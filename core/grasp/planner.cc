@@ -321,7 +321,7 @@ struct Found {
   enum class Verdict : std::uint8_t { kClosed, kUnknown, kOpen, kOpenByBound } verdict{Verdict::kClosed};
   // How far the ranking has got with it: the bound's descent can go on, is
   // spent, or the bound is from an epsilon search that stopped below a target.
-  // kUnbounded: the time budget ran out before its first bound; not ranked.
+  // kUnbounded: cancel or the time budget came before its first bound; not ranked.
   enum class Stage : std::uint8_t { kDescending, kDescended, kProvedBelow, kUnbounded } stage{Stage::kDescending};
   // (The descent behind `upper` lives in the ranking's own array: the search's
   // outputs hold every set that passes the cheap rejections, so they stay small.)
@@ -1000,9 +1000,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   // goes back; once spent, it is evaluated by an epsilon search that stops early
   // once it proves the set below the top_k-th epsilon found so far (and goes back
   // with that lower bound). A set not yet given the exact test gets it there (the
-  // search starts with it) and is dropped if open, or earlier if its bound goes
-  // negative; the sets left pending at the end never need it. An evaluated grasp is final once no pending bound
-  // exceeds its epsilon. So each set's bound is refined only as far as its turn
+  // search starts with it) or after some steps, and is dropped if open, or if its
+  // bound goes negative; the sets left pending at the end never need it. An
+  // evaluated grasp is final once no pending bound exceeds its epsilon. So each set's bound is refined only as far as its turn
   // needs, the costly searches go to the sets whose tight bounds are highest,
   // and the threshold that prunes the rest is near its final value after a few
   // of them. Serial: the order of the work is what saves it. The pass stops
@@ -1013,7 +1013,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   for (int w = 0; w < threads; ++w) scratch.push_back(MakeScratchGrasp(n));
   const double length = solver_options.characteristic_length;
   constexpr double kNone = -std::numeric_limits<double>::infinity();
-  std::atomic<bool> bounds_cut{false};  // cancelled before every set had its first bound
   // Each set's resumable bound descent (set up by the first-bounds pass below).
   std::vector<internal::UpperBoundSearch> bounds(found.size());
   {
@@ -1025,13 +1024,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       const std::size_t begin = found.size() * static_cast<std::size_t>(w) / static_cast<std::size_t>(workers);
       const std::size_t end = found.size() * static_cast<std::size_t>(w + 1) / static_cast<std::size_t>(workers);
       for (std::size_t r = begin; r < end; ++r) {
-        if ((r - begin) % kCancelCheckPeriod == 0 && cancelled()) {
-          bounds_cut.store(true, std::memory_order_relaxed);
-          break;
-        }
-        // A spent budget leaves the sets not reached out of the ranking (the first
-        // block is always bounded, as the search always draws a first chunk).
-        if ((r - begin) % kCancelCheckPeriod == 0 && r - begin >= kCancelCheckPeriod && over_budget()) {
+        // Cancel, or a spent budget, leaves the sets not reached out of the ranking
+        // (a budget after the first block, as the search always draws a first chunk).
+        if ((r - begin) % kCancelCheckPeriod == 0 &&
+            (cancelled() || (r - begin >= kCancelCheckPeriod && over_budget()))) {
           for (std::size_t rest = r; rest < end; ++rest) found[rest].stage = Found::Stage::kUnbounded;
           break;
         }
@@ -1070,13 +1066,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   };
   std::vector<int> pending, evaluated;
   pending.reserve(found.size());
-  // A first-bounds pass cut short by cancel leaves sets without bounds: none
-  // goes into the pass (and cancel stops it at its first turn anyway).
-  if (!bounds_cut) {
-    for (std::size_t r = 0; r < found.size(); ++r) {
-      if (found[r].verdict != Found::Verdict::kOpenByBound && found[r].stage != Found::Stage::kUnbounded) {
-        pending.push_back(static_cast<int>(r));
-      }
+  for (std::size_t r = 0; r < found.size(); ++r) {
+    if (found[r].verdict != Found::Verdict::kOpenByBound && found[r].stage != Found::Stage::kUnbounded) {
+      pending.push_back(static_cast<int>(r));
     }
   }
   std::make_heap(pending.begin(), pending.end(), by_upper);
@@ -1134,11 +1126,11 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
                              : best.size() >= top_k ? best.front()
                                                     : kNone;
     const double target = candidate < g.upper ? candidate : kNone;
+    FillGrasp(g, contacts, n, &grasp);
     if (g.verdict == Found::Verdict::kUnknown) {
       // Tested once its descent has had a verdict's worth of steps (none once the
       // tests have found mostly open sets), or at once when the budget is spent.
       if (budget_spent || StepsTaken(bounds[static_cast<std::size_t>(r)]) >= VerifyAfter(open_verdicts, closed_verdicts)) {
-        FillGrasp(g, contacts, n, &grasp);
         if (!solver.CalcForceClosure(grasp)) {
           g.verdict = Found::Verdict::kOpen;
           ++open_verdicts;
@@ -1150,7 +1142,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
         ++counts.exact;
       }
     }
-    FillGrasp(g, contacts, n, &grasp);
     if (g.stage == Found::Stage::kDescending && pending.empty() && !final_target) {
       g.stage = Found::Stage::kDescended;  // the last one: nothing to order it against
     }
