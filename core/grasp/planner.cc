@@ -8,11 +8,14 @@
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <mutex>
+#include <new>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 
 namespace grasp {
 namespace {
@@ -461,15 +464,12 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
 
 // Open-addressing table from grid cells to the head of a chain of kept grasps,
 // so that near-duplicates are merged in O(n) rather than by comparing all pairs.
+// It grows with what is kept (a plan keeps top_k grasps, or the sets known to
+// close when counting unique ones), not with what was found: sized by the sets
+// found, its first touch cost milliseconds under a time budget.
 class CellTable {
  public:
-  explicit CellTable(std::size_t entries) {
-    std::size_t capacity = 16;
-    while (capacity < 2 * entries + 1) capacity *= 2;
-    cells_.assign(capacity, Eigen::Vector3i::Zero());
-    heads_.assign(capacity, -1);
-    mask_ = capacity - 1;
-  }
+  CellTable() { Resize(16); }
   // Slot holding `cell`, or the empty slot where it would go.
   std::size_t Find(const Eigen::Vector3i& cell) const {
     std::uint64_t h = static_cast<std::uint32_t>(cell.x());
@@ -480,15 +480,40 @@ class CellTable {
     return slot;
   }
   int head(std::size_t slot) const { return heads_[slot]; }
+  // Makes `head` the chain's head of `cell` (found at `slot` by Find).
   void Set(std::size_t slot, const Eigen::Vector3i& cell, int head) {
+    if (heads_[slot] < 0) {
+      ++used_;
+      if (2 * used_ + 1 > heads_.size()) {  // at most half full
+        cells_[slot] = cell;
+        heads_[slot] = head;
+        Resize(2 * heads_.size());
+        return;
+      }
+    }
     cells_[slot] = cell;
     heads_[slot] = head;
   }
 
  private:
+  void Resize(std::size_t capacity) {
+    std::vector<Eigen::Vector3i> cells(capacity, Eigen::Vector3i::Zero());
+    std::vector<int> heads(capacity, -1);
+    cells.swap(cells_);
+    heads.swap(heads_);
+    mask_ = capacity - 1;
+    for (std::size_t i = 0; i < heads.size(); ++i) {
+      if (heads[i] < 0) continue;
+      const std::size_t slot = Find(cells[i]);
+      cells_[slot] = cells[i];
+      heads_[slot] = heads[i];
+    }
+  }
+
   std::vector<Eigen::Vector3i> cells_;
   std::vector<int> heads_;
   std::size_t mask_{0};
+  std::size_t used_{0};
 };
 
 // Near-duplicate test against the grasps kept so far: two grasps are near
@@ -506,9 +531,7 @@ class DuplicateIndex {
         fingers_(fingers),
         key_finger_(key_finger),
         tolerance2_(tolerance * tolerance),
-        cell_size_(tolerance > 0.0 ? 2.0 * tolerance : 1.0),
-        table_(found.size()),
-        next_(found.size(), -1) {}
+        cell_size_(tolerance > 0.0 ? 2.0 * tolerance : 1.0) {}
 
   // Cells are two tolerances wide, so the ball of one tolerance around the
   // point meets its own cell and, per axis, at most the neighbour on the side
@@ -523,8 +546,8 @@ class DuplicateIndex {
       const Eigen::Vector3i offset((corner & 1) ? side.x() : 0, (corner & 2) ? side.y() : 0,
                                    (corner & 4) ? side.z() : 0);
       const std::size_t slot = table_.Find(cell + offset);
-      for (int k = table_.head(slot); k >= 0; k = next_[static_cast<std::size_t>(k)]) {
-        if (Near(k, r)) return true;
+      for (int k = table_.head(slot); k >= 0; k = kept_[static_cast<std::size_t>(k)].next) {
+        if (Near(kept_[static_cast<std::size_t>(k)].set, r)) return true;
       }
     }
     return false;
@@ -533,11 +556,15 @@ class DuplicateIndex {
   void Keep(int r) {
     const Eigen::Vector3i cell = CellOf(r);
     const std::size_t slot = table_.Find(cell);
-    next_[static_cast<std::size_t>(r)] = table_.head(slot);
-    table_.Set(slot, cell, r);
+    kept_.push_back({r, table_.head(slot)});
+    table_.Set(slot, cell, static_cast<int>(kept_.size()) - 1);
   }
 
  private:
+  struct Kept {
+    int set;   // index into found_
+    int next;  // next kept grasp of the same cell, or -1
+  };
   const Eigen::Vector3d& Point(int r, int finger) const {
     const std::int32_t s = found_[static_cast<std::size_t>(r)].sample[static_cast<std::size_t>(finger)];
     return samples_[static_cast<std::size_t>(s)].p_OS;
@@ -557,8 +584,75 @@ class DuplicateIndex {
   int fingers_, key_finger_;
   double tolerance2_, cell_size_;
   CellTable table_;
-  std::vector<int> next_;
+  std::vector<Kept> kept_;
 };
+
+// The ranking's resumable bound descents, one slot per found set, in storage
+// left untouched until the first-bounds pass starts a set's descent: under a
+// spent budget most sets never get one, and zeroing ~80 B for each of ~10^5
+// sets (fresh pages) cost more than the budget's whole ranking share.
+class BoundSlots {
+ public:
+  explicit BoundSlots(std::size_t n) : slots_(std::make_unique_for_overwrite<Slot[]>(n)) {}
+  internal::UpperBoundSearch& Construct(std::size_t r) {
+    return *::new (static_cast<void*>(slots_[r].bytes)) internal::UpperBoundSearch();
+  }
+  // Only for sets whose slot was constructed.
+  internal::UpperBoundSearch& operator[](std::size_t r) {
+    return *std::launder(reinterpret_cast<internal::UpperBoundSearch*>(slots_[r].bytes));
+  }
+
+ private:
+  static_assert(std::is_trivially_destructible_v<internal::UpperBoundSearch>);
+  struct Slot {
+    alignas(internal::UpperBoundSearch) std::byte bytes[sizeof(internal::UpperBoundSearch)];
+  };
+  std::unique_ptr<Slot[]> slots_;
+};
+
+// The sets found, in draw order (the ranking's tie-break and the unique count
+// depend on it). Each worker's are already in draw order, since it claims work
+// items in order and draws each item's sets in order, so a merge suffices, and
+// one worker's need no copy.
+std::vector<Found> MergeInDrawOrder(std::vector<WorkerOutput>* outputs) {
+  for (const WorkerOutput& out : *outputs) {
+    assert(std::is_sorted(out.found.begin(), out.found.end(),
+                          [](const Found& a, const Found& b) { return a.set < b.set; }));
+    (void)out;
+  }
+  if (outputs->size() == 1) return std::move((*outputs)[0].found);
+  std::size_t total = 0;
+  for (const WorkerOutput& out : *outputs) total += out.found.size();
+  std::vector<Found> merged;
+  merged.reserve(total);
+  // A min-heap of each worker's next set.
+  std::vector<std::pair<std::int64_t, std::size_t>> heads;  // (set, worker)
+  std::vector<std::size_t> next(outputs->size(), 0);
+  const auto later = [](const std::pair<std::int64_t, std::size_t>& a,
+                        const std::pair<std::int64_t, std::size_t>& b) { return a.first > b.first; };
+  for (std::size_t w = 0; w < outputs->size(); ++w) {
+    if (!(*outputs)[w].found.empty()) heads.emplace_back((*outputs)[w].found.front().set, w);
+  }
+  std::make_heap(heads.begin(), heads.end(), later);
+  while (!heads.empty()) {
+    std::pop_heap(heads.begin(), heads.end(), later);
+    const std::size_t w = heads.back().second;
+    const std::vector<Found>& from = (*outputs)[w].found;
+    // Copy the worker's run up to the next worker's head (a run of work items).
+    const std::int64_t limit = heads.size() > 1 ? heads.front().first : std::numeric_limits<std::int64_t>::max();
+    std::size_t i = next[w];
+    while (i < from.size() && from[i].set < limit) merged.push_back(from[i++]);
+    next[w] = i;
+    if (i < from.size()) {
+      heads.back().first = from[i].set;
+      std::push_heap(heads.begin(), heads.end(), later);
+    } else {
+      heads.pop_back();
+    }
+  }
+  for (WorkerOutput& out : *outputs) std::vector<Found>().swap(out.found);
+  return merged;
+}
 
 // Steps of a bound's descent so far (each start takes kBoundIterations and one
 // more to move on).
@@ -958,18 +1052,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
                  &outputs[static_cast<std::size_t>(w)]);
   });
   Counts counts;
-  std::size_t total_found = 0;
-  for (const WorkerOutput& out : outputs) {
-    counts.Add(out.counts);
-    total_found += out.found.size();
-  }
-  std::vector<Found> found;
-  if (outputs.size() == 1) {
-    found = std::move(outputs[0].found);  // no copy of a large vector into fresh pages
-  } else {
-    found.reserve(total_found);
-    for (WorkerOutput& out : outputs) found.insert(found.end(), out.found.begin(), out.found.end());
-  }
+  for (const WorkerOutput& out : outputs) counts.Add(out.counts);
+  std::vector<Found> found = MergeInDrawOrder(&outputs);
   stats.classify_ms = MsSince(classify_start);
 
   // Stage 3: rank (merging near-duplicates, then best first, see below).
@@ -982,8 +1066,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const auto over_budget = [&] {
     return request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms;
   };
-  std::sort(found.begin(), found.end(),
-            [](const Found& a, const Found& b) { return a.set < b.set; });
   const double tolerance = kDuplicateFraction * report.characteristic_length;
   int key_finger = 0;
   for (int f = 1; f < n; ++f) {
@@ -1014,7 +1096,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   const double length = solver_options.characteristic_length;
   constexpr double kNone = -std::numeric_limits<double>::infinity();
   // Each set's resumable bound descent (set up by the first-bounds pass below).
-  std::vector<internal::UpperBoundSearch> bounds(found.size());
+  BoundSlots bounds(found.size());
   {
     const int workers = static_cast<int>(std::max<std::size_t>(
         1, std::min<std::size_t>(static_cast<std::size_t>(threads), found.size() / 64)));
@@ -1032,7 +1114,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
           break;
         }
         FillGrasp(found[r], contacts, n, &grasp);
-        internal::UpperBoundSearch& bound = bounds[r];
+        internal::UpperBoundSearch& bound = bounds.Construct(r);
         internal::StartEpsilonUpperBound(grasp, length, kBoundStarts, &bound);
         found[r].upper = bound.padded_upper();
         if (found[r].verdict == Found::Verdict::kUnknown && found[r].upper < 0.0) {
