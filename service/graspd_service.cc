@@ -7,6 +7,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <shared_mutex>
 #include <sstream>
 #include <stdexcept>
@@ -102,9 +103,17 @@ bool IsPrimitiveSpec(const std::string& spec) {
 }
 
 // One reply waiting to be sent.
-struct Outgoing {
+// Who asked: the request's key and id, and the participant of the writer that
+// sent it (zero if unknown), whose reply reader a reply may wait for when the
+// client id is not that participant's GUID.
+struct Requester {
   Id16 client{};
-  std::uint64_t request_id{0};
+  std::uint64_t id{0};
+  Id16 participant{};
+};
+
+struct Outgoing {
+  Requester to;
   std::shared_ptr<const PlanReply> plan;      // one of plan and object is set
   std::shared_ptr<const ObjectReply> object;
   Clock::time_point since{};
@@ -135,6 +144,8 @@ class ServiceImpl {
         waitset_(participant_),
         plan_matched_(plan_writer_.handle()),
         object_matched_(object_writer_.handle()),
+        plan_writers_(plan_reader_.handle()),
+        object_writers_(object_reader_.handle()),
         plan_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         object_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         pool_(ResolveThreads(options.threads),
@@ -274,20 +285,22 @@ class ServiceImpl {
     DrainObjectRequests();
   }
 
-  void DrainPlanRequests() { Drain(plan_intake_mutex_, plan_reader_, &ServiceImpl::TakePlanRequest); }
-  void DrainObjectRequests() { Drain(object_intake_mutex_, object_reader_, &ServiceImpl::TakeObjectRequest); }
+  void DrainPlanRequests() { Drain(plan_intake_mutex_, plan_reader_, plan_writers_, &ServiceImpl::TakePlanRequest); }
+  void DrainObjectRequests() { Drain(object_intake_mutex_, object_reader_, object_writers_, &ServiceImpl::TakeObjectRequest); }
 
   // Takes every request of one reader, under that reader's lock (its listener
   // and Run() both drain).
   template <typename Request>
-  void Drain(std::mutex& mutex, dds::Reader<Request>& reader, void (ServiceImpl::*take)(const Request&)) {
+  void Drain(std::mutex& mutex, dds::Reader<Request>& reader, dds::WriterParticipants& writers,
+             void (ServiceImpl::*take)(const Request&, const Id16&)) {
     std::lock_guard<std::mutex> lock(mutex);
     for (;;) {
       const dds::LoanedSamples<Request> samples = reader.Take();
       if (samples.empty()) return;
       for (int i = 0; i < samples.size(); ++i) {
         if (samples.info(i).valid_data) {
-          (this->*take)(samples[i]);
+          const std::optional<dds::Guid> participant = writers.Find(samples.info(i).publication_handle);
+          (this->*take)(samples[i], participant.value_or(Id16{}));
         } else if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) {
           ClientGone(wire::ToId16(samples[i].client_id));  // only the key is valid
         }
@@ -295,11 +308,12 @@ class ServiceImpl {
     }
   }
 
-  // A client's request writer went away: forget its replies, skip the replies
-  // still being computed for it, and unregister its instances of the reply topics
-  // once none is pending, so that neither the service nor the readers of the
+  // A client's request instance was disposed or lost its writers: forget its
+  // cached replies, and unregister its instances of the reply topics once no
+  // reply to it is pending, so that neither the service nor the readers of the
   // reply topics accumulate state for every client served (each graspctl run is
-  // a new client).
+  // a new client). Its pending replies are still sent while its reply reader is
+  // matched: it may only have disposed a request, or closed one request writer.
   void ClientGone(const Id16& client) {
     plan_cache_.ForgetClient(client);
     object_cache_.ForgetClient(client);
@@ -312,15 +326,16 @@ class ServiceImpl {
     return target != Id16{} && target != participant_.guid();
   }
 
-  void TakePlanRequest(const graspd_PlanRequest& sample) {
+  void TakePlanRequest(const graspd_PlanRequest& sample, const Id16& participant) {
     if (ForAnotherService(sample.service_id)) return;
-    const Id16 client = wire::ToId16(sample.client_id);
-    const std::uint64_t id = sample.request_id;
+    const Requester to{wire::ToId16(sample.client_id), sample.request_id, participant};
+    const Id16& client = to.client;
+    const std::uint64_t id = to.id;
     std::shared_ptr<const PlanReply> cached;
     switch (plan_cache_.Begin(client, id, &cached)) {
       case ReplyCache<PlanReply>::State::kDone:
         reply_instances_.Expect(client);
-        Deliver(Outgoing{client, id, cached, nullptr, Clock::now()});  // a retry: same reply again
+        Deliver(Outgoing{to, cached, nullptr, Clock::now()});  // a retry: same reply again
         return;
       case ReplyCache<PlanReply>::State::kInProgress:
         return;  // a retry of a request being served: its reply is on the way
@@ -330,7 +345,7 @@ class ServiceImpl {
     }
     const Clock::time_point received = Clock::now();
     if (shutting_down_) {
-      FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       return;
     }
     try {
@@ -338,7 +353,7 @@ class ServiceImpl {
       const double deadline_ms = CheckPlanLimits(call);
       std::shared_ptr<const ObjectModel> model = FindObject(call.object);
       if (!model) {
-        FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kUnknownObject,
+        FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kUnknownObject,
                                                     "object '" + call.object + "' is not in the catalogue"));
         return;
       }
@@ -346,21 +361,21 @@ class ServiceImpl {
       const Clock::time_point deadline =
           received + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
       WorkerPool::Job job;
-      job.run = [this, client, id, call, model, received, deadline] {
-        RunPlan(client, id, call, *model, received, deadline);
+      job.run = [this, to, call, model, received, deadline] {
+        RunPlan(to, call, *model, received, deadline);
       };
-      job.reject = [this, client, id] {
-        FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      job.reject = [this, to] {
+        FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
       if (!pool_.TrySubmit(std::move(job), kPlanLane)) {
-        FinishPlan(client, id,
+        FinishPlan(to,
                    MakeError<PlanReply>(ReplyStatus::kBusy, "the queue is full (" + std::to_string(pool_.capacity()) +
                                                                 " requests); retry later"));
       }
     } catch (const std::invalid_argument& e) {
-      FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what()));
+      FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what()));
     } catch (const std::exception& e) {
-      FinishPlan(client, id, MakeError<PlanReply>(ReplyStatus::kInternalError, e.what()));
+      FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kInternalError, e.what()));
     }
   }
 
@@ -390,15 +405,16 @@ class ServiceImpl {
     return call.deadline_ms > 0 ? call.deadline_ms : l.default_deadline_ms;
   }
 
-  void TakeObjectRequest(const graspd_ObjectRequest& sample) {
+  void TakeObjectRequest(const graspd_ObjectRequest& sample, const Id16& participant) {
     if (ForAnotherService(sample.service_id)) return;
-    const Id16 client = wire::ToId16(sample.client_id);
-    const std::uint64_t id = sample.request_id;
+    const Requester to{wire::ToId16(sample.client_id), sample.request_id, participant};
+    const Id16& client = to.client;
+    const std::uint64_t id = to.id;
     std::shared_ptr<const ObjectReply> cached;
     switch (object_cache_.Begin(client, id, &cached)) {
       case ReplyCache<ObjectReply>::State::kDone:
         reply_instances_.Expect(client);
-        Deliver(Outgoing{client, id, nullptr, cached, Clock::now()});
+        Deliver(Outgoing{to, nullptr, cached, Clock::now()});
         return;
       case ReplyCache<ObjectReply>::State::kInProgress:
         return;
@@ -407,24 +423,24 @@ class ServiceImpl {
         break;
     }
     if (shutting_down_) {
-      FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       return;
     }
     try {
       ObjectCall call = wire::DecodeObjectRequest(sample);
       CheckObjectCall(call);
       WorkerPool::Job job;
-      job.run = [this, client, id, call] { RunObject(client, id, call); };
-      job.reject = [this, client, id] {
-        FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
+      job.run = [this, to, call] { RunObject(to, call); };
+      job.reject = [this, to] {
+        FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
       if (!pool_.TrySubmit(std::move(job), kObjectLane)) {
-        FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kBusy, "the queue is full; retry later"));
+        FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kBusy, "the queue is full; retry later"));
       }
     } catch (const std::invalid_argument& e) {
-      FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what()));
+      FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what()));
     } catch (const std::exception& e) {
-      FinishObject(client, id, MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what()));
+      FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what()));
     }
   }
 
@@ -472,7 +488,7 @@ class ServiceImpl {
 
   // ---- workers -------------------------------------------------------------------
 
-  void RunPlan(const Id16& client, std::uint64_t id, const PlanCall& call, const ObjectModel& model,
+  void RunPlan(const Requester& to, const PlanCall& call, const ObjectModel& model,
                Clock::time_point received, Clock::time_point deadline) {
     PlanReply reply;
     const Clock::time_point start = Clock::now();
@@ -516,10 +532,10 @@ class ServiceImpl {
       reply.queue_ms = MsBetween(received, start);
     }
     reply.service_ms = MsBetween(received, Clock::now());
-    FinishPlan(client, id, std::move(reply));
+    FinishPlan(to, std::move(reply));
   }
 
-  void RunObject(const Id16& client, std::uint64_t id, const ObjectCall& call) {
+  void RunObject(const Requester& to, const ObjectCall& call) {
     ObjectReply reply;
     try {
       SamplingOptions sampling;
@@ -530,7 +546,7 @@ class ServiceImpl {
       switch (call.operation) {
         case ObjectCall::Operation::kUnload:
           reply = Unload(call.name);
-          FinishObject(client, id, std::move(reply));
+          FinishObject(to, std::move(reply));
           return;
         case ObjectCall::Operation::kLoadFile: {
           const fs::path path = ResolveUnderRoot(canonical_root_, call.source);
@@ -564,7 +580,7 @@ class ServiceImpl {
     } catch (const std::exception& e) {
       reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
     }
-    FinishObject(client, id, std::move(reply));
+    FinishObject(to, std::move(reply));
   }
 
   ObjectReply Unload(const std::string& name) {
@@ -605,51 +621,62 @@ class ServiceImpl {
     }
   }
 
-  void FinishPlan(const Id16& client, std::uint64_t id, PlanReply reply) {
+  void FinishPlan(const Requester& to, PlanReply reply) {
     Count(reply.status);
     auto shared = std::make_shared<const PlanReply>(std::move(reply));
     if (shared->status == ReplyStatus::kBusy) {
-      plan_cache_.Forget(client, id);  // a retry after BUSY is tried afresh
+      plan_cache_.Forget(to.client, to.id);  // a retry after BUSY is tried afresh
     } else {
-      plan_cache_.Finish(client, id, shared);
+      plan_cache_.Finish(to.client, to.id, shared);
     }
-    Deliver(Outgoing{client, id, std::move(shared), nullptr, Clock::now()});
+    Deliver(Outgoing{to, std::move(shared), nullptr, Clock::now()});
   }
 
-  void FinishObject(const Id16& client, std::uint64_t id, ObjectReply reply) {
+  void FinishObject(const Requester& to, ObjectReply reply) {
     Count(reply.status);
     auto shared = std::make_shared<const ObjectReply>(std::move(reply));
     if (shared->status == ReplyStatus::kBusy) {
-      object_cache_.Forget(client, id);
+      object_cache_.Forget(to.client, to.id);
     } else {
-      object_cache_.Finish(client, id, shared);
+      object_cache_.Finish(to.client, to.id, shared);
     }
-    Deliver(Outgoing{client, id, nullptr, std::move(shared), Clock::now()});
+    Deliver(Outgoing{to, nullptr, std::move(shared), Clock::now()});
   }
 
   // Sends a reply from the thread that finished it (no hand-off) when the
   // client's reply reader is matched; else the reply thread sends it once matched.
   void Deliver(Outgoing o) {
-    if (!TrySend(o, /*unmatched_too=*/false)) Push(std::move(o));
+    if (!TrySend(o, /*timed_out=*/false)) Push(std::move(o));
   }
 
-  // Sends `o` if its client's reply reader is matched (or regardless, with
-  // `unmatched_too`), drops it if the client has left; false: it must wait.
-  bool TrySend(const Outgoing& o, bool unmatched_too) {
-    if (reply_instances_.Gone(o.client)) {  // nobody to read it
-      if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
+  // Whether a reply reader of the client is matched: the participant whose GUID
+  // the client id is (as the contract asks), or else the participant of the
+  // request's writer (clients that key by another id, e.g. their writer's GUID).
+  bool ReaderMatched(const Outgoing& o) {
+    dds::MatchedParticipants& matched = o.plan ? plan_matched_ : object_matched_;
+    try {
+      return matched.Contains(o.to.client) || (o.to.participant != Id16{} && matched.Contains(o.to.participant));
+    } catch (const dds::DdsError& e) {
+      Log(std::string("matching query failed: ") + e.what());
+      return false;
+    }
+  }
+
+  // Sends `o` once its client's reply reader is matched. After
+  // reply_match_timeout it is sent unmatched (a reader may still match late), or
+  // dropped if the client's request writer has left meanwhile (nobody is left
+  // to read it). False: it must wait.
+  bool TrySend(const Outgoing& o, bool timed_out) {
+    if (ReaderMatched(o)) {
+      Write(o);
       return true;
     }
-    if (!unmatched_too) {
-      bool matched = false;
-      try {
-        matched = o.plan ? plan_matched_.Contains(o.client) : object_matched_.Contains(o.client);
-      } catch (const dds::DdsError& e) {
-        Log(std::string("matching query failed: ") + e.what());
-      }
-      if (!matched) return false;
+    if (!timed_out) return false;
+    if (reply_instances_.Gone(o.to.client)) {
+      if (reply_instances_.Done(o.to.client)) UnregisterClient(o.to.client);
+    } else {
+      Write(o);
     }
-    Write(o);
     return true;
   }
 
@@ -657,16 +684,16 @@ class ServiceImpl {
   void Write(const Outgoing& o) {
     try {
       if (o.plan) {
-        const wire::PlanReplyEncoder encoder(o.client, o.request_id, *o.plan);
+        const wire::PlanReplyEncoder encoder(o.to.client, o.to.id, *o.plan);
         plan_writer_.Write(encoder.sample());
       } else {
-        const wire::ObjectReplyEncoder encoder(o.client, o.request_id, *o.object);
+        const wire::ObjectReplyEncoder encoder(o.to.client, o.to.id, *o.object);
         object_writer_.Write(encoder.sample());
       }
     } catch (const std::exception& e) {
-      Log("reply " + std::to_string(o.request_id) + " to " + dds::ToHex(o.client) + " not sent: " + e.what());
+      Log("reply " + std::to_string(o.to.id) + " to " + dds::ToHex(o.to.client) + " not sent: " + e.what());
     }
-    if (reply_instances_.Done(o.client)) UnregisterClient(o.client);
+    if (reply_instances_.Done(o.to.client)) UnregisterClient(o.to.client);
   }
 
   void Push(Outgoing outgoing) {
@@ -771,6 +798,7 @@ class ServiceImpl {
   dds::GuardCondition stop_;
   dds::WaitSet waitset_;
   dds::MatchedParticipants plan_matched_, object_matched_;
+  dds::WriterParticipants plan_writers_, object_writers_;  // of the requests' writers
   std::mutex plan_intake_mutex_, object_intake_mutex_;  // one drain of each reader at a time
 
   mutable std::shared_mutex catalogue_mutex_;

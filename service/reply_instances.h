@@ -8,8 +8,9 @@
 // reply is bracketed: Expect() when its request is taken (by the listener of its
 // request reader, which also sees the client leave from that reader after its
 // requests, so the order is the DDS order), Done() after
-// it was written or skipped. A departed client's replies are skipped, and its
-// instances are unregistered once the last of them is done. Thread-safe.
+// it was written or skipped. A departed client's replies are written only while
+// its reply reader is still matched (else skipped), and its instances are
+// unregistered once the last of them is done. Thread-safe.
 
 #include <map>
 #include <mutex>
@@ -20,10 +21,13 @@ namespace grasp::service {
 
 class ReplyInstances {
  public:
-  /// A reply to `client` will follow (call Done() once for it).
+  /// A reply to `client` will follow (call Done() once for it). A client that
+  /// had left and asks again is back.
   void Expect(const Id16& client) {
     std::lock_guard<std::mutex> lock(mutex_);
-    ++clients_[client].pending;
+    Entry& entry = clients_[client];
+    ++entry.pending;
+    entry.gone = false;
   }
 
   /// True when `client` has left: its reply is not to be written.

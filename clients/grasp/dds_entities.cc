@@ -134,6 +134,21 @@ bool MatchedParticipants::Contains(const Guid& participant) {
   return std::find(participants_.begin(), participants_.end(), participant) != participants_.end();
 }
 
+std::optional<Guid> WriterParticipants::Find(dds_instance_handle_t publication) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = participants_.find(publication);
+  if (it != participants_.end()) return it->second;
+  dds_builtintopic_endpoint_t* data = dds_get_matched_publication_data(reader_, publication);
+  if (data == nullptr) return std::nullopt;
+  const Guid guid = ToGuid(data->participant_key);
+  dds_builtintopic_free_endpoint(data);
+  // Every client run is a new writer: forget them all now and then rather than
+  // track each one's leaving.
+  if (participants_.size() >= kMaxRemembered) participants_.clear();
+  participants_.emplace(publication, guid);
+  return guid;
+}
+
 GuardCondition::GuardCondition(const Participant& participant)
     : Entity(Check(dds_create_guardcondition(participant.handle()), "dds_create_guardcondition")) {}
 

@@ -12,8 +12,10 @@
 #include <chrono>
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -273,6 +275,22 @@ class MatchedParticipants {
   std::vector<Guid> participants_;
   std::uint32_t total_{0}, current_{0};
   bool valid_{false};
+};
+
+/// The participant GUID of each writer matched with `reader`, by its publication
+/// handle (dds_sample_info_t::publication_handle): looked up once per writer,
+/// then remembered (handles are never reused; the memory is bounded). Thread-safe.
+class WriterParticipants {
+ public:
+  explicit WriterParticipants(dds_entity_t reader) : reader_(reader) {}
+  /// The writer's participant, or nullopt when it is not (or no longer) matched.
+  std::optional<Guid> Find(dds_instance_handle_t publication);
+
+ private:
+  static constexpr std::size_t kMaxRemembered = 4096;
+  const dds_entity_t reader_;
+  std::mutex mutex_;
+  std::unordered_map<dds_instance_handle_t, Guid> participants_;
 };
 
 template <typename T>

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -112,14 +113,21 @@ class RawClient {
   }
   Id16 id() const { return participant_.guid(); }
   void Send(const graspd_PlanRequest& sample) const { writer_.Write(sample); }
-  // The next reply to `request_id`, or a reply with status kInternalError and
-  // message "timeout".
-  PlanReply Receive(std::uint64_t request_id) {
+  void Dispose(const graspd_PlanRequest& sample) const {
+    dds::Check(dds_dispose(writer_.handle(), &sample), "dds_dispose");
+  }
+  void Unregister(const graspd_PlanRequest& sample) const {
+    dds::Check(dds_unregister_instance(writer_.handle(), &sample), "dds_unregister_instance");
+  }
+  // The next reply to `request_id` under `client` (default: this participant's
+  // GUID), or a reply with status kInternalError and message "timeout".
+  PlanReply Receive(std::uint64_t request_id, std::optional<Id16> client = std::nullopt) {
+    const Id16 key = client.value_or(id());
     const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
     while (std::chrono::steady_clock::now() < deadline) {
       const dds::LoanedSamples<graspd_PlanReply> samples = reader_.Take();
       for (int i = 0; i < samples.size(); ++i) {
-        if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == id()) {
+        if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == key) {
           received_.push_back({samples[i].request_id, wire::DecodePlanReply(samples[i])});
         }
       }
@@ -319,6 +327,42 @@ TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
   }  // each raw client leaves: the service drops its replies and instances
   EXPECT_EQ(FreshStatus(client()).requests_served, 4u);
   EXPECT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);
+}
+
+// Disposing or unregistering one's request instance (or a stranger doing it
+// under one's id) forgets the cached replies but loses no reply: the client's
+// reply reader is still matched.
+TEST_F(GraspdServiceTest, RequestsWhoseInstanceIsDisposedOrUnregisteredAreAnswered) {
+  StartService();
+  RawClient raw(domain_);
+  PlanCall slow = SphereCall(100000);
+  slow.request.time_budget_ms = 200;  // running when the instance goes
+  for (const std::uint64_t id : {1u, 2u}) {
+    const wire::PlanRequestEncoder encoder(raw.id(), id, slow);
+    raw.Send(encoder.sample());
+    WaitForInFlight();
+    id == 1 ? raw.Dispose(encoder.sample()) : raw.Unregister(encoder.sample());
+    const PlanReply reply = raw.Receive(id);
+    EXPECT_EQ(reply.status, ReplyStatus::kOk) << "request " << id << ": " << reply.message;
+    EXPECT_FALSE(reply.result.grasps.empty()) << "request " << id;
+  }
+}
+
+// A client id that is not its participant's GUID (a foreign client keying by its
+// writer's GUID, say): the reply goes out once the reply reader of the request
+// writer's participant is matched, not after reply_match_timeout. The timeout
+// here is far beyond the call's, so a reply held for it fails the test.
+TEST_F(GraspdServiceTest, AClientIdThatIsNotAParticipantGuidIsAnsweredOnceItsReaderMatches) {
+  ServiceOptions options;
+  options.reply_match_timeout = 10 * kCallTimeout;
+  StartService(options);
+  RawClient raw(domain_);
+  Id16 other{};
+  other.fill(0x5a);
+  const wire::PlanRequestEncoder encoder(other, 7, SphereCall());
+  raw.Send(encoder.sample());
+  const PlanReply reply = raw.Receive(7, other);
+  EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
 }
 
 TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
