@@ -175,6 +175,17 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
   return config;
 }
 
+namespace {
+// A mesh's catalogue source: its path relative to the model root when below it
+// (as for meshes loaded on request), else as given.
+std::string CatalogueSource(const fs::path& file, const fs::path& root) {
+  if (root.empty()) return file.string();
+  std::error_code ec;
+  const fs::path relative = fs::relative(file, root, ec);
+  return ec || relative.empty() || *relative.begin() == ".." ? file.string() : relative.string();
+}
+}  // namespace
+
 void LoadStartupObjects(const GraspdConfig& config, Service& service) {
   SamplingOptions sampling;
   sampling.count = config.service.default_sample_count;
@@ -183,15 +194,11 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
     for (const fs::path& file : ListMeshFiles(folder)) {
       const std::string name = file.stem().string();
       try {
-        std::error_code ec;
-        const fs::path relative = root.empty() ? file : fs::relative(file, root, ec);
         // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
         service.AddObject(name,
                           LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
                                             name, config.service.mesh_sandbox),
-                          // Relative to the root only when below it.
-                          ec || relative.empty() || *relative.begin() == ".." ? file.string()
-                                                                              : relative.string());
+                          CatalogueSource(file, root));
       } catch (const std::exception& e) {
         std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";
       }
@@ -199,7 +206,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
   }
   for (const StartupObject& object : config.objects) {
     try {
-      service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name), object.spec);
+      service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name),
+                        IsPrimitive(object.spec) ? object.spec : CatalogueSource(object.spec, root));
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("object '" + object.name + "': " + e.what());
     } catch (const std::runtime_error& e) {

@@ -651,13 +651,19 @@ TEST_F(GraspdTest, LoadAndUnloadRoundTripAndPathsOutsideTheRootAreRefused) {
   std::filesystem::create_symlink(outside_file, root.path() / "link.stl");
   const TempDir config_dir;
   const std::filesystem::path config = config_dir.Write(
-      "graspd.json", "{\"model_root\": \"" + root.path().string() + "\", \"objects\": []}");
+      "graspd.json", "{\"model_root\": \"" + root.path().string() +
+                         "\", \"objects\": [{\"name\": \"start\", \"spec\": \"cube.stl\"}]}");
   const auto graspd = StartGraspd(domain_, {"--config", config.string()});
   Client client(OptionsFor(domain_));
   ReplySpy spy(domain_);
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   ASSERT_TRUE(spy.WaitForService(kStartTimeout));
   std::size_t sent = 0;
+  // A mesh of the start-up config is reported as one loaded on request would be:
+  // by its path relative to the model root.
+  const std::vector<ObjectInfo> at_start = client.Objects(kStartTimeout);
+  ASSERT_EQ(at_start.size(), 1u);
+  EXPECT_EQ(at_start[0].report.source, "cube.stl");
 
   ObjectCall file;
   file.operation = ObjectCall::Operation::kLoadFile;
@@ -667,6 +673,7 @@ TEST_F(GraspdTest, LoadAndUnloadRoundTripAndPathsOutsideTheRootAreRefused) {
   ++sent;
   ASSERT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
   EXPECT_EQ(loaded.object.report.kind, "mesh");
+  EXPECT_EQ(loaded.object.report.source, "cube.stl");
   EXPECT_EQ(loaded.object.report.triangles, 12);
   EXPECT_TRUE(loaded.object.report.watertight);
   EXPECT_NEAR(loaded.object.report.volume, 1e-3, 1e-3 * kStlVolumeRelTol);
@@ -699,7 +706,7 @@ TEST_F(GraspdTest, LoadAndUnloadRoundTripAndPathsOutsideTheRootAreRefused) {
   EXPECT_EQ(uploaded.object.report.triangles, 12);
   EXPECT_NEAR(uploaded.object.report.volume, 8e-3, 8e-3 * kStlVolumeRelTol);
 
-  EXPECT_EQ(Names(client.Objects(kStartTimeout)), (std::vector<std::string>{"cube", "uploaded"}));
+  EXPECT_EQ(Names(client.Objects(kStartTimeout)), (std::vector<std::string>{"cube", "start", "uploaded"}));
   const ObjectReply unloaded = client.Unload("cube", kCallTimeout);
   ++sent;
   EXPECT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
@@ -713,10 +720,10 @@ TEST_F(GraspdTest, LoadAndUnloadRoundTripAndPathsOutsideTheRootAreRefused) {
   std::vector<std::string> names;
   for (int i = 0; i < 100; ++i) {
     names = Names(client.Objects(milliseconds(500)));
-    if (names.size() == 1) break;
+    if (names.size() == 2) break;
     std::this_thread::sleep_for(milliseconds(50));
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"uploaded"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"start", "uploaded"}));
   ExpectExactlyOneReplyEach(spy, client, sent);
 }
 
