@@ -9,6 +9,7 @@
 #include <new>
 #include <numbers>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -137,16 +138,18 @@ TEST(ForceClosureOptionsTest, RejectsBadConeEdgesNamingFieldAndValue) {
   }
 }
 
-TEST(ForceClosureOptionsTest, RejectsNonFiniteLength) {
-  for (double length : {std::nan(""), std::numeric_limits<double>::infinity()}) {
+TEST(ForceClosureOptionsTest, RejectsNonFiniteOrOutOfRangeLength) {
+  for (double length : {std::nan(""), std::numeric_limits<double>::infinity(), 1e300, 1e-300,
+                        0.5 * kMinCharacteristicLength, 2.0 * kMaxCharacteristicLength}) {
     try {
       ValidateForceClosureOptions(ForceClosureOptions{.characteristic_length = length});
       FAIL() << "length " << length << " accepted";
     } catch (const std::invalid_argument& e) {
       const std::string what = e.what();
       EXPECT_NE(what.find("characteristic_length"), std::string::npos) << what;
-      EXPECT_TRUE(what.find("nan") != std::string::npos || what.find("inf") != std::string::npos)
-          << what;
+      std::ostringstream value;
+      value << length;  // as the message prints it
+      EXPECT_NE(what.find(value.str()), std::string::npos) << what;
     }
   }
 }
@@ -156,6 +159,8 @@ TEST(ForceClosureOptionsTest, AcceptsValidOptions) {
   EXPECT_NO_THROW(ValidateForceClosureOptions({.cone_edges = 3}));
   EXPECT_NO_THROW(ValidateForceClosureOptions({.cone_edges = 64, .characteristic_length = 0.1}));
   EXPECT_NO_THROW(ValidateForceClosureOptions({.characteristic_length = -1.0}));
+  EXPECT_NO_THROW(ValidateForceClosureOptions({.characteristic_length = kMinCharacteristicLength}));
+  EXPECT_NO_THROW(ValidateForceClosureOptions({.characteristic_length = kMaxCharacteristicLength}));
 }
 
 // ---------------------------------------------------------------- hand-made cases

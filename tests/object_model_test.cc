@@ -291,6 +291,23 @@ TEST(ObjectModelInvalidFiles, InfiniteCoordinatesAreRejected) {
       {"<memory>.obj", "vertex", "NaN or infinite"});
 }
 
+// Objects no plan could use (contacts beyond kMaxCoordinate, or torques lost in
+// rounding) are refused when built, not on every plan.
+TEST(ObjectModelSize, ObjectsOutsideThePlannableSizeAreRefused) {
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeSphere(1e7); },
+                                         {"sphere:radius=1e+07", "1e+07 m from its centroid", "unit"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeSphere(1e-300); }, {"1e-300"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeCylinder(1.0, 3e6); }, {"cylinder", "1500000"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeBox(Eigen::Vector3d(1e-7, 1e-7, 1e-7)); },
+                                         {"box", "8.66"});
+  ExpectThrowWith<std::invalid_argument>(
+      [] { ObjectModel::LoadMeshFromMemory(CubeObj(1e7), "obj", LengthUnit::kMetre); },
+      {"<memory>.obj", "17320508"});
+  // The limits themselves are accepted.
+  EXPECT_EQ(ObjectModel::MakeSphere(kMaxObjectSize)->report().characteristic_length, kMaxObjectSize);
+  EXPECT_EQ(ObjectModel::MakeSphere(kMinObjectSize)->report().characteristic_length, kMinObjectSize);
+}
+
 // ---------------------------------------------------------------------------------
 // Real meshes shipped with assimp.
 

@@ -104,10 +104,12 @@ void ValidateForceClosureOptions(const ForceClosureOptions& options) {
         << " must be 0 (exact cones) or between 3 and " << kMaxConeEdges;
     throw std::invalid_argument(out.str());
   }
-  if (!std::isfinite(options.characteristic_length)) {
+  const double length = options.characteristic_length;
+  if (!std::isfinite(length) ||
+      (length > 0.0 && (length < kMinCharacteristicLength || length > kMaxCharacteristicLength))) {
     std::ostringstream out;
-    out << "ForceClosureOptions: characteristic_length " << options.characteristic_length
-        << " is not finite (use a length > 0 in metres, or <= 0 for automatic)";
+    out << "ForceClosureOptions: characteristic_length " << length << " m is not finite and within "
+        << kMinCharacteristicLength << " to " << kMaxCharacteristicLength << " m (or <= 0 for automatic)";
     throw std::invalid_argument(out.str());
   }
 }

@@ -50,12 +50,17 @@ struct ForceClosureOptions {
   /// 0: exact circular cones (the default). N >= 3 (up to kMaxConeEdges): inscribed
   /// N-edge pyramids.
   int cone_edges{0};
-  /// Characteristic length L in metres dividing torques. <= 0 means "use the
+  /// Characteristic length L in metres dividing torques, in
+  /// [kMinCharacteristicLength, kMaxCharacteristicLength]. <= 0 means "use the
   /// largest contact distance from the reference point of each grasp".
   double characteristic_length{0.0};
 };
 
 inline constexpr int kMaxConeEdges = 64;
+/// Range of a given characteristic length, metres: beyond it torques / L
+/// overflow or vanish in rounding against forces, and every epsilon is 0.
+inline constexpr double kMinCharacteristicLength = 1e-6;
+inline constexpr double kMaxCharacteristicLength = kMaxCoordinate;
 
 /// Validates options. @throws std::invalid_argument naming the bad field and value.
 void ValidateForceClosureOptions(const ForceClosureOptions& options);

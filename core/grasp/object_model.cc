@@ -55,6 +55,17 @@ void CheckDimension(double value, const char* primitive, const char* key) {
   }
 }
 
+// An object's characteristic length (its surface's farthest distance from the
+// centroid) must lie in [kMinObjectSize, kMaxObjectSize]: beyond, every plan on
+// it would be refused (contacts past kMaxCoordinate) or its torques lost in
+// rounding, so the load is refused instead, naming the likely cause.
+void CheckObjectSize(double length, const std::string& source) {
+  if (length >= kMinObjectSize && length <= kMaxObjectSize) return;
+  throw std::invalid_argument("object '" + source + "': its surface reaches " + FormatNumber(length) +
+                              " m from its centroid, outside the " + FormatNumber(kMinObjectSize) + " to " +
+                              FormatNumber(kMaxObjectSize) + " m that planning accepts (is the length unit right?)");
+}
+
 // ---------------------------------------------------------------------------------
 // assimp log capture. assimp logs through one process-wide logger; ours forwards
 // warnings and errors to a per-thread sink so that concurrent loads each collect
@@ -585,6 +596,7 @@ struct ObjectModelBuilder {
     }
     // The farthest surface point from any point is a vertex (distance is convex).
     report.characteristic_length = max_distance;
+    CheckObjectSize(max_distance, source);
 
     model->vertices_ = std::move(gathered.vertices);
     model->triangles_ = std::move(gathered.triangles);
@@ -769,6 +781,7 @@ std::shared_ptr<const ObjectModel> ObjectModel::MakeSphere(double radius,
   r.bbox_min_O = Eigen::Vector3d::Constant(-radius);
   r.bbox_max_O = Eigen::Vector3d::Constant(radius);
   r.characteristic_length = radius;
+  CheckObjectSize(r.characteristic_length, source);
   Rng rng(sampling.seed);
   model->samples_.resize(static_cast<std::size_t>(sampling.count));
   for (SurfaceSample& s : model->samples_) {
@@ -808,6 +821,7 @@ std::shared_ptr<const ObjectModel> ObjectModel::MakeCylinder(double radius, doub
   r.bbox_min_O = Eigen::Vector3d(-radius, -radius, -0.5 * height);
   r.bbox_max_O = Eigen::Vector3d(radius, radius, 0.5 * height);
   r.characteristic_length = std::hypot(radius, 0.5 * height);
+  CheckObjectSize(r.characteristic_length, source);
   Rng rng(sampling.seed);
   model->samples_.resize(static_cast<std::size_t>(sampling.count));
   for (SurfaceSample& s : model->samples_) {
@@ -856,6 +870,7 @@ std::shared_ptr<const ObjectModel> ObjectModel::MakeBox(const Eigen::Vector3d& s
   r.bbox_min_O = -half;
   r.bbox_max_O = half;
   r.characteristic_length = half.norm();
+  CheckObjectSize(r.characteristic_length, source);
   Rng rng(sampling.seed);
   model->samples_.resize(static_cast<std::size_t>(sampling.count));
   for (SurfaceSample& s : model->samples_) {

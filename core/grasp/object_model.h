@@ -17,6 +17,8 @@
 
 #include <Eigen/Core>
 
+#include "grasp/force_closure.h"
+
 namespace grasp {
 
 namespace internal {
@@ -71,6 +73,12 @@ struct SamplingOptions {
 
 /// Upper bound on SamplingOptions::count (a guard against absurd allocations).
 inline constexpr int kMaxSurfaceSamples = 50'000'000;
+
+/// Range of an object's characteristic length (the largest distance from its
+/// centroid to its surface), metres: every factory refuses objects outside it
+/// (std::invalid_argument), since the solver accepts no other length.
+inline constexpr double kMinObjectSize = kMinCharacteristicLength;
+inline constexpr double kMaxObjectSize = kMaxCharacteristicLength;
 
 /// The assimp stage of a mesh load, before any cleaning: every triangle of every
 /// mesh instance in the scene, with its node transforms and the unit scale applied.
