@@ -177,7 +177,8 @@ class ServiceImpl {
                                   " characters long, more than the limit of 128");
     }
     ObjectInfo info;
-    info.object_id = ObjectIdOf(name);
+    info.service_id = participant_.guid();
+    info.object_id = ObjectIdOf(info.service_id, name);
     info.report = model->report();
     info.report.name = name;
     if (!source.empty()) info.report.source = source;
@@ -595,6 +596,7 @@ class ServiceImpl {
       wire::FromId16(it->second.info.object_id, key.object_id);
       catalogue_writer_.DisposeAndUnregister(key);
       reply.object.object_id = it->second.info.object_id;
+      reply.object.service_id = it->second.info.service_id;
       reply.object.report.name = name;
       catalogue_.erase(it);
     }

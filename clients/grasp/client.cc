@@ -83,14 +83,17 @@ class ClientImpl {
     const Clock::time_point deadline = Clock::now() + timeout;
     const std::uint64_t id = next_id_++;
     wire::PlanRequestEncoder encoder(client_id(), id, call);  // throws before anything is sent
-    return Call(plan_pending_, encoder, plan_writer_, id, deadline, "plan request");
+    return Call(plan_pending_, encoder, plan_writer_, id, deadline, "plan request", call.object);
   }
 
   ObjectReply Object(const ObjectCall& call, milliseconds timeout) {
     const Clock::time_point deadline = Clock::now() + timeout;
     const std::uint64_t id = next_id_++;
     wire::ObjectRequestEncoder encoder(client_id(), id, call);
-    return Call(object_pending_, encoder, object_writer_, id, deadline, "object request");
+    // An unload goes to a service holding the object; a load to any.
+    const bool unload = call.operation == ObjectCall::Operation::kUnload;
+    return Call(object_pending_, encoder, object_writer_, id, deadline, "object request",
+                unload ? call.name : std::string());
   }
 
   std::vector<ObjectInfo> Objects(milliseconds timeout) const {
@@ -98,8 +101,8 @@ class ClientImpl {
     // tell when it is complete; a service's status says how many objects it has, so
     // wait until at least that many are known.
     const Clock::time_point deadline = Clock::now() + timeout;
-    int expected = 0;
-    for (const ServiceInfo& service : Services(Remaining(deadline))) expected = std::max(expected, service.objects);
+    int expected = 0;  // each service's objects are instances of their own
+    for (const ServiceInfo& service : Services(Remaining(deadline))) expected += service.objects;
     for (;;) {
       std::vector<ObjectInfo> out = ReadCatalogue();
       if (static_cast<int>(out.size()) >= expected || Clock::now() >= deadline) return out;
@@ -119,8 +122,9 @@ class ClientImpl {
         // A malformed entry from a foreign writer is not an object.
       }
     }
-    std::sort(out.begin(), out.end(),
-              [](const ObjectInfo& a, const ObjectInfo& b) { return a.report.name < b.report.name; });
+    std::sort(out.begin(), out.end(), [](const ObjectInfo& a, const ObjectInfo& b) {
+      return a.report.name != b.report.name ? a.report.name < b.report.name : a.service_id < b.service_id;
+    });
     return out;
   }
 
@@ -158,9 +162,11 @@ class ClientImpl {
     while (reader.MatchedWriters() == 0 && Clock::now() < deadline) std::this_thread::sleep_for(kMatchPoll);
   }
 
+  // `holding`: the object the serving service must hold, when one does (empty:
+  // any service).
   template <typename Reply, typename Encoder, typename Sample>
   Reply Call(Pending<Reply>& pending, Encoder& encoder, const dds::Writer<Sample>& writer, std::uint64_t id,
-             Clock::time_point deadline, const char* what) {
+             Clock::time_point deadline, const char* what, const std::string& holding) {
     if (!WaitForService(deadline)) {
       throw TimeoutError(std::string("no graspd matched on DDS domain ") + std::to_string(options_.domain_id) +
                          " before the " + what + " timed out");
@@ -183,11 +189,11 @@ class ClientImpl {
     } forget{this, &pending, id};
     // The service's status (transient-local) follows its match closely: wait a
     // little for it, so the request names its service and a loss is noticed.
-    Id16 target = ChooseService();  // all zero: none known yet, any service
+    Id16 target = ChooseService(holding);  // all zero: none known yet, any service
     const Clock::time_point status_wait = std::min(deadline, Clock::now() + kStatusWait);
     while (target == Id16{} && Clock::now() < status_wait) {
       std::this_thread::sleep_for(milliseconds(2));
-      target = ChooseService();
+      target = ChooseService(holding);
     }
     encoder.set_service_id(target);
     WaitForTarget(writer, target, deadline);
@@ -197,7 +203,7 @@ class ClientImpl {
     for (;;) {
       if (Clock::now() >= next_send) {
         if (target == Id16{} || Lost(target)) {  // a retry goes to a live service
-          target = ChooseService();
+          target = ChooseService(holding);
           encoder.set_service_id(target);
           WaitForTarget(writer, target, deadline);
         }
@@ -213,7 +219,7 @@ class ClientImpl {
         throw TimeoutError(std::string("no reply to ") + what + " " + std::to_string(id) + " from graspd in time");
       }
       // Sent to any service: watch the one that will most likely answer.
-      if (target == Id16{}) target = ChooseService();
+      if (target == Id16{}) target = ChooseService(holding);
       // Addressed to nobody in particular (no status was known) and every
       // service that could answer it has gone: as lost as a named one.
       if (target == Id16{} && options_.fail_when_service_lost && !sent_to.empty() && AllLost(sent_to)) {
@@ -229,7 +235,7 @@ class ClientImpl {
                                  std::to_string(dds::kServiceLease.count()) + " ms) before it answered " + what +
                                  " " + std::to_string(id));
         }
-        const Id16 next = ChooseService();
+        const Id16 next = ChooseService(holding);
         if (next != Id16{} && next != target) next_send = Clock::now();  // another live service: move there
       }
       // A request in flight to a service that died is lost with it: as soon as a
@@ -370,18 +376,34 @@ class ClientImpl {
     lost_order_.erase(std::find(lost_order_.begin(), lost_order_.end(), service));
   }
 
+  // The services whose catalogue entries name `object`.
+  std::set<Id16> HoldersOf(const std::string& object) const {
+    std::set<Id16> holders;
+    catalogue_reader_.PurgeNotAlive();
+    const dds::LoanedSamples<graspd_ObjectInfo> samples = catalogue_reader_.ReadAlive();
+    for (int i = 0; i < samples.size(); ++i) {
+      if (samples.info(i).valid_data && object == samples[i].name) holders.insert(wire::ToId16(samples[i].service_id));
+    }
+    return holders;
+  }
+
   // The live service with the fewest requests queued and running (then the
-  // lowest id), from the status topic; all zero when none is known. Re-read only
-  // when the status writers' liveliness or matching changed.
-  Id16 ChooseService() const {
+  // lowest id), from the status topic, among those holding `object` when any
+  // does (with several services on a domain, not all hold every object); all
+  // zero when none is known. Without an object, re-read only when the status
+  // writers' liveliness or matching changed.
+  Id16 ChooseService(const std::string& object = {}) const {
+    const std::set<Id16> holders = object.empty() ? std::set<Id16>() : HoldersOf(object);
     dds_liveliness_changed_status_t alive{};
     dds_subscription_matched_status_t matched{};
     dds::Check(dds_get_liveliness_changed_status(status_reader_.handle(), &alive), "dds_get_liveliness_changed_status");
     dds::Check(dds_get_subscription_matched_status(status_reader_.handle(), &matched),
                "dds_get_subscription_matched_status");
     const std::array<std::uint32_t, 3> signature{alive.alive_count, alive.not_alive_count, matched.total_count};
-    std::lock_guard<std::mutex> lock(services_mutex_);
-    if (chosen_ != Id16{} && signature == chosen_signature_ && lost_.count(chosen_) == 0) return chosen_;
+    std::unique_lock<std::mutex> lock(services_mutex_);
+    if (holders.empty() && chosen_ != Id16{} && signature == chosen_signature_ && lost_.count(chosen_) == 0) {
+      return chosen_;
+    }
     status_reader_.PurgeNotAlive();
     const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
     Id16 best{};
@@ -391,11 +413,17 @@ class ClientImpl {
       const graspd_ServiceStatus& st = samples[i];
       const Id16 id = wire::ToId16(st.service_id);
       if (st.state != graspd_STATE_RUNNING || lost_.count(id) > 0) continue;
+      if (!holders.empty() && holders.count(id) == 0) continue;
       const long load = static_cast<long>(st.queue_depth) + static_cast<long>(st.in_flight);
       if (best == Id16{} || load < best_load || (load == best_load && id < best)) {
         best = id;
         best_load = load;
       }
+    }
+    if (!holders.empty()) {
+      if (best != Id16{}) return best;
+      lock.unlock();
+      return ChooseService();  // no live holder: any service (it answers UNKNOWN_OBJECT)
     }
     chosen_ = best;
     chosen_signature_ = signature;

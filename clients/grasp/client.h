@@ -106,10 +106,13 @@ class Client {
                             std::chrono::milliseconds timeout);
   ObjectReply Unload(const std::string& name, std::chrono::milliseconds timeout);
 
-  /// The catalogue: every object of every live service, sorted by name. Waits up
-  /// to `timeout` for a service's status and then until the catalogue holds at
-  /// least as many objects as that status counts (its transient-local history
-  /// arrives after matching); returns what is known then (possibly nothing).
+  /// The catalogue: every object of every live service (ObjectInfo::service_id
+  /// says which; a name loaded on two services appears twice), sorted by name,
+  /// then service. Waits up to `timeout` for a service's status and then until
+  /// the catalogue holds at least as many objects as the statuses count (its
+  /// transient-local history arrives after matching); returns what is known then
+  /// (possibly nothing). Plan() and Unload() go to a live service holding the
+  /// object when one is known.
   std::vector<ObjectInfo> Objects(std::chrono::milliseconds timeout);
 
   /// The latest status of each live service, waiting up to `timeout` for at least

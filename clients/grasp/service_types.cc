@@ -15,12 +15,16 @@ std::string_view ToString(ReplyStatus status) {
   return "INTERNAL_ERROR";
 }
 
-Id16 ObjectIdOf(std::string_view name) {
+Id16 ObjectIdOf(const Id16& service_id, std::string_view name) {
   // FNV-1a, 128 bits (offset basis and prime from the FNV specification).
   __extension__ using U128 = unsigned __int128;
   const U128 kOffsetBasis = (static_cast<U128>(0x6c62272e07bb0142ULL) << 64) | 0x62b821756295c58dULL;
   const U128 kPrime = (static_cast<U128>(0x0000000001000000ULL) << 64) | 0x000000000000013bULL;
   U128 hash = kOffsetBasis;
+  for (const std::uint8_t octet : service_id) {
+    hash ^= octet;
+    hash *= kPrime;
+  }
   for (const char c : name) {
     hash ^= static_cast<std::uint8_t>(c);
     hash *= kPrime;

@@ -31,9 +31,10 @@ enum class ReplyStatus {
 /// "SHUTTING_DOWN", "INTERNAL_ERROR".
 std::string_view ToString(ReplyStatus status);
 
-/// The catalogue's object id: 128-bit FNV-1a of the UTF-8 name, most significant
-/// octet first (so that any client, in any language, can compute it).
-Id16 ObjectIdOf(std::string_view name);
+/// The catalogue's object id of `name` held by the service `service_id`: 128-bit
+/// FNV-1a of the service id's 16 octets followed by the UTF-8 name, most
+/// significant octet first (so that any client, in any language, can compute it).
+Id16 ObjectIdOf(const Id16& service_id, std::string_view name);
 
 /// A plan request as sent to graspd.
 struct PlanCall {
@@ -66,6 +67,7 @@ struct ObjectCall {
 /// One catalogue entry (graspd::ObjectInfo).
 struct ObjectInfo {
   Id16 object_id{};
+  Id16 service_id{};  ///< the service holding it
   ObjectReport report;
   int sample_count{0};
 };

@@ -319,6 +319,7 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
 ObjectInfoEncoder::ObjectInfoEncoder(const ObjectInfo& info) {
   const ObjectReport& r = info.report;
   FromId16(info.object_id, sample_.object_id);
+  FromId16(info.service_id, sample_.service_id);
   CopyName(r.name, sample_.name, "name");
   CopyText(r.source, sample_.source);
   CopyText(r.kind, sample_.kind);
@@ -352,6 +353,7 @@ ObjectInfo DecodeObjectInfo(const graspd_ObjectInfo& s) {
   ObjectInfo info;
   ObjectReport& r = info.report;
   info.object_id = ToId16(s.object_id);
+  info.service_id = ToId16(s.service_id);
   r.name = ReadString(s.name, "name");
   r.source = ReadString(s.source, "source");
   r.kind = ReadString(s.kind, "kind");

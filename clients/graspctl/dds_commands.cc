@@ -135,6 +135,7 @@ int Refused(const char* verb, grasp::ReplyStatus status, const std::string& mess
 json ObjectInfoToJson(const grasp::ObjectInfo& info) {
   json j = grasp::ObjectReportToJson(info.report);
   j["object_id"] = grasp::dds::ToHex(info.object_id);
+  j["service_id"] = grasp::dds::ToHex(info.service_id);
   j["sample_count"] = info.sample_count;
   return j;
 }
@@ -147,9 +148,12 @@ std::string FormatVector(const Eigen::Vector3d& v, int precision = 4) {
   return out.str();
 }
 
-void PrintObject(const grasp::ObjectInfo& info) {
+// `service`: name the holding service (several services on the domain).
+void PrintObject(const grasp::ObjectInfo& info, bool service) {
   const grasp::ObjectReport& r = info.report;
-  std::cout << r.name << "  [" << r.kind << "]  source " << r.source << "\n"
+  std::cout << r.name << "  [" << r.kind << "]  source " << r.source;
+  if (service) std::cout << "  on graspd " << grasp::dds::ToHex(info.service_id);
+  std::cout << "\n"
             << "  triangles " << r.triangles << " (degenerate dropped " << r.degenerate_triangles_dropped
             << "), samples " << info.sample_count << ", area " << r.area << " m^2, volume " << r.volume
             << " m^3\n"
@@ -273,7 +277,10 @@ int RunObjects(Args args) {
     return 0;
   }
   if (objects.empty()) std::cout << "no objects loaded\n";
-  for (const grasp::ObjectInfo& info : objects) PrintObject(info);
+  const bool several = std::any_of(objects.begin(), objects.end(), [&](const grasp::ObjectInfo& info) {
+    return info.service_id != objects.front().service_id;
+  });
+  for (const grasp::ObjectInfo& info : objects) PrintObject(info, several);
   return 0;
 }
 
@@ -332,7 +339,7 @@ int RunLoad(Args args) {
     std::cout << json{{"status", "OK"}, {"object", ObjectInfoToJson(reply.object)}}.dump(2) << "\n";
   } else {
     std::cout << "loaded ";
-    PrintObject(reply.object);
+    PrintObject(reply.object, false);
   }
   return 0;
 }

@@ -616,7 +616,7 @@ TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
     const ObjectReply box = first.LoadPrimitive("box", "box:x=0.2,y=0.3,z=0.4", kCallTimeout);
     ASSERT_EQ(box.status, ReplyStatus::kOk) << box.message;
     EXPECT_EQ(box.object.report.kind, "box");
-    EXPECT_EQ(box.object.object_id, ObjectIdOf("box"));
+    EXPECT_EQ(box.object.object_id, ObjectIdOf(box.object.service_id, "box"));
     ExpectExactlyOneReplyEach(spy, first, 1);
   }  // the loading client is gone; the catalogue is the service's
 
@@ -627,14 +627,15 @@ TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
   const ObjectInfo* cylinder = Find(objects, "cylinder");
   ASSERT_NE(cylinder, nullptr);
   EXPECT_EQ(cylinder->report.kind, "cylinder");
-  EXPECT_EQ(cylinder->object_id, ObjectIdOf("cylinder"));
+  EXPECT_EQ(cylinder->object_id, ObjectIdOf(cylinder->service_id, "cylinder"));
+  const std::vector<ServiceInfo> services = late.Services(kStartTimeout);
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(cylinder->service_id, services[0].service_id);
   EXPECT_TRUE(cylinder->report.bbox_max_O.isApprox(Eigen::Vector3d(0.3, 0.3, 0.5), 1e-12));
   EXPECT_GT(cylinder->sample_count, 0);
   const ObjectInfo* box = Find(objects, "box");
   ASSERT_NE(box, nullptr);
   EXPECT_NEAR(box->report.area, 2 * (0.2 * 0.3 + 0.3 * 0.4 + 0.2 * 0.4), 1e-12);
-  const std::vector<ServiceInfo> services = late.Services(kStartTimeout);
-  ASSERT_EQ(services.size(), 1u);
   EXPECT_EQ(services[0].objects, 3);
   EXPECT_FALSE(services[0].shutting_down);
 

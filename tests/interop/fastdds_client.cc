@@ -120,6 +120,7 @@ Json ObjectInfoJson(const graspd::ObjectInfo& o) {
   Json warnings = Json::array();
   for (const auto& w : o.warnings()) warnings.push_back(w.to_string());
   return {{"object_id", Hex(o.object_id())},
+          {"service_id", Hex(o.service_id())},
           {"name", o.name().to_string()},
           {"source", o.source().to_string()},
           {"kind", o.kind().to_string()},

@@ -58,11 +58,16 @@ constexpr const char* kFastDdsEnvironment[] = {"FASTRTPS_DEFAULT_PROFILES_FILE",
 
 /// The catalogue key as documented in idl/graspd.idl, computed here from scratch:
 /// 128-bit FNV-1a of the UTF-8 name, most significant octet first, as hex.
-std::string Fnv1a128Hex(const std::string& name) {
+// The catalogue's object id: FNV-1a over the service id's octets, then the name.
+std::string Fnv1a128Hex(const Id16& service, const std::string& name) {
   __extension__ typedef unsigned __int128 U128;  // GCC and Clang have it; -Wpedantic knows it not
   const U128 kOffset = (static_cast<U128>(0x6c62272e07bb0142ULL) << 64) | 0x62b821756295c58dULL;
   const U128 kPrime = (static_cast<U128>(1) << 88) | 0x13bULL;
   U128 h = kOffset;
+  for (const unsigned char c : service) {
+    h ^= c;
+    h *= kPrime;
+  }
   for (const unsigned char c : name) {
     h ^= c;
     h *= kPrime;
@@ -201,7 +206,8 @@ TEST_F(FastDdsInteropTest, CatalogueAndStatusReachAFastDdsReaderIntact) {
     const std::optional<Json> got = run.Catalogue(ref.report.name);
     ASSERT_TRUE(got.has_value()) << run.log;
     // The key arrives intact and, being 16 octets, is its own key hash.
-    EXPECT_EQ(got->at("object_id"), Fnv1a128Hex(ref.report.name));
+    EXPECT_EQ(FromHex(got->at("service_id").get<std::string>()), ref.service_id);
+    EXPECT_EQ(got->at("object_id"), Fnv1a128Hex(ref.service_id, ref.report.name));
     EXPECT_EQ(got->at("instance_handle"), got->at("object_id"));
     EXPECT_EQ(got->at("source"), ref.report.source);
     EXPECT_EQ(got->at("kind"), ref.report.kind);
@@ -452,13 +458,17 @@ TEST_F(FastDdsInteropTest, LoadAndUnloadFromFastDdsAndTheDisposeReachesItsCatalo
   }
   const Json loaded = run.Replies("object_reply", 1).front().at("object");
   EXPECT_EQ(loaded.at("name"), "ball_a");
-  EXPECT_EQ(loaded.at("object_id"), Fnv1a128Hex("ball_a"));
+  const std::vector<ServiceInfo> services = cyclone.Services(kStartTimeout);
+  ASSERT_EQ(services.size(), 1u);
+  EXPECT_EQ(FromHex(loaded.at("service_id").get<std::string>()), services[0].service_id);
+  EXPECT_EQ(loaded.at("object_id"), Fnv1a128Hex(services[0].service_id, "ball_a"));
   EXPECT_DOUBLE_EQ(loaded.at("volume").get<double>(), 4.0 / 3.0 * M_PI * 0.04 * 0.04 * 0.04);
-  EXPECT_EQ(run.Replies("object_reply", 3).front().at("object").at("object_id"), Fnv1a128Hex("ball_a"));
+  EXPECT_EQ(run.Replies("object_reply", 3).front().at("object").at("object_id"),
+            Fnv1a128Hex(services[0].service_id, "ball_a"));
 
   const std::vector<Json> disposes = run.Of("catalogue_dispose");
   ASSERT_EQ(disposes.size(), 1u) << run.log;
-  EXPECT_EQ(disposes.front().at("instance_handle"), Fnv1a128Hex("ball_a"));
+  EXPECT_EQ(disposes.front().at("instance_handle"), Fnv1a128Hex(services[0].service_id, "ball_a"));
   EXPECT_EQ(disposes.front().at("name"), "ball_a");
   EXPECT_EQ(disposes.front().at("instance_state"), "not_alive_disposed");
 

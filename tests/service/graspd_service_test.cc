@@ -174,7 +174,10 @@ TEST_F(GraspdServiceTest, LateJoinerSeesCatalogueAndStatus) {
   const std::vector<ObjectInfo> objects = client().Objects(milliseconds(5000));
   ASSERT_EQ(objects.size(), 2u);
   EXPECT_EQ(objects[0].report.name, "ball");
-  EXPECT_EQ(objects[0].object_id, ObjectIdOf("ball"));
+  const std::vector<ServiceInfo> holders = client().Services(milliseconds(5000));
+  ASSERT_EQ(holders.size(), 1u);
+  EXPECT_EQ(objects[0].service_id, holders[0].service_id);
+  EXPECT_EQ(objects[0].object_id, ObjectIdOf(holders[0].service_id, "ball"));
   EXPECT_EQ(objects[0].report.kind, "sphere");
   EXPECT_EQ(objects[0].sample_count, 2000);
   EXPECT_EQ(objects[1].report.name, "crate");
@@ -542,6 +545,67 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   EXPECT_EQ(cancelled, 1);
 }
 
+// Two services on one domain, both holding "ball", each one object of its own:
+// the catalogue has an instance per service and object, plans and unloads go to
+// a holder, and unloading one service's ball leaves the other's in the catalogue.
+TEST_F(GraspdServiceTest, SeveralServicesKeepTheirOwnCatalogueEntries) {
+  StartService();  // ball and crate
+  ServiceOptions options;
+  options.domain_id = domain_;
+  options.threads = 1;
+  options.status_period = milliseconds(100);
+  Service second(options);
+  SamplingOptions sampling;
+  sampling.count = 2000;
+  second.AddObject("ball", ObjectModel::MakeSphere(0.05, sampling, "ball"));
+  second.AddObject("mug", ObjectModel::MakeCylinder(0.04, 0.1, sampling, "mug"));
+  std::thread second_runner([&] { second.Run(); });
+  struct Stop {
+    Service& service;
+    std::thread& runner;
+    ~Stop() {
+      service.RequestStop();
+      runner.join();
+    }
+  } stop{second, second_runner};
+
+  const auto services_deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  while (client().Services(kCallTimeout).size() < 2 && std::chrono::steady_clock::now() < services_deadline) {
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  ASSERT_EQ(client().Services(kCallTimeout).size(), 2u);
+  const auto balls = [&] {
+    std::vector<Id16> holders;
+    for (const ObjectInfo& info : client().Objects(kCallTimeout)) {
+      if (info.report.name == "ball") holders.push_back(info.service_id);
+    }
+    return holders;
+  };
+  const std::vector<Id16> before = balls();
+  ASSERT_EQ(before.size(), 2u);
+  EXPECT_NE(before[0], before[1]);
+  // Each plan is routed to the one service that holds its object.
+  for (const char* name : {"crate", "mug", "crate", "mug"}) {
+    PlanCall call = SphereCall();
+    call.object = name;
+    const PlanReply reply = client().Plan(call, kCallTimeout);
+    EXPECT_EQ(reply.status, ReplyStatus::kOk) << name << ": " << reply.message;
+  }
+  const ObjectReply unloaded = client().Unload("ball", kCallTimeout);
+  ASSERT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
+  // The dispose reaches the catalogue reader shortly after the reply.
+  std::vector<Id16> after;
+  const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+  do {
+    after = balls();
+    if (after.size() == 1) break;
+    std::this_thread::sleep_for(milliseconds(20));
+  } while (std::chrono::steady_clock::now() < deadline);
+  ASSERT_EQ(after.size(), 1u);
+  EXPECT_NE(after[0], unloaded.object.service_id);
+  EXPECT_EQ(client().Plan(SphereCall(), kCallTimeout).status, ReplyStatus::kOk);  // the other ball
+}
+
 TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
   const std::filesystem::path root =
       std::filesystem::temp_directory_path() / ("graspd_root_" + std::to_string(getpid()));
@@ -552,7 +616,8 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
   const ObjectReply loaded = client().LoadPrimitive("can", "cylinder:radius=0.03,height=0.1", kCallTimeout);
   ASSERT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
   EXPECT_EQ(loaded.object.report.kind, "cylinder");
-  EXPECT_EQ(loaded.object.object_id, ObjectIdOf("can"));
+  EXPECT_EQ(loaded.object.object_id, ObjectIdOf(loaded.object.service_id, "can"));
+  EXPECT_NE(loaded.object.service_id, Id16{});
   EXPECT_EQ(client().Objects(milliseconds(5000)).size(), 3u);
   EXPECT_EQ(client().Plan([] {
                      PlanCall c = SphereCall();

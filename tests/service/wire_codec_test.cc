@@ -234,7 +234,8 @@ TEST_F(ForeignSample, NonUnitQuaternionIsRefusedNamingThePose) {
 
 TEST(WireCodec, ObjectInfoRoundTripsWithWarnings) {
   ObjectInfo in;
-  in.object_id = ObjectIdOf("mug");
+  in.service_id.fill(0x42);
+  in.object_id = ObjectIdOf(in.service_id, "mug");
   in.report.name = "mug";
   in.report.source = "cups/mug.stl";
   in.report.kind = "mesh";
@@ -247,6 +248,7 @@ TEST(WireCodec, ObjectInfoRoundTripsWithWarnings) {
   const ObjectInfoEncoder encoder(in);
   const ObjectInfo out = DecodeObjectInfo(encoder.sample());
   EXPECT_EQ(out.object_id, in.object_id);
+  EXPECT_EQ(out.service_id, in.service_id);
   EXPECT_EQ(out.report.name, "mug");
   EXPECT_EQ(out.report.source, "cups/mug.stl");
   EXPECT_EQ(out.report.triangles, 1200);
@@ -294,12 +296,15 @@ TEST(WireCodec, StatusEnumsMatchTheIdlOrder) {
   EXPECT_EQ(ToString(ReplyStatus::kDeadlineExceeded), "DEADLINE_EXCEEDED");
 }
 
-TEST(ObjectId, IsFnv1a128OfTheName) {
+TEST(ObjectId, IsFnv1a128OfTheServiceIdAndTheName) {
   // Reference values computed independently with arbitrary-precision integers.
   const auto hex = [](const Id16& id) { return dds::ToHex(id); };
-  EXPECT_EQ(hex(ObjectIdOf("")), "6c62272e07bb014262b821756295c58d");
-  EXPECT_EQ(hex(ObjectIdOf("a")), "d228cb696f1a8caf78912b704e4a8964");
-  EXPECT_EQ(hex(ObjectIdOf("mug")), "a68d2d15e48b5822836dbc796233d5d0");
+  const Id16 zero{};
+  Id16 counting{};
+  for (std::size_t i = 0; i < counting.size(); ++i) counting[i] = static_cast<std::uint8_t>(i + 1);
+  EXPECT_EQ(hex(ObjectIdOf(zero, "")), "f1f90b7bf705b5ef1517163834145e4d");
+  EXPECT_EQ(hex(ObjectIdOf(zero, "mug")), "340e76eadf782b06351daecb7f868490");
+  EXPECT_EQ(hex(ObjectIdOf(counting, "mug")), "2f716fcad65e8b535913536425c1f860");
 }
 
 }  // namespace
