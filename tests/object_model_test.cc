@@ -259,8 +259,8 @@ TEST(ObjectModelInvalidFiles, SpecificMessages) {
   // (an abort) without assimp's validation step first.
   ExpectThrowWith<std::runtime_error>(
       [] {
-        ObjectModel::LoadMeshFromMemory("OFF\n3000 6 0\n" + std::string(4000, ' '), "off",
-                                        LengthUnit::kMetre);
+        ObjectModel::LoadMeshFromMemory("OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n0\n0\n" + std::string(4000, ' '),
+                                        "off", LengthUnit::kMetre);
       },
       {"<memory>.off", "Validation failed"});
   ExpectThrowWith<std::runtime_error>(
@@ -916,6 +916,14 @@ TEST(ObjectModelSpecs, MeshSpecErrors) {
                                       {"'/no/such/mesh.stl'"});
   ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec(":scale=mm"); },
                                          {"empty mesh path"});
+  // A mistyped primitive is named as such, not as a missing file.
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("torus:r=1"); },
+                                         {"object spec 'torus:r=1'", "unknown primitive 'torus' (sphere, cylinder, box)"});
+  ExpectThrowWith<std::invalid_argument>([] { ObjectModel::FromSpec("Sphere:radius=1:scale=mm"); },
+                                         {"unknown primitive 'Sphere'"});
+  // Paths (even with colons) stay paths.
+  ExpectThrowWith<std::runtime_error>([] { ObjectModel::FromSpec("part:scale=mm"); }, {"'part'", "no such file"});
+  ExpectThrowWith<std::runtime_error>([] { ObjectModel::FromSpec("/no/such:r=1"); }, {"no such file"});
 }
 
 TEST(ObjectModelSpecs, PathsMayContainColons) {
@@ -1002,6 +1010,120 @@ TEST(ObjectModelConfinement, PlyHeaderCountsMustFitTheBytes) {
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
       "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   EXPECT_EQ(ObjectModel::LoadMeshFromMemory(honest, "ply", LengthUnit::kMetre)->report().triangles, 1);
+}
+
+namespace truncated {
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream file(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(file)), {});
+}
+
+// Writes `bytes` to a fresh file NAME in the test's temporary folder.
+std::string WriteTemp(const std::string& name, const std::string& bytes) {
+  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
+                                    ("truncated." + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path path = dir / name;
+  std::ofstream(path, std::ios::binary) << bytes;
+  return path.string();
+}
+
+}  // namespace truncated
+
+// A PLY cut inside its header makes assimp 5.2's reader spin for good (in
+// process: a hung graspctl; sandboxed: a parser burning its CPU limit).
+TEST(ObjectModelConfinement, PlyWithoutEndHeaderIsRefusedBeforeParsing) {
+  const std::string whole = truncated::ReadBytes(kModels + "PLY/cube_binary.ply");
+  ASSERT_GT(whole.size(), 44u);
+  const std::string cut = whole.substr(0, 44);  // "ply\nformat binary_little_endian 1.0\ncomment "
+  ASSERT_TRUE(cut.ends_with("comment ")) << cut;
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(cut, "ply", LengthUnit::kMetre); },
+      {"'<memory>.ply'", "PLY header is incomplete (no end_header line)"});
+  const std::string path = truncated::WriteTemp("cut_cube_binary.ply", cut);
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMesh(path, LengthUnit::kMetre); },
+                                      {"'" + path + "'", "PLY header is incomplete"});
+  ExpectThrowWith<std::runtime_error>([&] { ReadMeshSoup(path, LengthUnit::kMetre); },
+                                      {"PLY header is incomplete"});
+  // "end_header" must be a line of its own, not the tail of a garbled one.
+  const std::string garbled =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nxx\"end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(garbled, "ply", LengthUnit::kMetre); },
+      {"PLY header is incomplete"});
+  // The whole file, and a header ending in CRLF, still load.
+  EXPECT_EQ(ObjectModel::LoadMeshFromMemory(whole, "ply", LengthUnit::kMetre, {10, 1})->report().triangles, 12);
+  const std::string crlf =
+      "ply\r\nformat ascii 1.0\r\nelement vertex 3\r\nproperty float x\r\nproperty float y\r\n"
+      "property float z\r\nelement face 1\r\nproperty list uchar int vertex_indices\r\nend_header\r\n"
+      "0 0 0\r\n1 0 0\r\n0 1 0\r\n3 0 1 2\r\n";
+  EXPECT_EQ(ObjectModel::LoadMeshFromMemory(crlf, "ply", LengthUnit::kMetre, {10, 1})->report().triangles, 1);
+}
+
+// assimp pads a truncated ASCII PLY or OFF with copies of its last element; such
+// a file is refused, naming what the header declares and what the data holds.
+TEST(ObjectModelConfinement, TruncatedAsciiPlyAndOffAreRefused) {
+  const std::string ply = truncated::ReadBytes(kModels + "PLY/Wuson.ply");
+  const std::string ply_cut = ply.substr(0, ply.size() * 97 / 100);
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(ply_cut, "ply", LengthUnit::kMetre); },
+      {"'<memory>.ply'", "ASCII PLY is truncated", "declares 14916 elements (11184 vertex, 3732 face)",
+       "but its data has"});
+  const std::string ply_path = truncated::WriteTemp("Wuson97.ply", ply_cut);
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMesh(ply_path, LengthUnit::kMetre); },
+                                      {"'" + ply_path + "'", "declares 14916 elements"});
+
+  const std::string off = truncated::ReadBytes(kModels + "OFF/Wuson.off");
+  const std::string off_cut = off.substr(0, off.size() * 97 / 100);
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(off_cut, "off", LengthUnit::kMetre); },
+      {"'<memory>.off'", "OFF file is truncated", "declares 3205 vertices and 3732 faces (6937 lines)",
+       "but its data has"});
+  const std::string off_path = truncated::WriteTemp("Wuson97.off", off_cut);
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMesh(off_path, LengthUnit::kMetre); },
+                                      {"'" + off_path + "'", "OFF file is truncated"});
+
+  // Complete files load; comments and blank lines are not data.
+  EXPECT_GT(ObjectModel::LoadMeshFromMemory(ply, "ply", LengthUnit::kMetre, {10, 1})->report().triangles, 0);
+  EXPECT_GT(ObjectModel::LoadMeshFromMemory(off, "off", LengthUnit::kMetre, {10, 1})->report().triangles, 0);
+  const std::string commented = "OFF\n# a triangle\n3 1 0\n\n0 0 0\n1 0 0\n\n0 1 0\n3 0 1 2\n";
+  EXPECT_EQ(ObjectModel::LoadMeshFromMemory(commented, "off", LengthUnit::kMetre, {10, 1})->report().triangles, 1);
+  ExpectThrowWith<std::runtime_error>(
+      [] { ObjectModel::LoadMeshFromMemory("OFF\n3 1 0\n0 0 0\n# 1 0 0\n\n0 1 0\n3 0 1 2\n", "off",
+                                           LengthUnit::kMetre); },
+      {"declares 3 vertices and 1 faces (4 lines) but its data has 3 lines"});
+}
+
+// Motion capture (a skeleton, no surface): assimp would make up a bone mesh.
+TEST(ObjectModelConfinement, SkeletonFormatsAreRefused) {
+  for (const std::string file : {"BVH/01_01.bvh", "CSM/ThomasFechten.csm"}) {
+    ExpectThrowWith<std::runtime_error>(
+        [&] { ObjectModel::LoadMesh(kModels + file, LengthUnit::kMetre); },
+        {"'" + kModels + file + "'", "BVH and CSM files are motion capture"});
+  }
+  const std::string bvh = truncated::ReadBytes(kModels + "BVH/01_01.bvh");
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(bvh, "bvh", LengthUnit::kMetre); },
+      {"'<memory>.bvh'", "motion capture"});
+  // Recognised by its content whatever the hint or name says.
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(bvh, "obj", LengthUnit::kMetre); }, {"motion capture"});
+  const std::string renamed = truncated::WriteTemp("walk.dat", bvh);
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMesh(renamed, LengthUnit::kMetre); },
+                                      {"motion capture"});
+}
+
+// The formats a models folder may hold are assimp's own, less motion capture.
+TEST(ObjectModelConfinement, MeshFileExtensionsAreAssimpsReaders) {
+  for (const std::string ext : {"stl", ".STL", "obj", "ply", "off", "blend", "x", ".X", "ifc", "md2", "amf",
+                                "3mf", "glb", "gltf", "dae", "fbx", "3ds"}) {
+    EXPECT_TRUE(IsMeshFileExtension(ext)) << ext;
+  }
+  for (const std::string ext : {"bvh", ".BVH", "csm", "txt", "", ".", "mtl", "json", "stl.bak"}) {
+    EXPECT_FALSE(IsMeshFileExtension(ext)) << ext;
+  }
 }
 
 TEST(ObjectModelConfinement, ZipArchivesAreRefusedFromMemory) {

@@ -277,6 +277,8 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
   const std::filesystem::path far_region = WriteTemp(
       "far_region.json",
       R"({"fingers": [{"name": "thumb"}, {"name": "index", "sphere": {"center": [9, 9, 9], "radius": 0.1}}]})");
+  const std::filesystem::path cut_ply =
+      WriteTemp("cut.ply", std::string("ply\nformat binary_little_endian 1.0\ncomment "));
   const struct {
     std::string arguments, needle;
   } cases[] = {
@@ -297,6 +299,10 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
       {"plan --local --object /usr/share/assimp/models/invalid/empty.obj --mu 0.5", "empty.obj"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 1", "option --fingers must be in 2..5, got 1"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 6", "option --fingers must be in 2..5, got 6"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --time-ms -5", "option --time-ms must be > 0"},
+      // Cut inside its header (on which assimp spins for good): refused before parsing.
+      {"plan --local --object '" + cut_ply.string() + "' --mu 0.5", "PLY header is incomplete (no end_header line)"},
+      {"plan --local --object torus:r=1 --mu 0.5", "unknown primitive 'torus' (sphere, cylinder, box)"},
   };
   for (const auto& c : cases) {
     SCOPED_TRACE(c.arguments);

@@ -9,10 +9,13 @@
 #include <cstring>
 #include <fstream>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <mutex>
 #include <numbers>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -41,6 +44,9 @@ constexpr double kDegenerateRelArea = 1e-12;
 // A "closed" mesh whose enclosed volume is below this fraction of its bounding-box
 // diagonal cubed (a doubly covered sheet, say) has no usable volume centroid.
 constexpr double kMinRelVolume = 1e-12;
+// What the pre-parse checks read of a file's start: a PLY header (with its
+// comments) must end within it.
+constexpr std::size_t kHeadBytes = 64 * 1024;
 // assimp messages copied into a report, at most (a broken file can log thousands).
 constexpr std::size_t kMaxAssimpMessages = kMaxMeshSoupWarnings;
 
@@ -170,10 +176,77 @@ constexpr unsigned kImportFlags = aiProcess_ValidateDataStructure | aiProcess_Re
                                   aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                                   aiProcess_SortByPType;
 
+// assimp's PLY reader likewise reserves for the header's element counts: a
+// 250-byte file declaring 2e9 vertices costs tens of GB. Refuse such headers.
+// A header without its end_header line (a file cut short, or garbled) makes
+// assimp 5.2's reader spin without end, so it is refused too. Returns the
+// header's element counts, and the offset of the data when the data is ASCII.
+struct PlyHeader {
+  bool ascii{false};
+  std::size_t data_offset{0};
+  std::vector<std::pair<std::string, std::uint64_t>> elements;  // name, count
+};
+
+std::string_view TrimLine(std::string_view line) {
+  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.remove_suffix(1);
+  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.front()))) line.remove_prefix(1);
+  return line;
+}
+
+std::optional<PlyHeader> CheckPlyHeader(std::string_view head, std::uintmax_t total_bytes,
+                                        const std::string& source) {
+  if (!head.starts_with("ply")) return std::nullopt;
+  PlyHeader header;
+  std::uint64_t declared = 0;
+  std::size_t at = 0;
+  bool complete = false;
+  while (at < head.size()) {
+    const std::size_t newline = head.find('\n', at);
+    if (newline == std::string_view::npos) break;  // a last line without its end is not complete
+    const std::string_view line = TrimLine(head.substr(at, newline - at));
+    at = newline + 1;
+    if (line == "end_header") {
+      complete = true;
+      break;
+    }
+    if (line.starts_with("format ")) header.ascii = TrimLine(line.substr(7)).starts_with("ascii");
+    if (!line.starts_with("element ")) continue;
+    const std::size_t last_space = line.find_last_of(' ');
+    const std::string_view digits = line.substr(last_space + 1);
+    std::uint64_t count = 0;
+    const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), count);
+    if (ec != std::errc() || ptr != digits.data() + digits.size()) continue;
+    declared += count;
+    if (declared > total_bytes) {
+      throw std::runtime_error("cannot load mesh '" + source + "': PLY header declares " +
+                               std::to_string(declared) + " or more elements, more than its " +
+                               std::to_string(total_bytes) + " bytes can hold");
+    }
+    header.elements.emplace_back(TrimLine(line.substr(8, last_space - std::min<std::size_t>(8, last_space))), count);
+  }
+  if (!complete) {
+    throw std::runtime_error(
+        "cannot load mesh '" + source + "': PLY header is incomplete (no end_header line" +
+        (head.size() < total_bytes ? " in its first " + std::to_string(head.size()) + " bytes" : std::string()) +
+        ")");
+  }
+  header.data_offset = at;
+  return header;
+}
+
+// The header of an ASCII OFF file: its vertex and face counts, and the offset of
+// the first data line.
+struct OffHeader {
+  std::uint64_t vertices{0};
+  std::uint64_t faces{0};
+  std::size_t data_offset{0};
+};
+
 // assimp's OFF reader trusts the header's counts and allocates for them before
 // reading a face, so a corrupt header stalls the load for minutes on tens of GB.
 // Counts larger than the byte count cannot be honest: refuse them up front.
-void CheckOffHeader(std::string_view head, std::uintmax_t total_bytes, const std::string& source) {
+std::optional<OffHeader> CheckOffHeader(std::string_view head, std::uintmax_t total_bytes,
+                                        const std::string& source) {
   std::size_t at = 0;
   const auto next_token = [&]() -> std::string_view {
     while (at < head.size()) {
@@ -194,12 +267,12 @@ void CheckOffHeader(std::string_view head, std::uintmax_t total_bytes, const std
     return head.substr(begin, at - begin);
   };
   const std::string_view magic = next_token();
-  if (magic.size() < 3 || magic.size() > 8 || !magic.ends_with("OFF")) return;
+  if (magic.size() < 3 || magic.size() > 8 || !magic.ends_with("OFF")) return std::nullopt;
   std::array<std::uint64_t, 2> counts{};
   for (std::uint64_t& count : counts) {
     const std::string_view token = next_token();
     const auto [ptr, ec] = std::from_chars(token.data(), token.data() + token.size(), count);
-    if (token.empty() || ec != std::errc() || ptr != token.data() + token.size()) return;
+    if (token.empty() || ec != std::errc() || ptr != token.data() + token.size()) return std::nullopt;
   }
   if (counts[0] > total_bytes || counts[1] > total_bytes) {
     throw std::runtime_error("cannot load mesh '" + source + "': OFF header declares " +
@@ -207,32 +280,110 @@ void CheckOffHeader(std::string_view head, std::uintmax_t total_bytes, const std
                              std::to_string(counts[1]) + " faces, more than its " +
                              std::to_string(total_bytes) + " bytes can hold");
   }
+  // The data starts on the line after the counts (an edge count may close theirs).
+  const std::size_t newline = head.find('\n', at);
+  OffHeader header;
+  header.vertices = counts[0];
+  header.faces = counts[1];
+  header.data_offset = newline == std::string_view::npos ? head.size() : newline + 1;
+  return header;
 }
 
-// assimp's PLY reader likewise reserves for the header's element counts: a
-// 250-byte file declaring 2e9 vertices costs tens of GB. Refuse such headers.
-void CheckPlyHeader(std::string_view head, std::uintmax_t total_bytes, const std::string& source) {
-  if (!head.starts_with("ply")) return;
-  std::uint64_t declared = 0;
-  std::size_t at = 0;
-  while (at < head.size()) {
-    const std::size_t end = std::min(head.find('\n', at), head.size());
-    const std::string_view line = head.substr(at, end - at);
-    at = end + 1;
-    if (line.starts_with("end_header")) break;
-    if (!line.starts_with("element ")) continue;
-    const std::size_t last_space = line.find_last_of(' ');
-    std::string_view digits = line.substr(last_space + 1);
-    while (!digits.empty() && (digits.back() == '\r' || digits.back() == ' ')) digits.remove_suffix(1);
-    std::uint64_t count = 0;
-    const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), count);
-    if (ec != std::errc() || ptr != digits.data() + digits.size()) continue;
-    declared += count;
-    if (declared > total_bytes) {
-      throw std::runtime_error("cannot load mesh '" + source + "': PLY header declares " +
-                               std::to_string(declared) + " or more elements, more than its " +
-                               std::to_string(total_bytes) + " bytes can hold");
+// Data lines of a text mesh: lines that are neither blank nor (for OFF) comments.
+class DataLineCounter {
+ public:
+  explicit DataLineCounter(bool hash_comments) : hash_comments_(hash_comments) {}
+  void Add(std::string_view text) {
+    for (const char c : text) {
+      if (c == '\n') {
+        EndLine();
+      } else if (!seen_ && !std::isspace(static_cast<unsigned char>(c))) {
+        seen_ = true;
+        comment_ = hash_comments_ && c == '#';
+      }
     }
+  }
+  std::uint64_t Finish() {
+    EndLine();
+    return lines_;
+  }
+
+ private:
+  void EndLine() {
+    if (seen_ && !comment_) ++lines_;
+    seen_ = false;
+    comment_ = false;
+  }
+  bool hash_comments_;
+  bool seen_{false};
+  bool comment_{false};
+  std::uint64_t lines_{0};
+};
+
+// What the pre-parse checks need of a mesh's bytes: its head, its size, and its
+// data from an offset on (read again for a file, so a large file is not held).
+struct MeshBytes {
+  std::string_view head;
+  std::uintmax_t size{0};
+  std::function<void(std::size_t offset, DataLineCounter* counter)> count_from;
+};
+
+// assimp fills a truncated ASCII PLY or OFF file's missing elements with copies
+// of the last one it read (1,460 copies of a face, say), which then loads as a
+// mesh that is not the file's. Every element of those formats is one line, so a
+// file with fewer data lines than its header declares elements is cut short.
+void CheckTextMeshComplete(const MeshBytes& bytes, const std::string& source) {
+  if (const std::optional<PlyHeader> ply = CheckPlyHeader(bytes.head, bytes.size, source)) {
+    if (!ply->ascii) return;
+    std::uint64_t declared = 0;
+    std::string parts;
+    for (const auto& [name, count] : ply->elements) {
+      declared += count;
+      parts += (parts.empty() ? "" : ", ") + std::to_string(count) + " " + name;
+    }
+    DataLineCounter counter(/*hash_comments=*/false);
+    bytes.count_from(ply->data_offset, &counter);
+    const std::uint64_t found = counter.Finish();
+    if (found < declared) {
+      throw std::runtime_error("cannot load mesh '" + source + "': ASCII PLY is truncated: its header declares " +
+                               std::to_string(declared) + " elements (" + parts + ") but its data has " +
+                               std::to_string(found) + " lines");
+    }
+    return;
+  }
+  if (const std::optional<OffHeader> off = CheckOffHeader(bytes.head, bytes.size, source)) {
+    DataLineCounter counter(/*hash_comments=*/true);
+    bytes.count_from(off->data_offset, &counter);
+    const std::uint64_t found = counter.Finish();
+    if (found < off->vertices + off->faces) {
+      throw std::runtime_error("cannot load mesh '" + source + "': OFF file is truncated: its header declares " +
+                               std::to_string(off->vertices) + " vertices and " + std::to_string(off->faces) +
+                               " faces (" + std::to_string(off->vertices + off->faces) +
+                               " lines) but its data has " + std::to_string(found) + " lines");
+    }
+  }
+}
+
+// Motion-capture formats assimp reads as a skeleton, for which it makes up a
+// bone-display mesh: there is no surface to grasp.
+bool IsSkeletonFormat(std::string extension) {
+  if (!extension.empty() && extension.front() == '.') extension.erase(0, 1);
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return extension == "bvh" || extension == "csm";
+}
+
+// The same formats recognised by their first token, whatever the name says.
+bool LooksLikeSkeleton(std::string_view head) {
+  while (!head.empty() && std::isspace(static_cast<unsigned char>(head.front()))) head.remove_prefix(1);
+  return head.starts_with("HIERARCHY") || head.starts_with("$Filename");
+}
+
+void CheckNotSkeleton(const std::string& extension, std::string_view head, const std::string& source) {
+  if (IsSkeletonFormat(extension) || LooksLikeSkeleton(head)) {
+    throw std::runtime_error("cannot load mesh '" + source +
+                             "': BVH and CSM files are motion capture (a skeleton without a surface), "
+                             "not objects to grasp");
   }
 }
 
@@ -484,6 +635,13 @@ std::map<std::string, double> ParsePrimitiveParams(const std::string& spec,
   return values;
 }
 
+// A word as a primitive's name would be: a letter, then letters, digits or '_'.
+bool IsPrimitiveName(const std::string& word) {
+  if (word.empty() || !std::isalpha(static_cast<unsigned char>(word.front()))) return false;
+  return std::all_of(word.begin(), word.end(),
+                     [](unsigned char c) { return std::isalnum(c) != 0 || c == '_'; });
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------
@@ -669,6 +827,33 @@ MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const s
 }  // namespace
 
 // ---------------------------------------------------------------------------------
+bool IsMeshFileExtension(const std::string& extension) {
+  // assimp's list, read once: an Importer registers every reader when built.
+  static const std::set<std::string> kSupported = [] {
+    std::set<std::string> out;
+    Assimp::Importer importer;
+    std::string list;  // "*.3ds;*.obj;..."
+    importer.GetExtensionList(list);
+    std::size_t at = 0;
+    while (at < list.size()) {
+      std::size_t end = list.find(';', at);
+      if (end == std::string::npos) end = list.size();
+      std::string item = list.substr(at, end - at);
+      at = end + 1;
+      while (!item.empty() && (item.front() == '*' || item.front() == '.')) item.erase(0, 1);
+      std::transform(item.begin(), item.end(), item.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      if (!item.empty()) out.insert(item);
+    }
+    return out;
+  }();
+  std::string ext = extension;
+  if (!ext.empty() && ext.front() == '.') ext.erase(0, 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return !ext.empty() && !IsSkeletonFormat(ext) && kSupported.count(ext) != 0;
+}
+
 std::string MemoryMeshSource(const std::string& format_hint) { return "<memory>." + format_hint; }
 
 void CheckSamplingOptions(const SamplingOptions& sampling, const std::string& source) {
@@ -689,11 +874,23 @@ MeshSoup ReadMeshSoup(const std::string& path, LengthUnit unit) {
   }
   {
     std::ifstream in(path, std::ios::binary);
-    std::string head(4096, '\0');
+    std::string head(kHeadBytes, '\0');
     in.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
-    CheckOffHeader(head, std::filesystem::file_size(path, error), path);
-    CheckPlyHeader(head, std::filesystem::file_size(path, error), path);
+    CheckNotSkeleton(std::filesystem::path(path).extension().string(), head, path);
+    MeshBytes bytes;
+    bytes.head = head;
+    bytes.size = std::filesystem::file_size(path, error);
+    bytes.count_from = [&path](std::size_t offset, DataLineCounter* counter) {
+      std::ifstream data(path, std::ios::binary);
+      data.seekg(static_cast<std::streamoff>(offset));
+      std::string chunk(kHeadBytes, '\0');
+      while (data) {
+        data.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+        counter->Add(std::string_view(chunk.data(), static_cast<std::size_t>(data.gcount())));
+      }
+    };
+    CheckTextMeshComplete(bytes, path);
   }
   std::vector<std::string> messages;
   Assimp::Importer importer;
@@ -714,8 +911,15 @@ MeshSoup ReadMeshSoupFromMemory(const std::string& bytes, const std::string& for
   if (bytes.empty()) {
     throw std::runtime_error("cannot load mesh '" + source + "': no bytes");
   }
-  CheckOffHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
-  CheckPlyHeader(std::string_view(bytes).substr(0, 4096), bytes.size(), source);
+  const std::string_view all(bytes);
+  CheckNotSkeleton(format_hint, all.substr(0, kHeadBytes), source);
+  MeshBytes checked;
+  checked.head = all.substr(0, kHeadBytes);
+  checked.size = bytes.size();
+  checked.count_from = [all](std::size_t offset, DataLineCounter* counter) {
+    counter->Add(all.substr(std::min(offset, all.size())));
+  };
+  CheckTextMeshComplete(checked, source);
   // A zip archive (3MF, AMF, ZAE) can expand a few hundred KB into GB while it is
   // parsed, with no size to check first; bytes from a request are not trusted so.
   if (std::string_view(bytes).starts_with(std::string_view("PK\x03\x04", 4))) {
@@ -954,6 +1158,17 @@ std::shared_ptr<const ObjectModel> ObjectModel::FromSpec(const std::string& spec
   LengthUnit unit = LengthUnit::kMetre;
   constexpr const char* kScale = ":scale=";
   const std::size_t at = spec.rfind(kScale);
+  // "torus:r=1" is a mistyped primitive, not a file (unless there is one so named).
+  const std::size_t colon = spec.find(':');
+  if (colon != std::string::npos && colon != at && IsPrimitiveName(spec.substr(0, colon)) &&
+      spec.find('=', colon) != std::string::npos) {
+    std::error_code error;
+    const std::string without_scale = at == std::string::npos ? spec : spec.substr(0, at);
+    if (!std::filesystem::exists(without_scale, error)) {
+      throw std::invalid_argument("object spec '" + spec + "': unknown primitive '" + spec.substr(0, colon) +
+                                  "' (sphere, cylinder, box)");
+    }
+  }
   if (at != std::string::npos) {
     const std::string unit_text = spec.substr(at + std::strlen(kScale));
     path = spec.substr(0, at);

@@ -98,6 +98,11 @@ struct MeshSoup {
 /// Upper bound on MeshSoup::warnings (a broken file can log thousands).
 inline constexpr std::size_t kMaxMeshSoupWarnings = 8;
 
+/// True when LoadMesh reads files with this extension ("stl", ".STL", ...): assimp
+/// has a reader for it, and it is not a skeleton-only motion-capture format
+/// (BVH, CSM), which every loader refuses as having no surface.
+bool IsMeshFileExtension(const std::string& extension);
+
 /// The source name LoadMeshFromMemory reports for a mesh in memory: "<memory>.HINT".
 std::string MemoryMeshSource(const std::string& format_hint);
 
@@ -107,6 +112,10 @@ void CheckSamplingOptions(const SamplingOptions& sampling, const std::string& so
 
 /// Reads a mesh file with assimp into a soup: the file checks and the parse of
 /// ObjectModel::LoadMesh, which is ReadMeshSoup followed by FromMeshSoup.
+/// Before assimp sees the file it is refused (std::runtime_error naming it) when
+/// it is a PLY whose header has no end_header line, an ASCII PLY or OFF with
+/// fewer data lines than its header declares elements (a file cut short), or a
+/// BVH or CSM motion-capture file (by extension or first token).
 /// @throws as LoadMesh does for a missing, unreadable, unsupported or malformed
 ///         file and for NaN or infinite coordinates (but not for "no triangles",
 ///         which FromMeshSoup finds after dropping degenerate triangles).
@@ -137,7 +146,8 @@ class ObjectModel {
   /// degenerate triangles are dropped and counted, an open or non-manifold mesh loads
   /// with a warning, and the winding is made consistent and inward-facing.
   /// @throws std::runtime_error with the path and assimp's message for a missing,
-  ///         unreadable, unsupported or malformed file; std::invalid_argument (with
+  ///         unreadable, unsupported or malformed file (or ours, for the files
+  ///         ReadMeshSoup refuses before parsing); std::invalid_argument (with
   ///         the path) for no triangles, NaN or infinite coordinates.
   static std::shared_ptr<const ObjectModel> LoadMesh(const std::string& path, LengthUnit unit,
                                                      const SamplingOptions& sampling = {},
@@ -173,7 +183,8 @@ class ObjectModel {
   /// "cylinder:radius=R,height=H", "box:x=X,y=Y,z=Z" (metres). Only a trailing
   /// ":scale=..." is taken from a path, so paths may contain ':' otherwise.
   /// @throws std::invalid_argument naming the bad part of the spec (unknown,
-  ///         missing, repeated or bad key/value, bad scale); for a path, whatever
+  ///         missing, repeated or bad key/value, bad scale, or "unknown primitive"
+  ///         for WORD:KEY=... when no such file exists); for a path, whatever
   ///         LoadMesh throws.
   static std::shared_ptr<const ObjectModel> FromSpec(const std::string& spec,
                                                      const SamplingOptions& sampling = {},

@@ -312,17 +312,31 @@ const std::string kSpinningPly =
       "4 2 6 7 3\n"
       "4 3 \x1e 4 0\n";
 
-TEST_F(MeshSandboxTest, RealSpinningInputIsStoppedByTheCpuLimit) {
+// Its "end_header" is not a line of its own, as in a PLY cut inside its header
+// (the first 44 bytes of assimp's cube_binary.ply): both are refused before
+// assimp reads them, so the parser answers at once instead of burning its CPU
+// limit (the stand-in above tests that limit).
+TEST_F(MeshSandboxTest, SpinningPlyInputsAreRefusedBeforeParsing) {
   ASSERT_EQ(kSpinningPly.size(), 353u);
+  const std::string cut = ReadFile(kModels + "PLY/cube_binary.ply").substr(0, 44);
+  ASSERT_TRUE(cut.ends_with("comment ")) << cut;
   MeshSandboxLimits limits = TestLimits();
   limits.cpu_seconds = 1;
+  for (const std::string* bytes : {&kSpinningPly, &cut}) {
+    ExpectRuntimeError(
+        [&] {
+          LoadMeshSandboxed(MeshSource::FromBytes(*bytes, "ply"), LengthUnit::kMetre, {10, 1}, "fuzzed",
+                            limits);
+        },
+        {"cannot load mesh '<memory>.ply': PLY header is incomplete (no end_header line)"});
+  }
+  const fs::path file = dir() / "cut.ply";
+  std::ofstream(file, std::ios::binary) << cut;
   ExpectRuntimeError(
       [&] {
-        LoadMeshSandboxed(MeshSource::FromBytes(kSpinningPly, "ply"), LengthUnit::kMetre, {10, 1},
-                          "fuzzed", limits);
+        LoadMeshSandboxed(MeshSource::FromFile(file.string()), LengthUnit::kMetre, {10, 1}, "cut", limits);
       },
-      {"cannot load mesh '<memory>.ply' for object 'fuzzed': mesh parser exceeded its CPU limit "
-       "of 1 s"});
+      {"cannot load mesh '" + file.string() + "': PLY header is incomplete"});
 }
 
 TEST_F(MeshSandboxTest, OversizedOutputIsRefused) {
