@@ -1,6 +1,7 @@
 #include "graspd_service.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
@@ -124,6 +125,14 @@ struct Outgoing {
 constexpr int kPlanLane = 0;
 constexpr int kObjectLane = 1;
 
+// Loads may take up to the mesh sandbox's wall limit (30 s): with two workers
+// or more, one is always left to plans, so uploads never stall all planning.
+std::array<int, WorkerPool::kLanes> ObjectLaneLimits(int threads) {
+  std::array<int, WorkerPool::kLanes> limits{};
+  limits[kObjectLane] = threads >= 2 ? threads - 1 : 0;
+  return limits;
+}
+
 }  // namespace
 
 class ServiceImpl {
@@ -149,7 +158,8 @@ class ServiceImpl {
         plan_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         object_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         pool_(ResolveThreads(options.threads),
-              options.queue_capacity > 0 ? options.queue_capacity : 4 * ResolveThreads(options.threads)) {
+              options.queue_capacity > 0 ? options.queue_capacity : 4 * ResolveThreads(options.threads),
+              ObjectLaneLimits(ResolveThreads(options.threads))) {
     waitset_.Attach(stop_, 0);
     if (!options_.model_root.empty()) {
       std::error_code ec;
@@ -217,10 +227,11 @@ class ServiceImpl {
     Log("stopping");
     shutting_down_ = true;
     cancel_plans_ = true;  // running plans stop at their next check and answer SHUTTING_DOWN
+    cancel_loads_ = true;  // running mesh parsers are killed, their loads answered SHUTTING_DOWN
     PublishStatus();
     StopIntake();       // requests taken from now on are answered SHUTTING_DOWN
     DrainRequests();
-    pool_.Shutdown();   // queued: SHUTTING_DOWN; running: cancelled (plans) or finished (loads), answered
+    pool_.Shutdown();   // queued: SHUTTING_DOWN; running: cancelled and answered
     DrainRequests();
     StopReplier();      // flushes every reply
     PublishStatus();
@@ -544,21 +555,23 @@ class ServiceImpl {
       sampling.seed = call.sample_seed != 0 ? call.sample_seed : 1;
       std::shared_ptr<const ObjectModel> model;
       std::string source;
+      if (call.operation == ObjectCall::Operation::kUnload) {
+        FinishObject(to, Unload(call.name));
+        return;
+      }
       switch (call.operation) {
         case ObjectCall::Operation::kUnload:
-          reply = Unload(call.name);
-          FinishObject(to, std::move(reply));
-          return;
+          break;  // answered above
         case ObjectCall::Operation::kLoadFile: {
           const fs::path path = ResolveUnderRoot(canonical_root_, call.source);
           model = LoadMeshSandboxed(MeshSource::FromFile(path.string()), call.unit, sampling, call.name,
-                                    options_.mesh_sandbox);
+                                    options_.mesh_sandbox, &cancel_loads_);
           source = fs::relative(path, canonical_root_).string();
           break;
         }
         case ObjectCall::Operation::kLoadMesh:
           model = LoadMeshSandboxed(MeshSource::FromBytes(call.mesh_bytes, call.format_hint), call.unit, sampling,
-                                    call.name, options_.mesh_sandbox);
+                                    call.name, options_.mesh_sandbox, &cancel_loads_);
           source = "inline:" + call.format_hint;
           break;
         case ObjectCall::Operation::kLoadPrimitive:
@@ -573,6 +586,9 @@ class ServiceImpl {
       if (it != catalogue_.end()) reply.object = it->second.info;
     } catch (const dds::DdsError& e) {
       reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
+    } catch (const MeshParseCancelled&) {
+      reply = MakeError<ObjectReply>(ReplyStatus::kShuttingDown,
+                                     "loading '" + call.name + "' stopped: the service is shutting down");
     } catch (const std::invalid_argument& e) {
       reply = MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what());
     } catch (const std::runtime_error& e) {
@@ -769,7 +785,7 @@ class ServiceImpl {
     }
     info.workers = pool_.threads();
     info.queue_depth = pool_.queue_depth();
-    info.queue_capacity = pool_.capacity() * WorkerPool::kLanes;  // as queue_depth, over both lanes
+    info.queue_capacity = pool_.capacity() * WorkerPool::kLanes;  // as queue_depth, over both lanes (split evenly)
     info.in_flight = pool_.in_flight();
     info.requests_served = served_;
     info.errors = errors_;
@@ -812,6 +828,7 @@ class ServiceImpl {
   ReplyInstances reply_instances_;
   std::atomic<bool> shutting_down_{false};
   std::atomic<bool> cancel_plans_{false};  // PlanRequest::cancel of every plan
+  std::atomic<bool> cancel_loads_{false};  // kills the mesh parser of every load
   std::atomic<std::uint64_t> served_{0}, errors_{0}, busy_{0};
 
   std::mutex outbox_mutex_;

@@ -24,7 +24,10 @@ namespace grasp::service {
 
 struct ServiceOptions {
   int domain_id{0};
-  int threads{0};         ///< planner workers; 0: the machine's hardware threads
+  /// Workers; 0: the machine's hardware threads. With two or more, object
+  /// requests (loads) run on at most threads - 1 of them at once, so that one
+  /// is always free for plans.
+  int threads{0};
   int queue_capacity{0};  ///< plans waiting for a worker, and as many object requests; 0: 4 per worker
   ServiceLimits limits;
   std::filesystem::path model_root;  ///< files may be loaded from below it only; empty: none
@@ -65,9 +68,10 @@ class Service {
                  const std::string& source = "");
 
   /// Serves until RequestStop(), then shuts down: running plans are cancelled
-  /// (PlanRequest::cancel) and answered SHUTTING_DOWN at once, requests still
-  /// queued or arriving later are answered SHUTTING_DOWN, running loads finish and
-  /// are answered, and the replies are flushed.
+  /// (PlanRequest::cancel) and answered SHUTTING_DOWN at once, running mesh
+  /// parses are killed and their loads answered SHUTTING_DOWN, requests still
+  /// queued or arriving later are answered SHUTTING_DOWN, and the replies are
+  /// flushed.
   void Run();
 
   /// Makes Run() return; thread-safe (not async-signal-safe: call it from a

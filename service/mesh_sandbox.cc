@@ -38,6 +38,8 @@ constexpr std::size_t kStderrKeep = 4096;
 constexpr std::size_t kReadChunk = 64 * 1024;
 // Without a pidfd to poll for the child's exit, how often to look.
 constexpr int kExitPollMs = 10;
+// How often a parse with a cancel flag looks at it.
+constexpr int kCancelPollMs = 20;
 
 std::string ErrnoText(int error) {
   char buffer[256];
@@ -147,7 +149,7 @@ class ChildProcess {
 };
 
 struct RunResult {
-  enum class End { kExited, kWallTime, kOutputTooLarge } end{End::kExited};
+  enum class End { kExited, kWallTime, kOutputTooLarge, kCancelled } end{End::kExited};
   bool status_known{false};
   int status{0};
   double cpu_seconds{0.0};
@@ -185,7 +187,7 @@ std::size_t ReadSome(UniqueFd* fd, std::string* sink, bool tail_only) {
 }
 
 RunResult RunParser(const std::string& parser, const MeshSandboxLimits& limits,
-                    const std::array<std::string_view, 3>& request) {
+                    const std::array<std::string_view, 3>& request, const std::atomic<bool>* cancel) {
   int pair[2];
   if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, pair) != 0) Unavailable("socketpair", errno);
   // The request goes over a socket, not a pipe: send(MSG_NOSIGNAL) to a child
@@ -267,6 +269,10 @@ RunResult RunParser(const std::string& parser, const MeshSandboxLimits& limits,
       if (output_too_large()) result.end = RunResult::End::kOutputTooLarge;
       break;
     }
+    if (cancel != nullptr && cancel->load()) {
+      result.end = RunResult::End::kCancelled;
+      break;
+    }
     const Clock::time_point now = Clock::now();
     if (now >= deadline) {
       result.end = RunResult::End::kWallTime;
@@ -294,6 +300,7 @@ RunResult RunParser(const std::string& parser, const MeshSandboxLimits& limits,
         std::chrono::ceil<std::chrono::milliseconds>(deadline - now).count();
     int timeout_ms = static_cast<int>(std::min<std::int64_t>(left_ms, 60'000));
     if (child.pidfd() < 0) timeout_ms = std::min(timeout_ms, kExitPollMs);
+    if (cancel != nullptr) timeout_ms = std::min(timeout_ms, kCancelPollMs);
     const int ready = poll(fds.data(), count, timeout_ms);
     if (ready < 0) {
       if (errno == EINTR) continue;
@@ -411,7 +418,8 @@ std::string FindMeshParser(const MeshSandboxLimits& limits) {
 }
 
 MeshSoup ParseMeshInSandbox(const MeshSource& source, LengthUnit unit,
-                            const MeshSandboxLimits& limits, const std::string& name) {
+                            const MeshSandboxLimits& limits, const std::string& name,
+                            const std::atomic<bool>* cancel) {
   ValidateMeshSandboxLimits(limits);
   const std::string described = source.Describe();
   const std::string what = "cannot load mesh '" + described + "'" +
@@ -432,9 +440,11 @@ MeshSoup ParseMeshInSandbox(const MeshSource& source, LengthUnit unit,
       source.is_file ? std::string_view() : std::string_view(source.format_hint), payload.size());
   const std::string_view hint =
       source.is_file ? std::string_view() : std::string_view(source.format_hint);
-  const RunResult run = RunParser(parser, limits, {header, hint, payload});
+  const RunResult run = RunParser(parser, limits, {header, hint, payload}, cancel);
 
   switch (run.end) {
+    case RunResult::End::kCancelled:
+      throw MeshParseCancelled(what + "stopped: the parse was cancelled");
     case RunResult::End::kWallTime:
       throw std::runtime_error(what + "exceeded " + FormatSeconds(limits.wall_seconds) +
                                " s of wall time and was killed");
@@ -485,10 +495,11 @@ MeshSoup ParseMeshInSandbox(const MeshSource& source, LengthUnit unit,
 std::shared_ptr<const ObjectModel> LoadMeshSandboxed(const MeshSource& source, LengthUnit unit,
                                                      const SamplingOptions& sampling,
                                                      const std::string& name,
-                                                     const MeshSandboxLimits& limits) {
+                                                     const MeshSandboxLimits& limits,
+                                                     const std::atomic<bool>* cancel) {
   const std::string described = source.Describe();
   CheckSamplingOptions(sampling, described);  // before a child is started for nothing
-  return ObjectModel::FromMeshSoup(ParseMeshInSandbox(source, unit, limits, name), described,
+  return ObjectModel::FromMeshSoup(ParseMeshInSandbox(source, unit, limits, name, cancel), described,
                                    sampling, name);
 }
 

@@ -11,6 +11,7 @@
 // reaped before a call returns or throws. Calls are thread-safe; each starts its
 // own child.
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -66,17 +67,32 @@ class MeshSandboxUnavailable : public std::exception {
   std::string message_;
 };
 
+/// The parse was stopped by its caller (`cancel` set): the child was killed.
+/// Neither a bad mesh nor the sandbox's fault, so not a std::runtime_error.
+class MeshParseCancelled : public std::exception {
+ public:
+  explicit MeshParseCancelled(std::string message) : message_(std::move(message)) {}
+  const char* what() const noexcept override { return message_.c_str(); }
+
+ private:
+  std::string message_;
+};
+
 /// Parses `source` in the child and returns its soup, unchecked (FromMeshSoup
-/// checks it).
+/// checks it). While the child runs, `cancel` (if not null) is looked at every
+/// few milliseconds: once it is true the child is killed, reaped, and
+/// MeshParseCancelled thrown (a service shutting down does not wait for a parse).
 /// @throws what the in-process ReadMeshSoup/ReadMeshSoupFromMemory would, with the
 ///         same type and message, when the child reports it; std::runtime_error
 ///         "cannot load mesh 'SOURCE' for object 'NAME': mesh parser ..." when the
 ///         child crashed ("crashed (signal 6: Aborted)"), ran out of its address
 ///         space, CPU time ("exceeded its CPU limit of N s") or wall time
 ///         ("exceeded N s"), sent more than max_output_bytes or a malformed reply;
-///         std::invalid_argument for bad limits; MeshSandboxUnavailable.
+///         std::invalid_argument for bad limits; MeshSandboxUnavailable;
+///         MeshParseCancelled.
 MeshSoup ParseMeshInSandbox(const MeshSource& source, LengthUnit unit,
-                            const MeshSandboxLimits& limits = {}, const std::string& name = "");
+                            const MeshSandboxLimits& limits = {}, const std::string& name = "",
+                            const std::atomic<bool>* cancel = nullptr);
 
 /// The sandboxed ObjectModel::LoadMesh / LoadMeshFromMemory: the same model, the
 /// same report and the same messages for every mesh the in-process loader
@@ -84,7 +100,8 @@ MeshSoup ParseMeshInSandbox(const MeshSource& source, LengthUnit unit,
 std::shared_ptr<const ObjectModel> LoadMeshSandboxed(const MeshSource& source, LengthUnit unit,
                                                      const SamplingOptions& sampling = {},
                                                      const std::string& name = "",
-                                                     const MeshSandboxLimits& limits = {});
+                                                     const MeshSandboxLimits& limits = {},
+                                                     const std::atomic<bool>* cancel = nullptr);
 
 /// The parser executable `limits` selects (see MeshSandboxLimits::parser_path).
 /// @throws MeshSandboxUnavailable when this process's executable is unknown.

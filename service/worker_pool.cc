@@ -1,14 +1,23 @@
 #include "worker_pool.h"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 
 namespace grasp::service {
 
-WorkerPool::WorkerPool(int threads, int queue_capacity) : capacity_(queue_capacity) {
+WorkerPool::WorkerPool(int threads, int queue_capacity, std::array<int, 2> lane_workers)
+    : capacity_(queue_capacity), lane_limit_(lane_workers) {
+  static_assert(kLanes == 2, "the constructor takes one limit per lane");
   if (threads < 1) throw std::invalid_argument("worker threads " + std::to_string(threads) + " must be >= 1");
   if (queue_capacity < 1) {
     throw std::invalid_argument("queue capacity " + std::to_string(queue_capacity) + " must be >= 1");
+  }
+  for (int lane = 0; lane < kLanes; ++lane) {
+    if (lane_limit_[lane] < 0) {
+      throw std::invalid_argument("worker pool lane " + std::to_string(lane) + " limit " +
+                                  std::to_string(lane_limit_[lane]) + " must be >= 0");
+    }
   }
   workers_.reserve(static_cast<std::size_t>(threads));
   for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { Work(); });
@@ -60,29 +69,46 @@ int WorkerPool::in_flight() const {
   return running_;
 }
 
+int WorkerPool::lane_workers(int lane) const {
+  if (lane < 0 || lane >= kLanes) throw std::invalid_argument("worker pool lane " + std::to_string(lane) + " is not in 0..1");
+  return lane_limit_[lane] > 0 ? std::min(lane_limit_[lane], threads()) : threads();
+}
+
+int WorkerPool::NextLane() const {
+  for (int k = 0; k < kLanes; ++k) {
+    const int lane = (next_lane_ + k) % kLanes;
+    const bool room = lane_limit_[lane] == 0 || lane_running_[lane] < lane_limit_[lane];
+    if (!queues_[lane].empty() && room) return lane;
+  }
+  return -1;
+}
+
 void WorkerPool::Work() {
   for (;;) {
     Job job;
+    int lane = -1;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      const auto pending = [this] {
-        for (const std::deque<Job>& queue : queues_) {
-          if (!queue.empty()) return true;
-        }
-        return false;
-      };
-      ready_.wait(lock, [&] { return stopping_ || pending(); });
+      ready_.wait(lock, [&] { return stopping_ || NextLane() >= 0; });
       if (stopping_) return;  // Shutdown() rejects what is left
-      int lane = next_lane_;
-      while (queues_[lane].empty()) lane = (lane + 1) % kLanes;  // one is not empty
+      lane = NextLane();
       next_lane_ = (lane + 1) % kLanes;  // the other lanes go first next time
       job = std::move(queues_[lane].front());
       queues_[lane].pop_front();
       ++running_;
+      ++lane_running_[lane];
     }
     job.run();  // jobs catch their own exceptions (the service boundary)
-    std::lock_guard<std::mutex> lock(mutex_);
-    --running_;
+    bool was_full = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      --running_;
+      was_full = lane_limit_[lane] > 0 && lane_running_[lane] == lane_limit_[lane];
+      --lane_running_[lane];
+    }
+    // A job of this lane may be waiting for the room just made, while the
+    // workers idle in wait() were not woken when it was queued.
+    if (was_full) ready_.notify_all();
   }
 }
 

@@ -3,7 +3,10 @@
 // queues plans and object requests in separate lanes). A full lane refuses a job
 // at once (the service answers BUSY) instead of stalling request intake; lanes
 // are served in turn, so a flood in one lane neither starves nor fills another.
+// A lane may be limited to fewer workers than the pool has, so that slow jobs of
+// that lane (mesh loads) never hold every worker.
 
+#include <array>
 #include <condition_variable>
 #include <cstddef>
 #include <deque>
@@ -23,9 +26,11 @@ class WorkerPool {
 
   static constexpr int kLanes = 2;
 
-  /// `queue_capacity` is per lane.
-  /// @throws std::invalid_argument when threads < 1 or queue_capacity < 1.
-  WorkerPool(int threads, int queue_capacity);
+  /// `queue_capacity` is per lane. `lane_workers[lane]` is the most workers
+  /// that run that lane's jobs at once; 0: any number.
+  /// @throws std::invalid_argument when threads < 1, queue_capacity < 1 or a
+  ///         lane limit is negative.
+  WorkerPool(int threads, int queue_capacity, std::array<int, 2> lane_workers = {0, 0});
   /// Calls Shutdown() if it was not called.
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;
@@ -43,9 +48,13 @@ class WorkerPool {
   int capacity() const { return capacity_; }  ///< per lane
   int queue_depth() const;                     ///< all lanes
   int in_flight() const;
+  /// The most workers `lane` may use at once (threads() when not limited).
+  int lane_workers(int lane) const;
 
  private:
   void Work();
+  // The lane whose job a free worker takes next, or -1; under mutex_.
+  int NextLane() const;
 
   const int capacity_;
   mutable std::mutex mutex_;
@@ -53,6 +62,8 @@ class WorkerPool {
   std::deque<Job> queues_[kLanes];
   int next_lane_{0};  // the lane served first when several have jobs
   int running_{0};
+  std::array<int, kLanes> lane_limit_{};    // of workers per lane; 0: none
+  std::array<int, kLanes> lane_running_{};  // jobs of each lane running
   bool stopping_{false};
   std::vector<std::thread> workers_;
 };

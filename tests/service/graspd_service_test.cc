@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <limits>
 #include <optional>
 #include <thread>
@@ -512,6 +513,47 @@ TEST_F(GraspdServiceTest, DeadlineThatStopsAFruitlessSearchIsReported) {
   EXPECT_EQ(none.status, ReplyStatus::kOk) << none.message;
   EXPECT_TRUE(none.result.grasps.empty());
   EXPECT_EQ(none.result.stats.sets, 300);
+}
+
+// Loads take up to the parser's wall limit: with two workers, two slow loads
+// run one at a time and a plan still gets a worker; a shutdown kills the running
+// parser rather than wait for it, and answers both loads SHUTTING_DOWN.
+TEST_F(GraspdServiceTest, SlowLoadsLeaveAWorkerToPlansAndShutdownKillsThem) {
+  const std::filesystem::path script =
+      std::filesystem::temp_directory_path() / ("graspd_hang_parser_" + std::to_string(::getpid()) + ".sh");
+  std::ofstream(script) << "#!/bin/sh\nsleep 120 &\nexec sleep 120\n";
+  std::filesystem::permissions(script, std::filesystem::perms::owner_all);
+  ServiceOptions options;
+  options.threads = 2;
+  options.mesh_sandbox.parser_path = script.string();
+  options.mesh_sandbox.wall_seconds = 120;  // never reached: only the shutdown ends the parse
+  StartService(options);
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  const auto upload = [this](const std::string& name) {
+    return std::async(std::launch::async, [this, name] {
+      ObjectCall mesh;
+      mesh.operation = ObjectCall::Operation::kLoadMesh;
+      mesh.name = name;
+      mesh.format_hint = "stl";
+      mesh.mesh_bytes = "solid x\nendsolid x\n";
+      return client().Object(mesh, kCallTimeout);
+    });
+  };
+  std::future<ObjectReply> first = upload("slow1");
+  std::future<ObjectReply> second = upload("slow2");
+  // One load runs, the other waits for the object lane's only worker.
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 1 && s.queue_depth == 1; }))
+      << "the loads did not start and queue";
+  const PlanReply plan = client().Plan(SphereCall(), kCallTimeout);
+  EXPECT_EQ(plan.status, ReplyStatus::kOk) << ToString(plan.status) << ": " << plan.message;
+  StopService();
+  for (std::future<ObjectReply>* f : {&first, &second}) {
+    ASSERT_EQ(f->wait_for(kCallTimeout), std::future_status::ready);
+    const ObjectReply reply = f->get();
+    EXPECT_EQ(reply.status, ReplyStatus::kShuttingDown) << ToString(reply.status) << ": " << reply.message;
+    EXPECT_NE(reply.message.find("shutting down"), std::string::npos) << reply.message;
+  }
+  std::filesystem::remove(script);
 }
 
 TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {

@@ -3,7 +3,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -337,6 +339,34 @@ TEST_F(MeshSandboxTest, SpinningPlyInputsAreRefusedBeforeParsing) {
         LoadMeshSandboxed(MeshSource::FromFile(file.string()), LengthUnit::kMetre, {10, 1}, "cut", limits);
       },
       {"cannot load mesh '" + file.string() + "': PLY header is incomplete"});
+}
+
+// A service shutting down does not wait for a parse: the child is killed.
+TEST_F(MeshSandboxTest, CancelledParseKillsTheParser) {
+  MeshSandboxLimits limits = TestLimits();  // a 60 s wall limit: never reached here
+  limits.parser_path = Script("hang.sh", "sleep 120 &\nexec sleep 120");
+  std::atomic<bool> cancel{true};
+  const auto expect_cancelled = [&] {
+    try {
+      LoadMeshSandboxed(MeshSource::FromBytes("solid", "stl"), LengthUnit::kMetre, {10, 1}, "slow", limits,
+                        &cancel);
+      ADD_FAILURE() << "no exception";
+    } catch (const MeshParseCancelled& e) {
+      EXPECT_TRUE(Contains(e.what(), "cannot load mesh '<memory>.stl' for object 'slow': mesh parser stopped: "
+                                     "the parse was cancelled"))
+          << e.what();
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "not MeshParseCancelled: " << e.what();
+    }
+  };
+  expect_cancelled();  // set before the call
+  cancel = false;
+  std::thread canceller([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    cancel = true;
+  });
+  expect_cancelled();  // set while the child runs
+  canceller.join();
 }
 
 TEST_F(MeshSandboxTest, OversizedOutputIsRefused) {

@@ -229,6 +229,38 @@ TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
 TEST(WorkerPoolTest, RefusesBadSizes) {
   EXPECT_NE(ErrorOf([] { WorkerPool(0, 1); }).find("worker threads 0"), std::string::npos);
   EXPECT_NE(ErrorOf([] { WorkerPool(1, 0); }).find("queue capacity 0"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { WorkerPool(2, 1, {0, -1}); }).find("lane 1 limit -1"), std::string::npos);
+}
+
+// A lane limited to one worker of two runs one job at a time and leaves the
+// other worker to the other lane, however many of its jobs wait.
+TEST(WorkerPoolTest, LimitedLaneLeavesAWorkerToTheOther) {
+  WorkerPool pool(2, 4, {0, 1});
+  EXPECT_EQ(pool.lane_workers(0), 2);
+  EXPECT_EQ(pool.lane_workers(1), 1);
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  std::atomic<int> objects_started{0};
+  const auto slow_object = [&] {
+    return WorkerPool::Job{[&] {
+                             ++objects_started;
+                             released.wait();
+                           },
+                           nullptr};
+  };
+  ASSERT_TRUE(pool.TrySubmit(slow_object(), 1));
+  ASSERT_TRUE(pool.TrySubmit(slow_object(), 1));
+  while (objects_started.load() < 1) std::this_thread::yield();
+  // The second object job waits although a worker is free: a plan gets it.
+  std::promise<void> planned;
+  ASSERT_TRUE(pool.TrySubmit({[&] { planned.set_value(); }, nullptr}, 0));
+  planned.get_future().wait();
+  EXPECT_EQ(objects_started.load(), 1);
+  EXPECT_EQ(pool.queue_depth(), 1);
+  release.set_value();  // the first ends, so the second runs
+  while (objects_started.load() < 2) std::this_thread::yield();
+  pool.Shutdown();
+  EXPECT_EQ(objects_started.load(), 2);
 }
 
 TEST(GraspdConfigTest, CommandLine) {
