@@ -133,6 +133,11 @@ std::array<int, WorkerPool::kLanes> ObjectLaneLimits(int threads) {
   return limits;
 }
 
+std::string BusyMessage(const char* lane, int capacity) {
+  return "the " + std::string(lane) + " queue is full (" + std::to_string(capacity) + " " + lane +
+         " requests queued, its capacity); retry later";
+}
+
 }  // namespace
 
 class ServiceImpl {
@@ -179,7 +184,8 @@ class ServiceImpl {
 
   int threads() const { return pool_.threads(); }
 
-  void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model, const std::string& source) {
+  void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model, const std::string& source,
+                 bool replace = true) {
     if (!model) throw std::invalid_argument("object '" + name + "': no model");
     if (name.empty()) throw std::invalid_argument("name: an object needs a non-empty name");
     if (name.size() > static_cast<std::size_t>(graspd_MAX_NAME_LENGTH)) {
@@ -195,6 +201,7 @@ class ServiceImpl {
     info.sample_count = static_cast<int>(model->samples().size());
     {
       std::unique_lock<std::shared_mutex> lock(catalogue_mutex_);
+      if (!replace && catalogue_.count(name) != 0) throw std::invalid_argument(AlreadyLoaded(name));
       if (catalogue_.count(name) == 0 && static_cast<int>(catalogue_.size()) >= options_.limits.max_objects) {
         throw std::invalid_argument("name '" + name + "': the catalogue is full (limits.max_objects = " +
                                     std::to_string(options_.limits.max_objects) + ")");
@@ -209,6 +216,10 @@ class ServiceImpl {
   }
 
   void RequestStop() { stop_.Set(true); }
+
+  static std::string AlreadyLoaded(const std::string& name) {
+    return "object '" + name + "' is already loaded; unload it first";
+  }
 
   void Run() {
     const auto period = std::chrono::duration_cast<Clock::duration>(options_.status_period);
@@ -381,8 +392,7 @@ class ServiceImpl {
       };
       if (!pool_.TrySubmit(std::move(job), kPlanLane)) {
         FinishPlan(to,
-                   MakeError<PlanReply>(ReplyStatus::kBusy, "the queue is full (" + std::to_string(pool_.capacity()) +
-                                                                " requests); retry later"));
+                   MakeError<PlanReply>(ReplyStatus::kBusy, BusyMessage("plan", pool_.capacity())));
       }
     } catch (const std::invalid_argument& e) {
       FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what()));
@@ -398,6 +408,10 @@ class ServiceImpl {
     if (r.max_sets > l.max_sets) {
       throw std::invalid_argument("max_sets " + std::to_string(r.max_sets) + " exceeds the service's limit of " +
                                   std::to_string(l.max_sets));
+    }
+    if (r.time_budget_ms < 0) {
+      throw std::invalid_argument("time_budget_ms " + Format(r.time_budget_ms) +
+                                  " is negative (0: no budget beyond the deadline)");
     }
     if (std::isnan(r.time_budget_ms) || r.time_budget_ms > l.max_time_budget_ms) {
       throw std::invalid_argument("time_budget_ms " + Format(r.time_budget_ms) + " exceeds the service's limit of " +
@@ -447,7 +461,7 @@ class ServiceImpl {
         FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
       if (!pool_.TrySubmit(std::move(job), kObjectLane)) {
-        FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kBusy, "the queue is full; retry later"));
+        FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kBusy, BusyMessage("object", pool_.capacity())));
       }
     } catch (const std::invalid_argument& e) {
       FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what()));
@@ -559,6 +573,9 @@ class ServiceImpl {
         FinishObject(to, Unload(call.name));
         return;
       }
+      // A load never replaces an object (a plan may be using it): before the
+      // parse, which may take long, and again, atomically, in AddObject.
+      if (FindObject(call.name)) throw std::invalid_argument(AlreadyLoaded(call.name));
       switch (call.operation) {
         case ObjectCall::Operation::kUnload:
           break;  // answered above
@@ -579,7 +596,7 @@ class ServiceImpl {
           source = call.source;
           break;
       }
-      AddObject(call.name, model, source);
+      AddObject(call.name, model, source, /*replace=*/false);
       reply.status = ReplyStatus::kOk;
       std::shared_lock<std::shared_mutex> lock(catalogue_mutex_);
       const auto it = catalogue_.find(call.name);

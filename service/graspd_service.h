@@ -60,9 +60,11 @@ class Service {
   Service(const Service&) = delete;
   Service& operator=(const Service&) = delete;
 
-  /// Adds (or replaces) an object and publishes it in the catalogue. `source`, if
-  /// not empty, overrides the report's source in the catalogue (e.g. a path
-  /// relative to the model root). @throws std::invalid_argument when the name is
+  /// Adds (or replaces) an object and publishes it in the catalogue: for the
+  /// start-up objects. A load request never replaces one (BAD_REQUEST "object
+  /// 'NAME' is already loaded; unload it first"). `source`, if not empty,
+  /// overrides the report's source in the catalogue (e.g. a path relative to the
+  /// model root). @throws std::invalid_argument when the name is
   /// empty or over 128 characters, or the catalogue is full.
   void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model,
                  const std::string& source = "");

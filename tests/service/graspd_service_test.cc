@@ -154,6 +154,51 @@ class RawClient {
   std::vector<std::pair<std::uint64_t, PlanReply>> received_;
 };
 
+// The same for object requests.
+class RawObjectClient {
+ public:
+  explicit RawObjectClient(int domain)
+      : participant_(domain),
+        request_topic_(participant_, &graspd_ObjectRequest_desc, graspd_TOPIC_OBJECT_REQUEST,
+                       dds::RequestReplyQos()),
+        reply_topic_(participant_, &graspd_ObjectReply_desc, graspd_TOPIC_OBJECT_REPLY, dds::RequestReplyQos()),
+        writer_(participant_, request_topic_, dds::RequestReplyQos()),
+        reader_(participant_, reply_topic_, dds::RequestReplyQos()) {
+    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+    while ((writer_.MatchedReaders() == 0 || reader_.MatchedWriters() == 0) &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+  }
+  void Send(std::uint64_t request_id, const ObjectCall& call) const {
+    const wire::ObjectRequestEncoder encoder(participant_.guid(), request_id, call);
+    writer_.Write(encoder.sample());
+  }
+  // The next reply to `request_id`, or one with status kInternalError and message "timeout".
+  ObjectReply Receive(std::uint64_t request_id) {
+    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const dds::LoanedSamples<graspd_ObjectReply> samples = reader_.Take();
+      for (int i = 0; i < samples.size(); ++i) {
+        if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == participant_.guid() &&
+            samples[i].request_id == request_id) {
+          return wire::DecodeObjectReply(samples[i]);
+        }
+      }
+      std::this_thread::sleep_for(milliseconds(5));
+    }
+    ObjectReply timeout;
+    timeout.message = "timeout";
+    return timeout;
+  }
+
+ private:
+  dds::Participant participant_;
+  dds::Topic request_topic_, reply_topic_;
+  dds::Writer<graspd_ObjectRequest> writer_;
+  dds::Reader<graspd_ObjectReply> reader_;
+};
+
 // A status the service published after this call: the latest one is read, and
 // the next different one (the uptime changes every period) was published after
 // that read. So counts in it include every reply received before the call.
@@ -242,6 +287,9 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   call = SphereCall();
   call.request.time_budget_ms = 900;
   expect(call, ReplyStatus::kBadRequest, "time_budget_ms 900 exceeds the service's limit of 500");
+  call = SphereCall();
+  call.request.time_budget_ms = -5;  // 0 is "no budget"; a negative one is nothing
+  expect(call, ReplyStatus::kBadRequest, "time_budget_ms -5 is negative");
   call = SphereCall();
   call.request.top_k = 6;
   expect(call, ReplyStatus::kBadRequest, "top_k 6 exceeds the service's limit of 5");
@@ -437,7 +485,9 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
     if (reply.status == ReplyStatus::kOk) ++ok;
     if (reply.status == ReplyStatus::kBusy) {
       ++busy;
-      EXPECT_NE(reply.message.find("queue is full"), std::string::npos) << reply.message;
+      EXPECT_NE(reply.message.find("the plan queue is full (1 plan requests queued, its capacity)"),
+                std::string::npos)
+          << reply.message;
     }
   }
   // The running request and the one queued are served; the queue of one was full
@@ -513,6 +563,40 @@ TEST_F(GraspdServiceTest, DeadlineThatStopsAFruitlessSearchIsReported) {
   EXPECT_EQ(none.status, ReplyStatus::kOk) << none.message;
   EXPECT_TRUE(none.result.grasps.empty());
   EXPECT_EQ(none.result.stats.sets, 300);
+}
+
+// A load never replaces a loaded object; a retry of a load (same request id)
+// still gets its own reply, from the cache, not "already loaded".
+TEST_F(GraspdServiceTest, LoadingALoadedNameIsRefused) {
+  StartService();
+  const ObjectReply again = client().LoadPrimitive("ball", "sphere:radius=0.1", kCallTimeout);
+  EXPECT_EQ(again.status, ReplyStatus::kBadRequest) << ToString(again.status);
+  EXPECT_EQ(again.message, "object 'ball' is already loaded; unload it first");
+  constexpr double kRadiusTol = 1e-12;
+  for (const ObjectInfo& info : client().Objects(milliseconds(5000))) {
+    if (info.report.name == "ball") {
+      EXPECT_NEAR(info.report.characteristic_length, 0.05, kRadiusTol) << "the ball was replaced";
+    }
+  }
+  RawObjectClient raw(domain_);
+  ObjectCall load;
+  load.operation = ObjectCall::Operation::kLoadPrimitive;
+  load.name = "can";
+  load.source = "cylinder:radius=0.03,height=0.1";
+  raw.Send(7, load);
+  const ObjectReply first = raw.Receive(7);
+  ASSERT_EQ(first.status, ReplyStatus::kOk) << first.message;
+  raw.Send(7, load);  // the retry
+  const ObjectReply retried = raw.Receive(7);
+  EXPECT_EQ(retried.status, ReplyStatus::kOk) << retried.message;
+  EXPECT_EQ(retried.object.object_id, first.object.object_id);
+  raw.Send(8, load);  // a new request for the same name
+  const ObjectReply second = raw.Receive(8);
+  EXPECT_EQ(second.status, ReplyStatus::kBadRequest);
+  EXPECT_EQ(second.message, "object 'can' is already loaded; unload it first");
+  // Once unloaded, the name may be loaded again.
+  EXPECT_EQ(client().Unload("ball", kCallTimeout).status, ReplyStatus::kOk);
+  EXPECT_EQ(client().LoadPrimitive("ball", "sphere:radius=0.1", kCallTimeout).status, ReplyStatus::kOk);
 }
 
 // Loads take up to the parser's wall limit: with two workers, two slow loads
