@@ -1,8 +1,9 @@
 #include "model_paths.h"
 
+#include "grasp/object_model.h"
+
 #include <algorithm>
-#include <array>
-#include <cctype>
+#include <map>
 #include <stdexcept>
 #include <system_error>
 
@@ -34,23 +35,46 @@ fs::path ResolveUnderRoot(const fs::path& root, const std::string& requested) {
   return target;
 }
 
-bool IsMeshFile(const fs::path& path) {
-  static constexpr std::array<const char*, 9> kExtensions = {".stl", ".obj", ".ply", ".off", ".dae",
-                                                             ".fbx", ".3ds", ".gltf", ".glb"};
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  return std::find(kExtensions.begin(), kExtensions.end(), ext) != kExtensions.end();
-}
+bool IsMeshFile(const fs::path& path) { return IsMeshFileExtension(path.extension().string()); }
 
-std::vector<fs::path> ListMeshFiles(const fs::path& folder) {
+namespace {
+// The regular files directly in `folder`, sorted.
+std::vector<fs::path> ListFiles(const fs::path& folder) {
   std::error_code ec;
   fs::directory_iterator it(folder, ec);
   if (ec) throw std::invalid_argument("models folder '" + folder.string() + "': " + ec.message());
   std::vector<fs::path> out;
   for (const fs::directory_entry& entry : it) {
-    if (entry.is_regular_file(ec) && IsMeshFile(entry.path())) out.push_back(entry.path());
+    if (entry.is_regular_file(ec)) out.push_back(entry.path());
   }
   std::sort(out.begin(), out.end());
+  return out;
+}
+}  // namespace
+
+std::vector<fs::path> ListMeshFiles(const fs::path& folder) {
+  std::vector<fs::path> out = ListFiles(folder);
+  out.erase(std::remove_if(out.begin(), out.end(), [](const fs::path& p) { return !IsMeshFile(p); }), out.end());
+  return out;
+}
+
+ModelFolder ListModelFolder(const fs::path& folder) {
+  ModelFolder out;
+  std::map<std::string, fs::path> by_stem;
+  for (const fs::path& file : ListFiles(folder)) {
+    if (!IsMeshFile(file)) {
+      out.skipped.push_back("skipped '" + file.string() + "': not a mesh format graspd reads");
+      continue;
+    }
+    const std::string stem = file.stem().string();
+    const auto [it, inserted] = by_stem.try_emplace(stem, file);
+    if (!inserted) {
+      out.skipped.push_back("skipped '" + file.string() + "': object '" + stem + "' is loaded from '" +
+                            it->second.filename().string() + "'");
+      continue;
+    }
+    out.meshes.push_back(file);
+  }
   return out;
 }
 

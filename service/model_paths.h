@@ -14,12 +14,22 @@ namespace grasp::service {
 ///         file, not a regular file, or outside the root.
 std::filesystem::path ResolveUnderRoot(const std::filesystem::path& root, const std::string& requested);
 
-/// True for the extensions of the mesh formats graspd loads from a models folder
-/// (stl, obj, ply, off, dae, fbx, 3ds, gltf, glb), case-insensitively.
+/// True for the files graspd loads from a models folder: those whose extension
+/// assimp reads, less motion capture (grasp::IsMeshFileExtension).
 bool IsMeshFile(const std::filesystem::path& path);
 
 /// The mesh files directly in `folder`, sorted. @throws std::invalid_argument when
 /// `folder` is not a readable directory.
 std::vector<std::filesystem::path> ListMeshFiles(const std::filesystem::path& folder);
+
+/// What graspd loads from a models folder: one mesh file per stem (the object's
+/// name), the first in sorted order, and a line for each regular file skipped
+/// (not a mesh format, or a stem already taken), naming it.
+struct ModelFolder {
+  std::vector<std::filesystem::path> meshes;
+  std::vector<std::string> skipped;
+};
+/// @throws std::invalid_argument as ListMeshFiles.
+ModelFolder ListModelFolder(const std::filesystem::path& folder);
 
 }  // namespace grasp::service

@@ -1,5 +1,7 @@
 #include "service_config.h"
 
+#include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -31,9 +33,21 @@ bool IsPrimitive(const std::string& spec) {
   return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 || spec.rfind("box:", 0) == 0;
 }
 
-// A relative mesh path in a spec is taken from `base`.
+// "torus:r=1": a word, a colon, then key=value, like a primitive spec.
+bool LooksLikePrimitive(const std::string& spec) {
+  const std::size_t colon = spec.find(':');
+  if (colon == std::string::npos || colon == 0 || spec.find('=', colon) == std::string::npos) return false;
+  if (spec.compare(colon, 7, ":scale=") == 0) return false;
+  return std::all_of(spec.begin(), spec.begin() + static_cast<std::ptrdiff_t>(colon),
+                     [](unsigned char c) { return std::isalnum(c) != 0 || c == '_'; });
+}
+
+// A relative mesh path in a spec is taken from `base`; a spec that looks like a
+// mistyped primitive (and names no file there) is left for FromSpec to name.
 std::string ResolveSpec(const std::string& spec, const fs::path& base) {
   if (IsPrimitive(spec) || spec.empty() || base.empty() || fs::path(spec).is_absolute()) return spec;
+  std::error_code ec;
+  if (LooksLikePrimitive(spec) && !fs::exists(base / spec, ec)) return spec;
   return (base / spec).string();
 }
 
@@ -60,7 +74,8 @@ void CheckKeys(const json& object, const std::vector<std::string>& allowed, cons
 const char* GraspdUsage() {
   return "usage: graspd [--config FILE] [--models DIR] [--object NAME=SPEC]... [--domain ID] [--threads N]\n"
          "  --config FILE       JSON configuration: objects, limits, model root (see the README)\n"
-         "  --models DIR        load every mesh file in DIR (name = file stem); DIR becomes the\n"
+         "  --models DIR        load every file in DIR that assimp reads (name = file stem; of\n"
+         "                      files sharing a stem, the first in sorted order); DIR becomes the\n"
          "                      model root for load requests unless the configuration sets one\n"
          "  --object NAME=SPEC  load an object: PATH[:scale=mm|cm|m], sphere:radius=R,\n"
          "                      cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
@@ -191,7 +206,9 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
   sampling.count = config.service.default_sample_count;
   const fs::path root = config.service.model_root;
   for (const fs::path& folder : config.model_folders) {
-    for (const fs::path& file : ListMeshFiles(folder)) {
+    const ModelFolder listing = ListModelFolder(folder);
+    for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << line << "\n";
+    for (const fs::path& file : listing.meshes) {
       const std::string name = file.stem().string();
       try {
         // Whatever lies in a models folder is parsed in the sandbox, as uploads are.

@@ -20,8 +20,9 @@
 //                "default_deadline_ms": 10000, "max_deadline_ms": 60000,
 //                "max_top_k": 64, "max_mesh_bytes": 16777216, "max_objects": 256}
 //   }
-// Command-line options override the file. --models DIR loads every mesh file in
-// DIR (name = file stem) and makes DIR the model root unless the file set one.
+// Command-line options override the file. --models DIR loads every file in DIR
+// that assimp reads (ListModelFolder: name = file stem, the first of a stem) and
+// makes DIR the model root unless the file set one.
 
 #include <filesystem>
 #include <string>
@@ -56,7 +57,8 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args);
 void ApplyConfigJson(const std::string& text, const std::filesystem::path& base, GraspdConfig& config);
 
 /// Loads the start-up objects (folders, then the file's and --object's) into
-/// `service`. A folder's unreadable mesh is skipped with a warning on stderr; an
+/// `service`. A folder's unreadable mesh, a file of a stem already taken and a
+/// file of no mesh format are skipped with a warning on stderr naming it; an
 /// explicit object that fails to load is an error.
 /// @throws std::invalid_argument or std::runtime_error naming the object.
 void LoadStartupObjects(const GraspdConfig& config, Service& service);

@@ -88,6 +88,28 @@ TEST_F(ModelRoot, ListsMeshFilesOnly) {
   EXPECT_EQ(names, (std::vector<std::string>{"BIG.OBJ", "link.stl"}));
 }
 
+// Every format assimp reads is a mesh file (as for load --file), motion capture
+// is not; each file skipped is named once, and one object per stem is kept.
+TEST_F(ModelRoot, ModelFolderKeepsTheFirstFileOfAStemAndNamesEverySkippedFile) {
+  for (const char* file : {"house.blend", "ship.x", "plant.ifc", "knight.md2", "part.amf", "walk.bvh",
+                           "fence.csm", "notes.txt", "box.obj", "box.OBJ", "box.off"}) {
+    std::ofstream(root() / file) << "x";
+  }
+  const ModelFolder folder = ListModelFolder(root());
+  std::vector<std::string> names;
+  for (const fs::path& f : folder.meshes) names.push_back(f.filename().string());
+  EXPECT_EQ(names, (std::vector<std::string>{"box.OBJ", "house.blend", "knight.md2", "link.stl", "part.amf",
+                                             "plant.ifc", "ship.x"}));
+  const std::string r = root().string();
+  EXPECT_EQ(folder.skipped, (std::vector<std::string>{
+                                "skipped '" + r + "/box.obj': object 'box' is loaded from 'box.OBJ'",
+                                "skipped '" + r + "/box.off': object 'box' is loaded from 'box.OBJ'",
+                                "skipped '" + r + "/fence.csm': not a mesh format graspd reads",
+                                "skipped '" + r + "/notes.txt': not a mesh format graspd reads",
+                                "skipped '" + r + "/walk.bvh': not a mesh format graspd reads"}));
+  EXPECT_NE(ErrorOf([&] { ListModelFolder(root() / "nope"); }).find("models folder"), std::string::npos);
+}
+
 TEST(ReplyCacheTest, NewThenInProgressThenDone) {
   ReplyCache<std::string> cache(2, 4);
   const Id16 a{1};
@@ -292,6 +314,19 @@ TEST(GraspdConfigTest, JsonFileResolvesRelativePathsAndLimits) {
   EXPECT_EQ(config.service.limits.max_sets, 500);
   EXPECT_EQ(config.service.limits.max_top_k, 8);
   EXPECT_EQ(config.service.threads, 2);
+}
+
+// A mistyped primitive is named as such, from the command line and from a file.
+TEST(GraspdConfigTest, UnknownPrimitiveIsNamed) {
+  GraspdConfig config;
+  ApplyConfigJson(R"({"model_root": "models", "objects": [{"name": "b", "spec": "torus:r=1"},
+                      {"name": "m", "spec": "mug.stl:scale=mm"}]})",
+                  "/etc/graspd", config);
+  ASSERT_EQ(config.objects.size(), 2u);
+  EXPECT_EQ(config.objects[0].spec, "torus:r=1");
+  EXPECT_EQ(config.objects[1].spec, "/etc/graspd/models/mug.stl:scale=mm");
+  const std::string error = ErrorOf([] { ObjectModel::FromSpec("torus:r=1"); });
+  EXPECT_NE(error.find("unknown primitive 'torus' (sphere, cylinder, box)"), std::string::npos) << error;
 }
 
 TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
