@@ -313,6 +313,27 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
   const CommandRun help = RunGraspctl("plan --local --help");
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.out.find("--workspace"), std::string::npos);
+  EXPECT_NE(help.out.find("budget of the search and ranking together"), std::string::npos) << help.out;
+}
+
+// Each verb's help lists the options it takes, and only those.
+TEST(PlanCommandTest, OnlineHelpListsWhatEachVerbTakes) {
+  for (const char* verb : {"objects", "status"}) {
+    const CommandRun help = RunGraspctl(std::string(verb) + " --help");
+    EXPECT_EQ(help.status, 0) << verb;
+    EXPECT_NE(help.out.find("--timeout-ms"), std::string::npos) << help.out;
+    EXPECT_EQ(help.out.find("--wait-through-restart"), std::string::npos) << verb << ":\n" << help.out;
+  }
+  for (const char* verb : {"plan", "load", "unload"}) {
+    const CommandRun help = RunGraspctl(std::string(verb) + " --help");
+    EXPECT_EQ(help.status, 0) << verb;
+    EXPECT_NE(help.out.find("--wait-through-restart"), std::string::npos) << verb << ":\n" << help.out;
+  }
+  // A load waits past graspd's 30 s parse limit, so that its error is seen.
+  const CommandRun load = RunGraspctl("load --help");
+  EXPECT_NE(load.out.find("default 45000"), std::string::npos) << load.out;
+  const CommandRun plan = RunGraspctl("plan --help");
+  EXPECT_NE(plan.out.find("budget of the search and ranking together"), std::string::npos) << plan.out;
 }
 
 }  // namespace

@@ -43,15 +43,18 @@ using std::chrono::milliseconds;
 
 constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's default 30 s deadline
 constexpr std::int64_t kDefaultTimeoutMs = 10000;
+// A mesh load may take up to graspd's mesh sandbox wall limit (30 s) before
+// graspd answers with the parser's error; wait past it to show that error.
+constexpr std::int64_t kDefaultLoadTimeoutMs = 45000;
 constexpr std::int64_t kDefaultSets = 10000;  // as plan --local
 
 static_assert(grasp::kMaxDomainId == 232, "the --domain help below names the limit");
 constexpr const char* kCommonHelp =
     "  --domain ID       DDS domain of graspd (0..232, default 0)\n"
-    "  --timeout-ms T    give up when graspd has not answered within T ms\n"
-    "  --json            one JSON object on stdout\n"
-    "  --wait-through-restart   (plan, load, unload) when graspd is lost, keep re-sending\n"
-    "                    the same request to a graspd that comes back, until the timeout\n";
+    "  --json            one JSON object on stdout\n";
+constexpr const char* kRestartHelp =
+    "  --wait-through-restart   when graspd is lost, keep re-sending the same request to a\n"
+    "                    graspd that comes back, until the timeout\n";
 
 constexpr const char* kPlanHelp =
     "usage: graspctl plan --object NAME --mu X [--candidates N] [--time-ms T] [--top K]\n"
@@ -60,28 +63,41 @@ constexpr const char* kPlanHelp =
     "                     [--timeout-ms T] [--wait-through-restart] [--classify-all] [--json]\n"
     "  plans on graspd's catalogue object NAME (see 'graspctl objects'); without --local\n"
     "  --candidates N    contact sets drawn (default 10000)\n"
-    "  --time-ms T       planner wall-time budget, ms (default none); alone, the sets are\n"
-    "                    bounded by graspd's limit only\n"
+    "  --time-ms T       wall-time budget of the search and ranking together, ms, > 0\n"
+    "                    (default none); alone, the sets are bounded by graspd's limit only\n"
     "  --deadline-ms T   longest time graspd may take from receipt to reply (default: graspd's)\n"
     "  --threads N       accepted for compatibility with --local; graspd sizes its own pool\n"
-    "  --classify-all    exact test on every set, for complete statistics (as with --local)\n";
+    "  --classify-all    exact test on every set, for complete statistics (as with --local)\n"
+    "  --timeout-ms T    give up when graspd has not answered within T ms (default 60000)\n";
 
-constexpr const char* kObjectsHelp = "usage: graspctl objects [--domain ID] [--timeout-ms T] [--json]\n";
+constexpr const char* kObjectsHelp =
+    "usage: graspctl objects [--domain ID] [--timeout-ms T] [--json]\n"
+    "  --timeout-ms T    give up when no graspd has answered within T ms (default 10000)\n";
 constexpr const char* kLoadHelp =
     "usage: graspctl load --name NAME (--file PATH | --mesh LOCAL_FILE | --primitive SPEC)\n"
     "                     [--unit m|cm|mm] [--format EXT] [--samples N] [--sample-seed S]\n"
-    "                     [--domain ID] [--timeout-ms T] [--json]\n"
+    "                     [--domain ID] [--timeout-ms T] [--wait-through-restart] [--json]\n"
     "  --file PATH       a mesh file on graspd's machine, under its model root\n"
     "  --mesh FILE       a local mesh file, uploaded (format from --format or its extension)\n"
-    "  --primitive SPEC  sphere:radius=R | cylinder:radius=R,height=H | box:x=X,y=Y,z=Z\n";
-constexpr const char* kUnloadHelp = "usage: graspctl unload --name NAME [--domain ID] [--timeout-ms T] [--json]\n";
-constexpr const char* kStatusHelp = "usage: graspctl status [--domain ID] [--timeout-ms T] [--json]\n";
+    "  --primitive SPEC  sphere:radius=R | cylinder:radius=R,height=H | box:x=X,y=Y,z=Z\n"
+    "  --unit U          length unit of the mesh file: m (default), cm, mm\n"
+    "  --timeout-ms T    give up when graspd has not answered within T ms (default 45000:\n"
+    "                    longer than graspd's 30 s limit on parsing a mesh, so that its\n"
+    "                    error is shown rather than a timeout)\n"
+    "  a NAME already loaded is refused: unload it first\n";
+constexpr const char* kUnloadHelp =
+    "usage: graspctl unload --name NAME [--domain ID] [--timeout-ms T] [--wait-through-restart] [--json]\n"
+    "  --timeout-ms T    give up when graspd has not answered within T ms (default 10000)\n";
+constexpr const char* kStatusHelp =
+    "usage: graspctl status [--domain ID] [--timeout-ms T] [--json]\n"
+    "  --timeout-ms T    give up when no graspd has answered within T ms (default 10000)\n";
 
-/// Prints `help` and returns true when --help or -h is among the arguments.
-bool WantsHelp(Args args, const char* help) {
+/// Prints `help` and returns true when --help or -h is among the arguments;
+/// `restart`: the verb takes --wait-through-restart.
+bool WantsHelp(Args args, const char* help, bool restart) {
   for (const std::string& a : args) {
     if (a == "--help" || a == "-h") {
-      std::cout << help << kCommonHelp;
+      std::cout << help << kCommonHelp << (restart ? kRestartHelp : "");
       return true;
     }
   }
@@ -167,7 +183,7 @@ void PrintObject(const grasp::ObjectInfo& info, bool service) {
 }  // namespace
 
 int RunPlanOnline(Args args) {
-  if (WantsHelp(args, kPlanHelp)) return 0;
+  if (WantsHelp(args, kPlanHelp, true)) return 0;
   const ArgParser parser(args,
                          {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "fingers",
                           "threads", "cone-edges", "deadline-ms", "domain", "timeout-ms"},
@@ -186,7 +202,11 @@ int RunPlanOnline(Args args) {
   // represented on the wire is a usage error here.
   r.mu = *mu;
   r.max_sets = parser.Int("candidates").value_or(kDefaultSets);
-  r.time_budget_ms = parser.Double("time-ms").value_or(0.0);
+  if (const std::optional<double> time_ms = parser.Double("time-ms")) {
+    // As --local: 0 would mean "no budget" on the wire, a negative one nothing.
+    if (!(*time_ms > 0.0)) throw UsageError{"option --time-ms must be > 0, got " + std::to_string(*time_ms)};
+    r.time_budget_ms = *time_ms;
+  }
   r.top_k = static_cast<int>(parser.Int("top").value_or(r.top_k));
   r.classify_all = parser.Has("classify-all");
   if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
@@ -259,7 +279,7 @@ int RunPlanOnline(Args args) {
 }
 
 int RunObjects(Args args) {
-  if (WantsHelp(args, kObjectsHelp)) return 0;
+  if (WantsHelp(args, kObjectsHelp, false)) return 0;
   const ArgParser parser(args, {"domain", "timeout-ms"}, {"json"});
   const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
   const grasp::ClientOptions options = ClientOptionsOf(parser);
@@ -285,7 +305,7 @@ int RunObjects(Args args) {
 }
 
 int RunLoad(Args args) {
-  if (WantsHelp(args, kLoadHelp)) return 0;
+  if (WantsHelp(args, kLoadHelp, true)) return 0;
   const ArgParser parser(args,
                          {"name", "file", "mesh", "primitive", "unit", "format", "samples", "sample-seed", "domain",
                           "timeout-ms"},
@@ -322,7 +342,7 @@ int RunLoad(Args args) {
     call.operation = grasp::ObjectCall::Operation::kLoadPrimitive;
     call.source = *parser.String("primitive");
   }
-  const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
+  const milliseconds timeout = TimeoutOf(parser, kDefaultLoadTimeoutMs);
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);
   grasp::ObjectReply reply;
@@ -345,7 +365,7 @@ int RunLoad(Args args) {
 }
 
 int RunUnload(Args args) {
-  if (WantsHelp(args, kUnloadHelp)) return 0;
+  if (WantsHelp(args, kUnloadHelp, true)) return 0;
   const ArgParser parser(args, {"name", "domain", "timeout-ms"}, {"json", "wait-through-restart"});
   const std::optional<std::string> name = parser.String("name");
   if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
@@ -371,7 +391,7 @@ int RunUnload(Args args) {
 }
 
 int RunStatus(Args args) {
-  if (WantsHelp(args, kStatusHelp)) return 0;
+  if (WantsHelp(args, kStatusHelp, false)) return 0;
   const ArgParser parser(args, {"domain", "timeout-ms"}, {"json"});
   const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
   const grasp::ClientOptions options = ClientOptionsOf(parser);

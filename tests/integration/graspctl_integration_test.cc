@@ -131,6 +131,16 @@ TEST_F(GraspctlTest, LoadAndUnloadVerbs) {
   EXPECT_EQ(file.exit_code, 1);
   EXPECT_TRUE(Contains(file.err, "BAD_REQUEST")) << file.err;
 
+  // A loaded name is not replaced: the cylinder stays.
+  const CommandResult taken = Run({"load", "--name", "cylinder", "--primitive", "sphere:radius=0.1"});
+  EXPECT_EQ(taken.exit_code, 1);
+  EXPECT_TRUE(Contains(taken.err, "BAD_REQUEST: object 'cylinder' is already loaded; unload it first")) << taken.err;
+  for (const json& object : ParseJson(Run({"objects", "--json"}))["objects"]) {
+    if (object["name"] == "cylinder") {
+      EXPECT_EQ(object["kind"], "cylinder");
+    }
+  }
+
   // Usage errors exit 2 without asking the service.
   EXPECT_EQ(Run({"load", "--name", "x"}).exit_code, 2);
   EXPECT_EQ(Run({"load", "--primitive", "sphere:radius=1"}).exit_code, 2);
@@ -213,6 +223,12 @@ TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
   EXPECT_EQ(Run({"plan", "--object", "cylinder"}).exit_code, 2);                  // no --mu
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "nan"}).exit_code, 2);   // not a finite number
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "0.5", "--bogus", "1"}).exit_code, 2);
+  // A time budget must be > 0, as with --local (0 would mean none on the wire).
+  for (const char* time_ms : {"-5", "0"}) {
+    const CommandResult bad_time = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--time-ms", time_ms});
+    EXPECT_EQ(bad_time.exit_code, 2) << time_ms;
+    EXPECT_TRUE(Contains(bad_time.err, "option --time-ms must be > 0")) << bad_time.err;
+  }
   EXPECT_EQ(RunGraspctl({"status", "--domain", "233"}).exit_code, 2);
 }
 
