@@ -243,13 +243,17 @@ TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
   ASSERT_TRUE(PlanInFlight());
   graspd_->Signal(SIGKILL);
   const auto killed = std::chrono::steady_clock::now();
-  const std::optional<int> status = plan.WaitExit(std::chrono::seconds(20));
-  ASSERT_TRUE(status.has_value()) << "graspctl still waiting 20 s after graspd died";
+  // The liveliness lease is 2 s (about 3 s here when idle), the timeout 60 s:
+  // half the timeout tells them apart even on a machine loaded by parallel tests
+  // (10 s was once exceeded by 40 ms under ctest -j2).
+  constexpr double kSoonS = 30.0;
+  const std::optional<int> status = plan.WaitExit(std::chrono::seconds(40));
+  ASSERT_TRUE(status.has_value()) << "graspctl still waiting 40 s after graspd died";
   const double waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
   ASSERT_TRUE(WIFEXITED(*status));
   EXPECT_EQ(WEXITSTATUS(*status), 1) << plan.Log();
   EXPECT_TRUE(Contains(plan.Log(), "lost")) << plan.Log();
-  EXPECT_LT(waited_s, 10.0);  // the liveliness lease is 2 s; the timeout 60 s
+  EXPECT_LT(waited_s, kSoonS);
 }
 
 TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
