@@ -1,6 +1,7 @@
 #include "grasp/force_closure.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -370,6 +371,64 @@ TEST(ForceClosurePropertyTest, StructuredCylinderGraspsMatchLpReference) {
   }
   EXPECT_EQ(disagreements, 0);
   EXPECT_GT(fc, 300);
+}
+
+// Two antipodal pairs on perpendicular axes (a square), exact and perturbed by
+// tiny noise: the primitive centroid is at or within ~noise of the origin, and
+// many sets of primitive wrenches span hyperplanes through it. The verdict must
+// not depend on the torque length L, and epsilon must match the Qhull reference
+// (linearised) or the 64-edge bracket (exact), for every L and cone model.
+TEST(ForceClosurePropertyTest, SymmetricAntipodalPairsCloseAtEveryLength) {
+  constexpr double kRelTol = 1e-5;  // linearised: the search stops at 1e-6
+  // Exact: a lower bound within 1e-3 of the truth, or, where these symmetric
+  // cones exhaust the search's capacity (counted in epsilon_capped), within the
+  // bracket it reached (measured: 0.12 % wide).
+  constexpr double kExactRelTol = 5e-3;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const std::array<Eigen::Vector3d, 4> p = {Eigen::Vector3d(0.5, 0, 0), Eigen::Vector3d(-0.5, 0, 0),
+                                            Eigen::Vector3d(0, 0.5, 0), Eigen::Vector3d(0, -0.5, 0)};
+  int cases = 0;
+  for (const double noise : {0.0, 1e-12, 1e-9, 1e-7}) {
+    for (int draw = 0; draw < 2; ++draw) {
+      std::vector<Contact> contacts;
+      for (const Eigen::Vector3d& point : p) {
+        const Eigen::Vector3d jitter_p(gauss(rng), gauss(rng), gauss(rng));
+        const Eigen::Vector3d jitter_n(gauss(rng), gauss(rng), gauss(rng));
+        contacts.push_back(C(point + noise * jitter_p, -point.normalized() + noise * jitter_n, 0.6));
+      }
+      const Grasp g = MakeGrasp(contacts);
+      for (const double length : {0.5, 0.9, 1.0, 2.0}) {
+        // The circular cones lie between inscribed pyramids and pyramids of
+        // mu / cos(pi/N) (32 edges: hulls of 64 edges take Qhull seconds here).
+        constexpr int kBracketEdges = 32;
+        const double inner = testing::QhullEpsilon(
+            testing::EdgeWrenches(g, kBracketEdges, testing::ReferenceLength(g, length)));
+        const double outer = testing::QhullEpsilon(testing::EdgeWrenches(
+            g, kBracketEdges, testing::ReferenceLength(g, length), 0.6 / std::cos(kPi / kBracketEdges)));
+        for (const int edges : {0, 4, 8, 12}) {
+          SCOPED_TRACE(::testing::Message() << "noise " << noise << " draw " << draw << " L " << length
+                                            << " edges " << edges);
+          ForceClosureSolver solver(ForceClosureOptions{.cone_edges = edges, .characteristic_length = length});
+          ++cases;
+          ASSERT_TRUE(solver.CalcForceClosure(g));
+          const double epsilon = solver.CalcEpsilon(g);
+          if (edges == 0) {
+            EXPECT_GE(epsilon, inner * (1.0 - kExactRelTol));
+            EXPECT_LE(epsilon, outer);
+          } else {
+            // (The LP reference cycles on such degenerate input; the hull decides.)
+            const double ref =
+                testing::QhullEpsilon(testing::EdgeWrenches(g, edges, testing::ReferenceLength(g, length)));
+            EXPECT_GT(ref, 0.0);
+            EXPECT_NEAR(epsilon, ref, kRelTol * ref);
+          }
+          if (edges > 0) EXPECT_EQ(solver.stats().epsilon_capped, 0);
+        }
+      }
+    }
+  }
+  EXPECT_EQ(cases, 4 * 2 * 4 * 4);
 }
 
 TEST(ForceClosurePropertyTest, ExactContainsLinearisedAndIsBracketedBy64Edges) {

@@ -1,5 +1,6 @@
 #include "grasp/force_closure.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -30,6 +31,11 @@ using internal::Vector6d;
 // A centroid this close to the origin (primitive wrenches have norm ~1) is the
 // origin: it is interior whenever W is full-dimensional.
 constexpr double kCentroidAtOrigin = 1e-12;
+// The verdict's margin is kVerdictMargin * max(|c|, kMarginFloor) (see
+// ContainNearOrigin); primitive wrenches have norm ~1.
+constexpr double kMarginFloor = 1e-3;
+// The epsilon search's second try after a degenerate stop (see epa_polytope.h).
+constexpr double kEpaRetryTolerance = 1e-8;
 // Escapes from flat simplices (see ContainWithEscape): step relative to |q| and
 // nesting depth.
 constexpr double kEscapeStep = 0.1;
@@ -64,13 +70,18 @@ Containment ContainWithEscape(internal::ForceClosureScratch* s, const Vector6d& 
 
 Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q) {
   const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
+  const double c_norm = c.norm();
   Vector6d start;
-  if (c.norm() <= kCentroidAtOrigin) {
+  if (c_norm <= kCentroidAtOrigin) {
     // Any point near the origin serves the epsilon search's start.
     internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
     *q = -kVerdictMargin * start;
   } else {
-    *q = -kVerdictMargin * c;
+    // q stays on the ray from c through the origin, but never nearer the origin
+    // than kVerdictMargin * kMarginFloor: symmetric grasps (antipodal pairs) have
+    // c ~ 1e-9, and q = -kVerdictMargin * c would sit at rounding level, where
+    // the iteration stalls and answers "no" for grasps deep in closure.
+    *q = -(kVerdictMargin * std::max(c_norm, kMarginFloor) / c_norm) * c;
   }
   return ContainWithEscape(s, *q, c, 0);
 }
@@ -198,7 +209,22 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   // origin often has it on a facet. The verdict's simplex serves (rerun here: the
   // centroid shortcut may have skipped it).
   Vector6d q;
-  if (ContainNearOrigin(s, &q) != Containment::kInside) {
+  Containment around = ContainNearOrigin(s, &q);
+  if (around != Containment::kInside) {
+    // Symmetric grasps (antipodal pairs: the centroid at the origin, many sets of
+    // primitive wrenches spanning hyperplanes through it) can leave that point on
+    // flat simplices, above all with linearised cones. Any point of W near the
+    // origin serves as the start: try points along a direction off all such
+    // hyperplanes.
+    const Vector6d generic = Vector6d(1.0, 0.618, 0.382, 0.236, 0.146, 0.09).normalized();
+    const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
+    for (const double scale : {1e-6, 1e-3}) {
+      q = scale * generic;
+      around = ContainWithEscape(s, q, c, 0);
+      if (around == Containment::kInside) break;
+    }
+  }
+  if (around != Containment::kInside) {
     ++s->stats.epsilon_capped;
     return 0.0;
   }
@@ -207,8 +233,16 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + s->gjk.target;
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
-  const internal::EpaResult epa =
+  internal::EpaResult epa =
       internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below);
+  if (!epa.converged && !epa.below) {
+    // Stopped on degeneracy or capacity: once more with a coarser visibility
+    // tolerance, which near-degenerate (symmetric) grasps need; the better
+    // bracket is kept.
+    const internal::EpaResult retry = internal::CalcEpaDepth(
+        s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below, kEpaRetryTolerance);
+    if (retry.converged || retry.below || retry.upper - retry.lower < epa.upper - epa.lower) epa = retry;
+  }
   if (epa.below) {
     *below = true;  // stopped on purpose: not capped
   } else if (!epa.converged) {

@@ -42,7 +42,7 @@ struct EpaFacet {
 /// left uninitialised: only slots in use are read).
 struct EpaScratch {
   static constexpr int kMaxVertices = 512;
-  static constexpr int kMaxFacets = 8192;
+  static constexpr int kMaxFacets = 16384;
   static constexpr int kMaxHeap = 2 * kMaxFacets;
   static constexpr int kLinkBits = 14;
   struct HeapEntry {
@@ -177,6 +177,13 @@ inline bool FitPlane(const EpaScratch& e, EpaFacet* f) {
 
 /// Default cap of iterations (far above what a relative tolerance of 1e-3 needs).
 inline constexpr int kMaxEpaIterations = 4000;
+/// A facet sees a new vertex when the vertex lies beyond its plane by more than
+/// this times (|support value| + 1). Near-degenerate input (points within about
+/// this of each other's facet planes: symmetric grasps perturbed by rounding)
+/// can make the walk's decisions inconsistent and the horizon open; a caller
+/// may then retry with a coarser tolerance (the polytope is then convex only to
+/// within it, and so is the lower bound).
+inline constexpr double kEpaVisibleTolerance = 1e-10;
 
 /// Depth of the origin in W (W must contain the origin in its interior), starting
 /// from the 6-simplex of 7 affinely independent points of W `simplex` (it need not
@@ -185,7 +192,8 @@ inline constexpr int kMaxEpaIterations = 4000;
 /// `below` is set: the caller only needed to know the depth is under it).
 inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 7>& simplex,
                               double rel_tol, EpaScratch* e, int max_iterations = kMaxEpaIterations,
-                              double stop_below = -std::numeric_limits<double>::infinity()) {
+                              double stop_below = -std::numeric_limits<double>::infinity(),
+                              double visible_tolerance = kEpaVisibleTolerance) {
   using epa_detail::AllocateFacet;
   EpaResult result;
   e->vertex_count = 7;
@@ -240,7 +248,7 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
     ++e->vertex_count;
     // Walk the facets seen from s, starting at the closest one (it sees s since
     // h > d), and collect the horizon.
-    const double visible_tol = 1e-12 * (std::abs(h) + 1.0);
+    const double visible_tol = visible_tolerance * (std::abs(h) + 1.0);
     const std::uint32_t stamp = ++e->stamp;
     int stack_size = 0, visible_count = 0, horizon_count = 0;
     e->facets[static_cast<std::size_t>(closest)].seen = stamp;
