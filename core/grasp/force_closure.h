@@ -17,12 +17,14 @@
 // span R^6: a diagonally pivoted LDL^T of M = sum_i G_i G_i^T (G_i = [I; [p_i]x/L])
 // must have smallest/largest pivot > kRankTolerance (two contacts, or contacts on
 // one line, never pass). (2) c, the centroid of the primitive set, is interior to
-// W; the grasp is force closure iff the point q = -kVerdictMargin * c, slightly
-// beyond the origin on the ray from c, lies in W, decided by a minimum-norm-point
-// (GJK) iteration on W's support function that ends with either a 6-simplex of
-// primitive wrenches containing q or a separating hyperplane. So a "yes" means
-// the origin is interior with a depth of at least kVerdictMargin*|c| along that
-// ray; grasps closer than that to the boundary are called "no". Its effect on the
+// W; the grasp is force closure iff the point q = -kVerdictMargin * max(|c|,
+// 1e-3) * c/|c|, slightly beyond the origin on the ray from c, lies in W,
+// decided by a minimum-norm-point (GJK) iteration on W's support function that
+// ends with either a 6-simplex of primitive wrenches containing q or a
+// separating hyperplane. So a "yes" means the origin is interior with a depth of
+// at least |q| along that ray; grasps closer than that to the boundary are
+// called "no" (the floor of 1e-3 keeps q off rounding level when c is tiny, as
+// for antipodal pairs). Its effect on the
 // verdict is far below 1% of mu (tests find min_mu of a case known in closed form
 // to 1e-3 and agree with an LP reference on thousands of random grasps). When q
 // falls (structurally: two contacts' wrench subspaces share a line, so many sets of
