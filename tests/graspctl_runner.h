@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "scratch_dir.h"
+
 namespace grasp::testing {
 
 inline std::filesystem::path GraspctlPath() {
@@ -40,10 +42,7 @@ inline CommandRun RunGraspctl(const std::string& arguments, const std::string& s
     ADD_FAILURE() << "graspctl not found at " << binary << " (build it or set GRASPCTL)";
     return run;
   }
-  // Per-process names: CTest runs test cases as parallel processes sharing TempDir.
-  const std::filesystem::path dir = ::testing::TempDir();
-  const std::string stem = "graspctl." + std::to_string(::getpid());
-  const std::filesystem::path out = dir / (stem + ".out"), err = dir / (stem + ".err");
+  const std::filesystem::path out = ScratchDir() / "graspctl.out", err = ScratchDir() / "graspctl.err";
   // Appended piece by piece: GCC 12 warns (falsely, -Wrestrict) on "'" + string.
   std::string command = "'";
   command += binary.string();
@@ -59,8 +58,7 @@ inline CommandRun RunGraspctl(const std::string& arguments, const std::string& s
 }
 
 inline std::filesystem::path WriteTempFile(const std::string& name, const std::string& text) {
-  const std::filesystem::path path =
-      std::filesystem::path(::testing::TempDir()) / (std::to_string(::getpid()) + "." + name);
+  const std::filesystem::path path = ScratchDir() / name;
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }

@@ -23,6 +23,8 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "scratch_dir.h"
+
 namespace grasp {
 namespace {
 
@@ -316,7 +318,7 @@ struct RealMesh {
   bool closed;  // watertight and manifold, hence a volume centroid
 };
 
-class ObjectModelRealMeshTest : public testing::TestWithParam<RealMesh> {};
+class ObjectModelRealMeshTest : public ::testing::TestWithParam<RealMesh> {};
 
 TEST_P(ObjectModelRealMeshTest, LoadsWithSensibleReport) {
   const RealMesh& param = GetParam();
@@ -374,12 +376,12 @@ INSTANTIATE_TEST_SUITE_P(
     AssimpModels, ObjectModelRealMeshTest,
     // Wuson has real openings (412 boundary edges in every format); the duck and
     // the glTF box are closed.
-    testing::Values(RealMesh{"OBJ/WusonOBJ.obj", false}, RealMesh{"OBJ/spider.obj", false},
+    ::testing::Values(RealMesh{"OBJ/WusonOBJ.obj", false}, RealMesh{"OBJ/spider.obj", false},
                     RealMesh{"STL/sphereWithHole.stl", false}, RealMesh{"STL/Wuson.stl", false},
                     RealMesh{"PLY/Wuson.ply", false}, RealMesh{"OFF/Wuson.off", false},
                     RealMesh{"glTF2/BoxTextured-glTF/BoxTextured.gltf", true},
                     RealMesh{"Collada/duck.dae", true}),
-    [](const testing::TestParamInfo<RealMesh>& info) {
+    [](const ::testing::TestParamInfo<RealMesh>& info) {
       std::string name = fs::path(info.param.relative_path).filename().string();
       std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(c); }, '_');
       return name;
@@ -1021,10 +1023,7 @@ std::string ReadBytes(const std::string& path) {
 
 // Writes `bytes` to a fresh file NAME in the test's temporary folder.
 std::string WriteTemp(const std::string& name, const std::string& bytes) {
-  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
-                                    ("truncated." + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::filesystem::path path = dir / name;
+  const std::filesystem::path path = grasp::testing::ScratchDir() / name;
   std::ofstream(path, std::ios::binary) << bytes;
   return path.string();
 }
