@@ -98,12 +98,16 @@ class GraspdServiceTest : public ::testing::Test {
 };
 
 // A client speaking the wire types directly, as a foreign implementation would.
-class RawClient {
- public:
-  explicit RawClient(int domain)
+// A participant with a request writer and a reply reader of one request/reply
+// pair, both matched with the service (or kCallTimeout passed).
+template <typename Request, typename Reply>
+class RawEndpoints {
+ protected:
+  RawEndpoints(int domain, const dds_topic_descriptor_t* request_type, const char* request_topic,
+               const dds_topic_descriptor_t* reply_type, const char* reply_topic)
       : participant_(domain),
-        request_topic_(participant_, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST, dds::RequestReplyQos()),
-        reply_topic_(participant_, &graspd_PlanReply_desc, graspd_TOPIC_PLAN_REPLY, dds::RequestReplyQos()),
+        request_topic_(participant_, request_type, request_topic, dds::RequestReplyQos()),
+        reply_topic_(participant_, reply_type, reply_topic, dds::RequestReplyQos()),
         writer_(participant_, request_topic_, dds::RequestReplyQos()),
         reader_(participant_, reply_topic_, dds::RequestReplyQos()) {
     const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
@@ -112,6 +116,18 @@ class RawClient {
       std::this_thread::sleep_for(milliseconds(10));
     }
   }
+
+  dds::Participant participant_;
+  dds::Topic request_topic_, reply_topic_;
+  dds::Writer<Request> writer_;
+  dds::Reader<Reply> reader_;
+};
+
+class RawClient : public RawEndpoints<graspd_PlanRequest, graspd_PlanReply> {
+ public:
+  explicit RawClient(int domain)
+      : RawEndpoints(domain, &graspd_PlanRequest_desc, graspd_TOPIC_PLAN_REQUEST, &graspd_PlanReply_desc,
+                     graspd_TOPIC_PLAN_REPLY) {}
   Id16 id() const { return participant_.guid(); }
   void Send(const graspd_PlanRequest& sample) const { writer_.Write(sample); }
   void Dispose(const graspd_PlanRequest& sample) const {
@@ -147,29 +163,15 @@ class RawClient {
   }
 
  private:
-  dds::Participant participant_;
-  dds::Topic request_topic_, reply_topic_;
-  dds::Writer<graspd_PlanRequest> writer_;
-  dds::Reader<graspd_PlanReply> reader_;
   std::vector<std::pair<std::uint64_t, PlanReply>> received_;
 };
 
 // The same for object requests.
-class RawObjectClient {
+class RawObjectClient : public RawEndpoints<graspd_ObjectRequest, graspd_ObjectReply> {
  public:
   explicit RawObjectClient(int domain)
-      : participant_(domain),
-        request_topic_(participant_, &graspd_ObjectRequest_desc, graspd_TOPIC_OBJECT_REQUEST,
-                       dds::RequestReplyQos()),
-        reply_topic_(participant_, &graspd_ObjectReply_desc, graspd_TOPIC_OBJECT_REPLY, dds::RequestReplyQos()),
-        writer_(participant_, request_topic_, dds::RequestReplyQos()),
-        reader_(participant_, reply_topic_, dds::RequestReplyQos()) {
-    const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
-    while ((writer_.MatchedReaders() == 0 || reader_.MatchedWriters() == 0) &&
-           std::chrono::steady_clock::now() < deadline) {
-      std::this_thread::sleep_for(milliseconds(10));
-    }
-  }
+      : RawEndpoints(domain, &graspd_ObjectRequest_desc, graspd_TOPIC_OBJECT_REQUEST, &graspd_ObjectReply_desc,
+                     graspd_TOPIC_OBJECT_REPLY) {}
   void Send(std::uint64_t request_id, const ObjectCall& call) const {
     const wire::ObjectRequestEncoder encoder(participant_.guid(), request_id, call);
     writer_.Write(encoder.sample());
@@ -191,12 +193,6 @@ class RawObjectClient {
     timeout.message = "timeout";
     return timeout;
   }
-
- private:
-  dds::Participant participant_;
-  dds::Topic request_topic_, reply_topic_;
-  dds::Writer<graspd_ObjectRequest> writer_;
-  dds::Reader<graspd_ObjectReply> reader_;
 };
 
 // A status the service published after this call: the latest one is read, and
