@@ -111,7 +111,7 @@ void ValidateForceClosureOptions(const ForceClosureOptions& options) {
   if (options.cone_edges != 0 &&
       (options.cone_edges < 3 || options.cone_edges > kMaxConeEdges)) {
     std::ostringstream out;
-    out << "ForceClosureOptions: cone_edges " << options.cone_edges
+    out << "cone_edges " << options.cone_edges
         << " must be 0 (exact cones) or between 3 and " << kMaxConeEdges;
     throw std::invalid_argument(out.str());
   }
@@ -119,7 +119,7 @@ void ValidateForceClosureOptions(const ForceClosureOptions& options) {
   if (!std::isfinite(length) ||
       (length > 0.0 && (length < kMinCharacteristicLength || length > kMaxCharacteristicLength))) {
     std::ostringstream out;
-    out << "ForceClosureOptions: characteristic_length " << length << " m is not finite and within "
+    out << "characteristic_length " << length << " m is not finite and within "
         << kMinCharacteristicLength << " to " << kMaxCharacteristicLength << " m (or <= 0 for automatic)";
     throw std::invalid_argument(out.str());
   }
