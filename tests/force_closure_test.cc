@@ -423,7 +423,9 @@ TEST(ForceClosurePropertyTest, SymmetricAntipodalPairsCloseAtEveryLength) {
             EXPECT_GT(ref, 0.0);
             EXPECT_NEAR(epsilon, ref, kRelTol * ref);
           }
-          if (edges > 0) EXPECT_EQ(solver.stats().epsilon_capped, 0);
+          if (edges > 0) {
+            EXPECT_EQ(solver.stats().epsilon_capped, 0);
+          }
         }
       }
     }
