@@ -124,6 +124,12 @@ TEST(WorkspaceJsonTest, ErrorsNameTheFingerAndTheField) {
                         "radius": 1}}]})"),
                 "fingers[1] 'index': sphere.center[1] must be a number");
   ExpectInvalid(parse("{\"fingers\": ["), "is not valid JSON");
+  ExpectInvalid(parse(R"({"pose": {"position": [0, 0, 0]}, "pose": {"position": [1, 0, 0]}})"),
+                "has the key 'pose' twice");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb", "name": "index"}, {"name": "ring"}]})"),
+                "has the key 'name' twice");
+  // The same key in different objects is fine.
+  EXPECT_EQ(ParseWorkspaceText(R"({"fingers": [{"name": "thumb"}, {"name": "index"}]})").fingers.size(), 2u);
 }
 
 TEST(WorkspaceJsonTest, PlanResultJsonHasTheDocumentedFields) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <initializer_list>
 #include <numbers>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -188,10 +189,26 @@ Workspace ParseWorkspace(const json& document) {
 
 Workspace ParseWorkspaceText(const std::string& text, const std::string& source) {
   json document;
+  // JSON leaves duplicate keys to the reader and nlohmann keeps the last: a
+  // workspace with two "pose" entries would silently lose one, so refuse it.
+  std::vector<std::set<std::string>> keys;  // of each object being parsed
+  std::string duplicate;
+  const json::parser_callback_t check_keys = [&](int, json::parse_event_t event, json& parsed) {
+    if (event == json::parse_event_t::object_start) keys.emplace_back();
+    if (event == json::parse_event_t::object_end && !keys.empty()) keys.pop_back();
+    if (event == json::parse_event_t::key && !keys.empty() && !keys.back().insert(parsed.get<std::string>()).second &&
+        duplicate.empty()) {
+      duplicate = parsed.get<std::string>();
+    }
+    return true;
+  };
   try {
-    document = json::parse(text);
+    document = json::parse(text, check_keys);
   } catch (const json::exception& e) {  // syntax errors and number overflow (1e400)
     throw std::invalid_argument("workspace: " + source + " is not valid JSON: " + e.what());
+  }
+  if (!duplicate.empty()) {
+    throw std::invalid_argument("workspace: " + source + " has the key '" + duplicate + "' twice in one object");
   }
   return ParseWorkspace(document);
 }
