@@ -1063,6 +1063,24 @@ TEST(ObjectModelConfinement, PlyWithoutEndHeaderIsRefusedBeforeParsing) {
 
 // assimp pads a truncated ASCII PLY or OFF with copies of its last element; such
 // a file is refused, naming what the header declares and what the data holds.
+// The pre-parse checks read lines as assimp does: LF, CR LF and lone CR (old Mac
+// files) all end a line, so complete files in any of them still load.
+TEST(ObjectModelConfinement, CompleteFilesLoadWithAnyLineEnding) {
+  for (const char* path : {"OFF/Cube.off", "PLY/cube.ply"}) {
+    const std::string lf = truncated::ReadBytes(kModels + path);
+    std::string cr = lf, crlf;
+    std::replace(cr.begin(), cr.end(), '\n', '\r');
+    for (const char c : lf) c == '\n' ? crlf += "\r\n" : crlf += c;
+    const std::string format = std::string(path).substr(std::string(path).size() - 3);
+    const int triangles = ObjectModel::LoadMeshFromMemory(lf, format, LengthUnit::kMetre)->report().triangles;
+    EXPECT_GT(triangles, 0) << path;
+    for (const std::string* bytes : {&cr, &crlf}) {
+      EXPECT_EQ(ObjectModel::LoadMeshFromMemory(*bytes, format, LengthUnit::kMetre)->report().triangles, triangles)
+          << path << (bytes == &cr ? " with CR" : " with CR LF");
+    }
+  }
+}
+
 TEST(ObjectModelConfinement, TruncatedAsciiPlyAndOffAreRefused) {
   const std::string ply = truncated::ReadBytes(kModels + "PLY/Wuson.ply");
   const std::string ply_cut = ply.substr(0, ply.size() * 97 / 100);

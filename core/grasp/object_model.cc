@@ -193,6 +193,14 @@ std::string_view TrimLine(std::string_view line) {
   return line;
 }
 
+// Where the line starting at `at` ends: at an LF, a CR LF or a lone CR (old Mac
+// files, which assimp reads); npos if it does not end within `text`.
+std::size_t LineEnd(std::string_view text, std::size_t at) { return text.find_first_of("\r\n", at); }
+// The start of the line after the line end at `end`.
+std::size_t AfterLineEnd(std::string_view text, std::size_t end) {
+  return text[end] == '\r' && end + 1 < text.size() && text[end + 1] == '\n' ? end + 2 : end + 1;
+}
+
 std::optional<PlyHeader> CheckPlyHeader(std::string_view head, std::uintmax_t total_bytes,
                                         const std::string& source) {
   if (!head.starts_with("ply")) return std::nullopt;
@@ -201,10 +209,10 @@ std::optional<PlyHeader> CheckPlyHeader(std::string_view head, std::uintmax_t to
   std::size_t at = 0;
   bool complete = false;
   while (at < head.size()) {
-    const std::size_t newline = head.find('\n', at);
+    const std::size_t newline = LineEnd(head, at);
     if (newline == std::string_view::npos) break;  // a last line without its end is not complete
     const std::string_view line = TrimLine(head.substr(at, newline - at));
-    at = newline + 1;
+    at = AfterLineEnd(head, newline);
     if (line == "end_header") {
       complete = true;
       break;
@@ -281,11 +289,11 @@ std::optional<OffHeader> CheckOffHeader(std::string_view head, std::uintmax_t to
                              std::to_string(total_bytes) + " bytes can hold");
   }
   // The data starts on the line after the counts (an edge count may close theirs).
-  const std::size_t newline = head.find('\n', at);
+  const std::size_t newline = LineEnd(head, at);
   OffHeader header;
   header.vertices = counts[0];
   header.faces = counts[1];
-  header.data_offset = newline == std::string_view::npos ? head.size() : newline + 1;
+  header.data_offset = newline == std::string_view::npos ? head.size() : AfterLineEnd(head, newline);
   return header;
 }
 
@@ -295,7 +303,10 @@ class DataLineCounter {
   explicit DataLineCounter(bool hash_comments) : hash_comments_(hash_comments) {}
   void Add(std::string_view text) {
     for (const char c : text) {
-      if (c == '\n') {
+      // Lines end in LF, CR LF or a lone CR (old Mac files, which assimp reads).
+      const bool lf_after_cr = c == '\n' && after_cr_;
+      after_cr_ = c == '\r';
+      if (c == '\r' || (c == '\n' && !lf_after_cr)) {
         EndLine();
       } else if (!seen_ && !std::isspace(static_cast<unsigned char>(c))) {
         seen_ = true;
@@ -315,6 +326,7 @@ class DataLineCounter {
     comment_ = false;
   }
   bool hash_comments_;
+  bool after_cr_{false};
   bool seen_{false};
   bool comment_{false};
   std::uint64_t lines_{0};
