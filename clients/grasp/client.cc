@@ -97,15 +97,31 @@ class ClientImpl {
   }
 
   std::vector<ObjectInfo> Objects(milliseconds timeout) const {
-    // Transient-local history arrives some time after matching, and Cyclone cannot
-    // tell when it is complete; a service's status says how many objects it has, so
-    // wait until at least that many are known.
     const Clock::time_point deadline = Clock::now() + timeout;
-    int expected = 0;  // each service's objects are instances of their own
-    for (const ServiceInfo& service : Services(Remaining(deadline))) expected += service.objects;
+    Services(Remaining(deadline));  // waits for a status
+    AwaitCatalogue(deadline);
+    return ReadCatalogue();
+  }
+
+  // Transient-local history arrives some time after matching, and Cyclone cannot
+  // tell when it is complete; the services' statuses say how many objects they
+  // have, so wait until at least that many are known (or `deadline`).
+  void AwaitCatalogue(Clock::time_point deadline) const {
     for (;;) {
-      std::vector<ObjectInfo> out = ReadCatalogue();
-      if (static_cast<int>(out.size()) >= expected || Clock::now() >= deadline) return out;
+      int expected = 0;  // each service's objects are instances of their own
+      {
+        status_reader_.PurgeNotAlive();
+        const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
+        for (int i = 0; i < samples.size(); ++i) {
+          if (samples.info(i).valid_data) expected += samples[i].objects;
+        }
+      }
+      int known = 0;
+      {
+        catalogue_reader_.PurgeNotAlive();
+        known = catalogue_reader_.ReadAlive().size();
+      }
+      if (known >= expected || Clock::now() >= deadline) return;
       std::this_thread::sleep_for(kMatchPoll);
     }
   }
@@ -189,11 +205,16 @@ class ClientImpl {
     } forget{this, &pending, id};
     // The service's status (transient-local) follows its match closely: wait a
     // little for it, so the request names its service and a loss is noticed.
-    Id16 target = ChooseService(holding);  // all zero: none known yet, any service
     const Clock::time_point status_wait = std::min(deadline, Clock::now() + kStatusWait);
-    while (target == Id16{} && Clock::now() < status_wait) {
-      std::this_thread::sleep_for(milliseconds(2));
+    // A new client's statuses and catalogue history arrive a service at a time:
+    // wait a little for a service holding the object, then take any (which then
+    // answers UNKNOWN_OBJECT if none does).
+    Id16 target{};  // all zero: none known yet, any service
+    for (;;) {
+      const bool held = holding.empty() || !HoldersOf(holding).empty();
       target = ChooseService(holding);
+      if ((target != Id16{} && held) || Clock::now() >= status_wait) break;
+      std::this_thread::sleep_for(milliseconds(2));
     }
     encoder.set_service_id(target);
     WaitForTarget(writer, target, deadline);

@@ -706,12 +706,18 @@ TEST_F(GraspdServiceTest, SeveralServicesKeepTheirOwnCatalogueEntries) {
   const std::vector<Id16> before = balls();
   ASSERT_EQ(before.size(), 2u);
   EXPECT_NE(before[0], before[1]);
-  // Each plan is routed to the one service that holds its object.
+  // Each plan is routed to the one service that holds its object, also by a new
+  // client whose catalogue history is still arriving (as every graspctl run's).
   for (const char* name : {"crate", "mug", "crate", "mug"}) {
     PlanCall call = SphereCall();
     call.object = name;
     const PlanReply reply = client().Plan(call, kCallTimeout);
     EXPECT_EQ(reply.status, ReplyStatus::kOk) << name << ": " << reply.message;
+    ClientOptions fresh_options;
+    fresh_options.domain_id = domain_;
+    Client fresh(fresh_options);
+    const PlanReply fresh_reply = fresh.Plan(call, kCallTimeout);
+    EXPECT_EQ(fresh_reply.status, ReplyStatus::kOk) << name << " from a new client: " << fresh_reply.message;
   }
   const ObjectReply unloaded = client().Unload("ball", kCallTimeout);
   ASSERT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
