@@ -4,6 +4,8 @@
 #include <cctype>
 #include <fstream>
 #include <iostream>
+#include <set>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -205,23 +207,40 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
   SamplingOptions sampling;
   sampling.count = config.service.default_sample_count;
   const fs::path root = config.service.model_root;
+  // A name is loaded once: the first folder's file of a stem wins over later
+  // folders', and an object named explicitly (config or --object) over any file.
+  std::map<std::string, std::string> from_folders;  // name -> file
   for (const fs::path& folder : config.model_folders) {
     const ModelFolder listing = ListModelFolder(folder);
     for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << line << "\n";
     for (const fs::path& file : listing.meshes) {
       const std::string name = file.stem().string();
+      if (const auto it = from_folders.find(name); it != from_folders.end()) {
+        std::cerr << "graspd: warning: skipped '" << file.string() << "': object '" << name
+                  << "' is already loaded from '" << it->second << "'\n";
+        continue;
+      }
       try {
         // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
         service.AddObject(name,
                           LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
                                             name, config.service.mesh_sandbox),
                           CatalogueSource(file, root));
+        from_folders.emplace(name, file.string());
       } catch (const std::exception& e) {
         std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";
       }
     }
   }
+  std::set<std::string> explicit_names;
   for (const StartupObject& object : config.objects) {
+    if (!explicit_names.insert(object.name).second) {
+      throw std::invalid_argument("object '" + object.name + "' is named twice (config objects and --object)");
+    }
+    if (const auto it = from_folders.find(object.name); it != from_folders.end()) {
+      std::cerr << "graspd: warning: object '" << object.name << "' (" << object.spec << ") replaces '"
+                << it->second << "' from the models folder\n";
+    }
     try {
       service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name),
                         IsPrimitive(object.spec) ? object.spec : CatalogueSource(object.spec, root));
