@@ -241,7 +241,12 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
     // bracket is kept.
     const internal::EpaResult retry = internal::CalcEpaDepth(
         s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below, kEpaRetryTolerance);
-    if (retry.converged || retry.below || retry.upper - retry.lower < epa.upper - epa.lower) epa = retry;
+    if (retry.converged || retry.below) {
+      epa = retry;
+    } else {  // both stopped: the tighter of each bound
+      epa.lower = std::max(epa.lower, retry.lower);
+      epa.upper = std::min(epa.upper, retry.upper);
+    }
   }
   if (epa.below) {
     *below = true;  // stopped on purpose: not capped
