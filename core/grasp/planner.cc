@@ -469,7 +469,12 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
 // found, its first touch cost milliseconds under a time budget.
 class CellTable {
  public:
-  CellTable() { Resize(16); }
+  // Room for `expected` cells without growing.
+  explicit CellTable(std::size_t expected) {
+    std::size_t capacity = 16;
+    while (capacity < 2 * expected + 1) capacity *= 2;
+    Resize(capacity);
+  }
   // Slot holding `cell`, or the empty slot where it would go.
   std::size_t Find(const Eigen::Vector3i& cell) const {
     std::uint64_t h = static_cast<std::uint32_t>(cell.x());
@@ -524,14 +529,18 @@ class CellTable {
 // cap would put thousands of grasps into a few cells).
 class DuplicateIndex {
  public:
+  // `expected`: grasps likely kept, allocated up front (more are still taken).
   DuplicateIndex(const std::vector<Found>& found, const std::vector<SurfaceSample>& samples,
-                 int fingers, int key_finger, double tolerance)
+                 int fingers, int key_finger, double tolerance, std::size_t expected)
       : found_(found),
         samples_(samples),
         fingers_(fingers),
         key_finger_(key_finger),
         tolerance2_(tolerance * tolerance),
-        cell_size_(tolerance > 0.0 ? 2.0 * tolerance : 1.0) {}
+        cell_size_(tolerance > 0.0 ? 2.0 * tolerance : 1.0),
+        table_(expected) {
+    kept_.reserve(expected);
+  }
 
   // Cells are two tolerances wide, so the ball of one tolerance around the
   // point meets its own cell and, per axis, at most the neighbour on the side
@@ -1159,7 +1168,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   std::vector<double> best;
   best.reserve(top_k);
   std::vector<int> kept;
-  DuplicateIndex kept_index(found, samples, n, key_finger, tolerance);
+  DuplicateIndex kept_index(found, samples, n, key_finger, tolerance, top_k);
   double kth = 0.0;  // epsilon of the top_k-th kept grasp
   std::int64_t open_after_budget = 0;  // exact tests that found open sets once the budget was spent
   int open_verdicts = 0, closed_verdicts = 0;  // of the ranking's exact tests
@@ -1346,7 +1355,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   {
     // unique: the same merging in draw order over the sets known to close,
     // which needs no epsilon.
-    DuplicateIndex index(found, samples, n, key_finger, tolerance);
+    const std::size_t closed = static_cast<std::size_t>(
+        std::count_if(found.begin(), found.end(), [](const Found& g) { return g.verdict == Found::Verdict::kClosed; }));
+    DuplicateIndex index(found, samples, n, key_finger, tolerance, closed);
     for (std::size_t r = 0; r < found.size(); ++r) {
       if (r % kCancelCheckPeriod == 0 && cancelled()) break;
       if (found[r].verdict != Found::Verdict::kClosed) continue;
