@@ -211,9 +211,11 @@ class ClientImpl {
     // answers UNKNOWN_OBJECT if none does).
     Id16 target{};  // all zero: none known yet, any service
     for (;;) {
-      const bool held = holding.empty() || !HoldersOf(holding).empty();
       target = ChooseService(holding);
-      if ((target != Id16{} && held) || Clock::now() >= status_wait) break;
+      // Settled once the chosen service is one known to hold the object (its
+      // catalogue entry and its status may arrive in either order).
+      const bool settled = target != Id16{} && (holding.empty() || HoldersOf(holding).count(target) > 0);
+      if (settled || Clock::now() >= status_wait) break;
       std::this_thread::sleep_for(milliseconds(2));
     }
     encoder.set_service_id(target);

@@ -276,6 +276,28 @@ TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
   EXPECT_TRUE(Contains(plan.Log(), "\"grasps\"")) << plan.Log();
 }
 
+// Two graspd on one domain, each with an object of its own. Each graspctl run is
+// a new client whose statuses and catalogue arrive a service at a time; its plan
+// and unload must still go to the holder (before the client waited for one, 6
+// of 12 such plans were answered UNKNOWN_OBJECT by the other service).
+TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
+  graspd_ = StartGraspd(domain_, {"--object", std::string("cylinder=") + kCylinderSpec});
+  const std::unique_ptr<ChildProcess> second = StartGraspd(domain_, {"--object", "ball=sphere:radius=0.05"});
+  ClientOptions options;
+  options.domain_id = domain_;
+  Client observer(options);
+  ASSERT_TRUE(WaitForStatus(observer, [&](const ServiceInfo&) { return observer.Services(kStartTimeout).size() == 2; },
+                            kStartTimeout));
+  for (int run = 0; run < 6; ++run) {
+    for (const char* object : {"cylinder", "ball"}) {
+      const CommandResult r = Run({"plan", "--object", object, "--mu", "0.5", "--candidates", "200", "--top", "1"});
+      EXPECT_EQ(r.exit_code, 0) << "run " << run << ", " << object << ": " << r.err;
+    }
+  }
+  const CommandResult unload = Run({"unload", "--name", "ball"});
+  EXPECT_EQ(unload.exit_code, 0) << unload.err;
+}
+
 TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
   // Nothing runs on this test's domain.
   for (const std::vector<std::string>& verb :
