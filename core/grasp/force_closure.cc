@@ -73,16 +73,27 @@ Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q) {
   const double c_norm = c.norm();
   Vector6d start;
   if (c_norm <= kCentroidAtOrigin) {
-    // Any point near the origin serves the epsilon search's start.
+    // Only the epsilon search gets here (the verdict calls such a grasp closed):
+    // any point of W near the origin serves as its start. Symmetric grasps
+    // (antipodal pairs: many sets of primitive wrenches spanning hyperplanes
+    // through the origin) can leave the first on flat simplices, above all with
+    // linearised cones: then points along a direction off all such hyperplanes.
     internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
     *q = -kVerdictMargin * start;
-  } else {
-    // q stays on the ray from c through the origin, but never nearer the origin
-    // than kVerdictMargin * kMarginFloor: symmetric grasps (antipodal pairs) have
-    // c ~ 1e-9, and q = -kVerdictMargin * c would sit at rounding level, where
-    // the iteration stalls and answers "no" for grasps deep in closure.
-    *q = -(kVerdictMargin * std::max(c_norm, kMarginFloor) / c_norm) * c;
+    Containment around = ContainWithEscape(s, *q, c, 0);
+    const Vector6d generic = Vector6d(1.0, 0.618, 0.382, 0.236, 0.146, 0.09).normalized();
+    for (const double scale : {1e-6, 1e-3}) {
+      if (around == Containment::kInside) break;
+      *q = scale * generic;
+      around = ContainWithEscape(s, *q, c, 0);
+    }
+    return around;
   }
+  // q stays on the ray from c through the origin, but never nearer the origin
+  // than kVerdictMargin * kMarginFloor: symmetric grasps (antipodal pairs) have
+  // c ~ 1e-9, and q = -kVerdictMargin * c would sit at rounding level, where the
+  // iteration stalls and answers "no" for grasps deep in closure.
+  *q = -(kVerdictMargin * std::max(c_norm, kMarginFloor) / c_norm) * c;
   return ContainWithEscape(s, *q, c, 0);
 }
 
@@ -209,22 +220,7 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   // origin often has it on a facet. The verdict's simplex serves (rerun here: the
   // centroid shortcut may have skipped it).
   Vector6d q;
-  Containment around = ContainNearOrigin(s, &q);
-  if (around != Containment::kInside) {
-    // Symmetric grasps (antipodal pairs: the centroid at the origin, many sets of
-    // primitive wrenches spanning hyperplanes through it) can leave that point on
-    // flat simplices, above all with linearised cones. Any point of W near the
-    // origin serves as the start: try points along a direction off all such
-    // hyperplanes.
-    const Vector6d generic = Vector6d(1.0, 0.618, 0.382, 0.236, 0.146, 0.09).normalized();
-    const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
-    for (const double scale : {1e-6, 1e-3}) {
-      q = scale * generic;
-      around = ContainWithEscape(s, q, c, 0);
-      if (around == Containment::kInside) break;
-    }
-  }
-  if (around != Containment::kInside) {
+  if (ContainNearOrigin(s, &q) != Containment::kInside) {
     ++s->stats.epsilon_capped;
     return 0.0;
   }
