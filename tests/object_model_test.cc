@@ -1113,6 +1113,98 @@ TEST(ObjectModelConfinement, TruncatedAsciiPlyAndOffAreRefused) {
       {"declares 3 vertices and 1 faces (4 lines) but its data has 3 lines"});
 }
 
+namespace binary_ply {
+
+// A closed unit cube as a binary PLY: 8 vertices (x, y, z as float), 12
+// triangles (a list of int, then a uchar flag), with `count_type` (uchar, char
+// or int) as the lists' length type.
+std::string Cube(bool big_endian, const std::string& count_type = "uchar") {
+  std::string out = std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
+                    " 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+                    "element face 12\nproperty list " + count_type + " int vertex_indices\nproperty uchar flags\n"
+                    "end_header\n";
+  const auto put = [&](const void* data, std::size_t n) {
+    const char* bytes = static_cast<const char*>(data);
+    for (std::size_t k = 0; k < n; ++k) out += bytes[big_endian ? n - 1 - k : k];  // the test host is little endian
+  };
+  for (int v = 0; v < 8; ++v) {
+    for (int axis = 0; axis < 3; ++axis) {
+      const float c = static_cast<float>((v >> axis) & 1);
+      put(&c, sizeof c);
+    }
+  }
+  const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                            {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (const auto& face : faces) {
+    if (count_type == "uchar" || count_type == "char") {
+      out += '\x03';
+    } else {
+      const std::int32_t three = 3;
+      put(&three, sizeof three);
+    }
+    for (const int index : face) {
+      const std::int32_t i = index;
+      put(&i, sizeof i);
+    }
+    out += '\0';  // flags
+  }
+  return out;
+}
+
+std::size_t DataOffset(const std::string& ply) { return ply.find("end_header\n") + 11; }
+
+}  // namespace binary_ply
+
+// assimp reads past the end of a cut binary PLY: garbage indices then fail
+// validation with a message about them (or, by chance, load). The data is
+// walked before the parse, so every cut is refused, naming where it ends.
+TEST(ObjectModelConfinement, TruncatedBinaryPlyIsRefused) {
+  for (const bool big_endian : {false, true}) {
+    for (const char* count_type : {"uchar", "int"}) {
+      const std::string whole = binary_ply::Cube(big_endian, count_type);
+      const std::string what = std::string(big_endian ? "big" : "little") + " endian, " + count_type + " lengths";
+      EXPECT_EQ(ObjectModel::LoadMeshFromMemory(whole, "ply", LengthUnit::kMetre, {10, 1})->report().triangles, 12)
+          << what;
+      EXPECT_EQ(ObjectModel::LoadMeshFromMemory(whole + "trailing", "ply", LengthUnit::kMetre, {10, 1})
+                    ->report()
+                    .triangles,
+                12)
+          << what;
+      for (std::size_t cut = binary_ply::DataOffset(whole); cut < whole.size(); ++cut) {
+        ExpectThrowWith<std::runtime_error>(
+            [&] { ObjectModel::LoadMeshFromMemory(whole.substr(0, cut), "ply", LengthUnit::kMetre); },
+            {"'<memory>.ply'", "binary PLY is truncated: its header declares 20 elements (8 vertex, 12 face)"});
+      }
+    }
+  }
+  // The message says where the data ends: vertices are 12 bytes, faces 1 + 12 + 1.
+  const std::string cube = binary_ply::Cube(false);
+  const std::size_t data = binary_ply::DataOffset(cube);
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(cube.substr(0, data + 5 * 12 + 7), "ply", LengthUnit::kMetre); },
+      {"but its data ends in vertex 5"});
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(cube.substr(0, data + 8 * 12), "ply", LengthUnit::kMetre); },
+      {"but its data ends in face 0"});
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(cube.substr(0, cube.size() - 1), "ply", LengthUnit::kMetre); },
+      {"but its data ends in face 11"});
+  // From a file too, and on one of assimp's own models.
+  const std::string path = truncated::WriteTemp("cube_cut.ply", cube.substr(0, cube.size() - 20));
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMesh(path, LengthUnit::kMetre); },
+                                      {"'" + path + "'", "binary PLY is truncated", "ends in face 10"});
+  const std::string model = truncated::ReadBytes(kModels + "PLY/cube_binary.ply");
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(model.substr(0, model.size() - 10), "ply", LengthUnit::kMetre); },
+      {"binary PLY is truncated"});
+  // A negative list length (signed char -1) cannot be read past.
+  std::string negative = binary_ply::Cube(false, "char");
+  negative[binary_ply::DataOffset(negative) + 8 * 12] = '\xff';
+  ExpectThrowWith<std::runtime_error>(
+      [&] { ObjectModel::LoadMeshFromMemory(negative, "ply", LengthUnit::kMetre); },
+      {"binary PLY is corrupt: face 0 has a negative list length"});
+}
+
 // Motion capture (a skeleton, no surface): assimp would make up a bone mesh.
 TEST(ObjectModelConfinement, SkeletonFormatsAreRefused) {
   for (const std::string file : {"BVH/01_01.bvh", "CSM/ThomasFechten.csm"}) {

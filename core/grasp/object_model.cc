@@ -181,11 +181,52 @@ constexpr unsigned kImportFlags = aiProcess_ValidateDataStructure | aiProcess_Re
 // A header without its end_header line (a file cut short, or garbled) makes
 // assimp 5.2's reader spin without end, so it is refused too. Returns the
 // header's element counts, and the offset of the data when the data is ASCII.
+struct PlyProperty {
+  int size{0};        // bytes of a scalar, or of each list item
+  int count_size{0};  // bytes of a list's length; 0 for a scalar
+  bool count_signed{false};
+};
+
+struct PlyElement {
+  std::string name;
+  std::uint64_t count{0};
+  std::vector<PlyProperty> properties;
+};
+
 struct PlyHeader {
   bool ascii{false};
+  bool big_endian{false};
+  bool known_types{true};  // every property's type is one the format defines
   std::size_t data_offset{0};
-  std::vector<std::pair<std::string, std::uint64_t>> elements;  // name, count
+  std::vector<PlyElement> elements;
 };
+
+// Bytes of a PLY scalar type, 0 if it is not one; *is_signed for its sign.
+int PlyTypeSize(std::string_view type, bool* is_signed) {
+  *is_signed = type == "char" || type == "int8" || type == "short" || type == "int16" || type == "int" ||
+               type == "int32";
+  if (type == "char" || type == "int8" || type == "uchar" || type == "uint8") return 1;
+  if (type == "short" || type == "int16" || type == "ushort" || type == "uint16") return 2;
+  if (type == "int" || type == "int32" || type == "uint" || type == "uint32" || type == "float" ||
+      type == "float32") {
+    return 4;
+  }
+  if (type == "double" || type == "float64") return 8;
+  return 0;
+}
+
+// The whitespace-separated words of a header line.
+std::vector<std::string_view> SplitWords(std::string_view line) {
+  std::vector<std::string_view> words;
+  std::size_t at = 0;
+  while (at < line.size()) {
+    while (at < line.size() && std::isspace(static_cast<unsigned char>(line[at]))) ++at;
+    const std::size_t begin = at;
+    while (at < line.size() && !std::isspace(static_cast<unsigned char>(line[at]))) ++at;
+    if (at > begin) words.push_back(line.substr(begin, at - begin));
+  }
+  return words;
+}
 
 std::string_view TrimLine(std::string_view line) {
   while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.remove_suffix(1);
@@ -217,20 +258,46 @@ std::optional<PlyHeader> CheckPlyHeader(std::string_view head, std::uintmax_t to
       complete = true;
       break;
     }
-    if (line.starts_with("format ")) header.ascii = TrimLine(line.substr(7)).starts_with("ascii");
+    if (line.starts_with("format ")) {
+      const std::string_view format = TrimLine(line.substr(7));
+      header.ascii = format.starts_with("ascii");
+      header.big_endian = format.starts_with("binary_big_endian");
+    }
+    if (line.starts_with("property ")) {
+      const std::vector<std::string_view> words = SplitWords(line);
+      PlyProperty property;
+      bool item_signed = false;
+      if (words.size() >= 5 && words[1] == "list") {
+        property.count_size = PlyTypeSize(words[2], &property.count_signed);
+        property.size = PlyTypeSize(words[3], &item_signed);
+        if (property.count_size == 0) property.size = 0;
+      } else if (words.size() >= 3) {
+        property.size = PlyTypeSize(words[1], &item_signed);
+      }
+      if (property.size == 0 || header.elements.empty()) {
+        header.known_types = false;
+      } else {
+        header.elements.back().properties.push_back(property);
+      }
+      continue;
+    }
     if (!line.starts_with("element ")) continue;
     const std::size_t last_space = line.find_last_of(' ');
     const std::string_view digits = line.substr(last_space + 1);
     std::uint64_t count = 0;
     const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), count);
-    if (ec != std::errc() || ptr != digits.data() + digits.size()) continue;
+    if (ec != std::errc() || ptr != digits.data() + digits.size()) {
+      header.known_types = false;  // its properties would be taken for another element's
+      continue;
+    }
     declared += count;
     if (declared > total_bytes) {
       throw std::runtime_error("cannot load mesh '" + source + "': PLY header declares " +
                                std::to_string(declared) + " or more elements, more than its " +
                                std::to_string(total_bytes) + " bytes can hold");
     }
-    header.elements.emplace_back(TrimLine(line.substr(8, last_space - std::min<std::size_t>(8, last_space))), count);
+    header.elements.push_back(
+        PlyElement{std::string(TrimLine(line.substr(8, last_space - std::min<std::size_t>(8, last_space)))), count, {}});
   }
   if (!complete) {
     throw std::runtime_error(
@@ -337,24 +404,125 @@ class DataLineCounter {
 struct MeshBytes {
   std::string_view head;
   std::uintmax_t size{0};
-  std::function<void(std::size_t offset, DataLineCounter* counter)> count_from;
+  // Feeds the data from `offset` on to `sink`, in chunks.
+  std::function<void(std::size_t offset, const std::function<void(std::string_view)>& sink)> read_from;
+};
+
+// Walks the data of a binary PLY element by element (list lengths read as it
+// goes), to tell where the data ends if it ends before the header's elements do.
+class BinaryPlyWalker {
+ public:
+  explicit BinaryPlyWalker(const PlyHeader& header) : header_(header) { Settle(); }
+
+  void Add(std::string_view chunk) {
+    std::size_t at = 0;
+    while (at < chunk.size() && !complete()) {
+      if (skip_ > 0) {
+        const std::uint64_t n = std::min<std::uint64_t>(skip_, chunk.size() - at);
+        skip_ -= n;
+        at += static_cast<std::size_t>(n);
+        continue;
+      }
+      const PlyProperty& property = Current();
+      if (property.count_size == 0) {
+        skip_ = static_cast<std::uint64_t>(property.size);
+        Next();
+        continue;
+      }
+      count_bytes_[static_cast<std::size_t>(have_++)] = static_cast<unsigned char>(chunk[at++]);
+      if (have_ == property.count_size) {
+        const std::int64_t length = DecodeCount(property);
+        if (length < 0) {
+          negative_ = true;
+          return;
+        }
+        have_ = 0;
+        skip_ = static_cast<std::uint64_t>(length) * static_cast<std::uint64_t>(property.size);
+        Next();
+      }
+    }
+  }
+
+  // All elements read (their last bytes too).
+  bool complete() const { return element_ >= header_.elements.size() && skip_ == 0 && !negative_; }
+  bool negative() const { return negative_; }
+  // Where the data ended: the element being read, its instance and its count.
+  const PlyElement& element() const { return header_.elements[std::min(element_, header_.elements.size() - 1)]; }
+  std::uint64_t instance() const { return instance_; }
+
+ private:
+  const PlyProperty& Current() const { return header_.elements[element_].properties[property_]; }
+
+  // Past elements that are read in full or hold no bytes.
+  void Settle() {
+    while (element_ < header_.elements.size() &&
+           (instance_ >= header_.elements[element_].count || header_.elements[element_].properties.empty())) {
+      ++element_;
+      instance_ = 0;
+    }
+  }
+
+  void Next() {
+    if (++property_ < header_.elements[element_].properties.size()) return;
+    property_ = 0;
+    ++instance_;
+    Settle();
+  }
+
+  std::int64_t DecodeCount(const PlyProperty& property) const {
+    std::uint64_t value = 0;
+    const int n = property.count_size;
+    for (int k = 0; k < n; ++k) {
+      const int byte = header_.big_endian ? k : n - 1 - k;
+      value = (value << 8) | count_bytes_[static_cast<std::size_t>(byte)];
+    }
+    if (property.count_signed && n < 8 && (value >> (8 * n - 1)) != 0) return -1;
+    return static_cast<std::int64_t>(value);
+  }
+
+  const PlyHeader& header_;
+  std::size_t element_{0};
+  std::uint64_t instance_{0};
+  std::size_t property_{0};
+  std::uint64_t skip_{0};  // bytes still to pass of the property begun
+  std::array<unsigned char, 8> count_bytes_{};
+  int have_{0};  // bytes of a list length read so far
+  bool negative_{false};
 };
 
 // assimp fills a truncated ASCII PLY or OFF file's missing elements with copies
 // of the last one it read (1,460 copies of a face, say), which then loads as a
 // mesh that is not the file's. Every element of those formats is one line, so a
-// file with fewer data lines than its header declares elements is cut short.
-void CheckTextMeshComplete(const MeshBytes& bytes, const std::string& source) {
+// file with fewer data lines than its header declares elements is cut short. A
+// binary PLY is walked element by element instead.
+void CheckMeshComplete(const MeshBytes& bytes, const std::string& source) {
   if (const std::optional<PlyHeader> ply = CheckPlyHeader(bytes.head, bytes.size, source)) {
-    if (!ply->ascii) return;
     std::uint64_t declared = 0;
     std::string parts;
-    for (const auto& [name, count] : ply->elements) {
-      declared += count;
-      parts += (parts.empty() ? "" : ", ") + std::to_string(count) + " " + name;
+    for (const PlyElement& element : ply->elements) {
+      declared += element.count;
+      parts += (parts.empty() ? "" : ", ") + std::to_string(element.count) + " " + element.name;
+    }
+    if (!ply->ascii) {
+      // A cut binary PLY loads as garbage (indices read past the end), or fails
+      // with a message about the garbage rather than the cut.
+      if (!ply->known_types || ply->elements.empty()) return;  // assimp says what it makes of it
+      BinaryPlyWalker walker(*ply);
+      bytes.read_from(ply->data_offset, [&walker](std::string_view chunk) { walker.Add(chunk); });
+      if (walker.negative()) {
+        throw std::runtime_error("cannot load mesh '" + source + "': binary PLY is corrupt: " +
+                                 walker.element().name + " " + std::to_string(walker.instance()) +
+                                 " has a negative list length");
+      }
+      if (!walker.complete()) {
+        throw std::runtime_error("cannot load mesh '" + source + "': binary PLY is truncated: its header declares " +
+                                 std::to_string(declared) + " elements (" + parts + ") but its data ends in " +
+                                 walker.element().name + " " + std::to_string(walker.instance()));
+      }
+      return;
     }
     DataLineCounter counter(/*hash_comments=*/false);
-    bytes.count_from(ply->data_offset, &counter);
+    bytes.read_from(ply->data_offset, [&counter](std::string_view chunk) { counter.Add(chunk); });
     const std::uint64_t found = counter.Finish();
     if (found < declared) {
       throw std::runtime_error("cannot load mesh '" + source + "': ASCII PLY is truncated: its header declares " +
@@ -365,7 +533,7 @@ void CheckTextMeshComplete(const MeshBytes& bytes, const std::string& source) {
   }
   if (const std::optional<OffHeader> off = CheckOffHeader(bytes.head, bytes.size, source)) {
     DataLineCounter counter(/*hash_comments=*/true);
-    bytes.count_from(off->data_offset, &counter);
+    bytes.read_from(off->data_offset, [&counter](std::string_view chunk) { counter.Add(chunk); });
     const std::uint64_t found = counter.Finish();
     if (found < off->vertices + off->faces) {
       throw std::runtime_error("cannot load mesh '" + source + "': OFF file is truncated: its header declares " +
@@ -893,16 +1061,16 @@ MeshSoup ReadMeshSoup(const std::string& path, LengthUnit unit) {
     MeshBytes bytes;
     bytes.head = head;
     bytes.size = std::filesystem::file_size(path, error);
-    bytes.count_from = [&path](std::size_t offset, DataLineCounter* counter) {
+    bytes.read_from = [&path](std::size_t offset, const std::function<void(std::string_view)>& sink) {
       std::ifstream data(path, std::ios::binary);
       data.seekg(static_cast<std::streamoff>(offset));
       std::string chunk(kHeadBytes, '\0');
       while (data) {
         data.read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
-        counter->Add(std::string_view(chunk.data(), static_cast<std::size_t>(data.gcount())));
+        sink(std::string_view(chunk.data(), static_cast<std::size_t>(data.gcount())));
       }
     };
-    CheckTextMeshComplete(bytes, path);
+    CheckMeshComplete(bytes, path);
   }
   std::vector<std::string> messages;
   Assimp::Importer importer;
@@ -928,10 +1096,10 @@ MeshSoup ReadMeshSoupFromMemory(const std::string& bytes, const std::string& for
   MeshBytes checked;
   checked.head = all.substr(0, kHeadBytes);
   checked.size = bytes.size();
-  checked.count_from = [all](std::size_t offset, DataLineCounter* counter) {
-    counter->Add(all.substr(std::min(offset, all.size())));
+  checked.read_from = [all](std::size_t offset, const std::function<void(std::string_view)>& sink) {
+    sink(all.substr(std::min(offset, all.size())));
   };
-  CheckTextMeshComplete(checked, source);
+  CheckMeshComplete(checked, source);
   // A zip archive (3MF, AMF, ZAE) can expand a few hundred KB into GB while it is
   // parsed, with no size to check first; bytes from a request are not trusted so.
   if (std::string_view(bytes).starts_with(std::string_view("PK\x03\x04", 4))) {
