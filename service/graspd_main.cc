@@ -27,7 +27,9 @@ class SignalWatcher {
     sigaddset(&set_, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &set_, nullptr);  // before any thread exists: inherited
   }
-  ~SignalWatcher() {
+  ~SignalWatcher() { Stop(); }
+  // Joins the watching thread: before whatever its on_stop uses goes.
+  void Stop() {
     done_ = true;
     if (thread_.joinable()) thread_.join();
   }
@@ -102,8 +104,22 @@ int main(int argc, char** argv) {
   SignalWatcher signals;
   try {
     grasp::service::Service service(config.service);
-    grasp::service::LoadStartupObjects(config, service);
-    signals.Start([&service] { service.RequestStop(); });
+    // A signal during start-up (a large models folder takes a while) stops the
+    // loads too, rather than waiting for them.
+    std::atomic<bool> stopping{false};
+    signals.Start([&service, &stopping] {
+      stopping = true;
+      service.RequestStop();
+    });
+    struct StopWatching {
+      SignalWatcher* signals;
+      ~StopWatching() { signals->Stop(); }  // before `service` and `stopping` go
+    } stop_watching{&signals};
+    grasp::service::LoadStartupObjects(config, service, &stopping);
+    if (stopping) {
+      std::cerr << "graspd: stopped during start-up\n";
+      return 0;
+    }
     service.Run();
   } catch (const std::invalid_argument& e) {
     std::cerr << "graspd: " << e.what() << "\n";

@@ -203,7 +203,8 @@ std::string CatalogueSource(const fs::path& file, const fs::path& root) {
 }
 }  // namespace
 
-void LoadStartupObjects(const GraspdConfig& config, Service& service) {
+void LoadStartupObjects(const GraspdConfig& config, Service& service, const std::atomic<bool>* cancel) {
+  const auto cancelled = [cancel] { return cancel != nullptr && cancel->load(); };
   SamplingOptions sampling;
   sampling.count = config.service.default_sample_count;
   const fs::path root = config.service.model_root;
@@ -214,6 +215,7 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
     const ModelFolder listing = ListModelFolder(folder);
     for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << line << "\n";
     for (const fs::path& file : listing.meshes) {
+      if (cancelled()) return;
       const std::string name = file.stem().string();
       if (const auto it = from_folders.find(name); it != from_folders.end()) {
         std::cerr << "graspd: warning: skipped '" << file.string() << "': object '" << name
@@ -224,9 +226,11 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
         // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
         service.AddObject(name,
                           LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
-                                            name, config.service.mesh_sandbox),
+                                            name, config.service.mesh_sandbox, cancel),
                           CatalogueSource(file, root));
         from_folders.emplace(name, file.string());
+      } catch (const MeshParseCancelled&) {
+        return;
       } catch (const std::exception& e) {
         std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";
       }
@@ -234,6 +238,7 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service) {
   }
   std::set<std::string> explicit_names;
   for (const StartupObject& object : config.objects) {
+    if (cancelled()) return;
     if (!explicit_names.insert(object.name).second) {
       throw std::invalid_argument("object '" + object.name + "' is named twice (config objects and --object)");
     }

@@ -24,6 +24,7 @@
 // that assimp reads (ListModelFolder: name = file stem, the first of a stem) and
 // makes DIR the model root unless the file set one.
 
+#include <atomic>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -59,8 +60,12 @@ void ApplyConfigJson(const std::string& text, const std::filesystem::path& base,
 /// Loads the start-up objects (folders, then the file's and --object's) into
 /// `service`. A folder's unreadable mesh, a file of a stem already taken and a
 /// file of no mesh format are skipped with a warning on stderr naming it; an
-/// explicit object that fails to load is an error.
+/// explicit object that fails to load is an error. Once `*cancel` is set (a
+/// signal during start-up) it returns early: a folder's mesh being parsed in the
+/// sandbox is killed, and the objects not yet loaded are left out (an explicit
+/// mesh, parsed in process, finishes first).
 /// @throws std::invalid_argument or std::runtime_error naming the object.
-void LoadStartupObjects(const GraspdConfig& config, Service& service);
+void LoadStartupObjects(const GraspdConfig& config, Service& service,
+                        const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace grasp::service

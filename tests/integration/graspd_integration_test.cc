@@ -7,6 +7,9 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <cstring>
 #include <cmath>
 #include <filesystem>
@@ -504,6 +507,58 @@ TEST_F(GraspdTest, SigtermCancelsALongPlanAndAnswersItAtOnce) {
   ASSERT_TRUE(WIFEXITED(*status)) << "wait status " << *status;
   EXPECT_EQ(WEXITSTATUS(*status), 0);
   ExpectExactlyOneReplyEach(spy, client, 1);
+}
+
+// Whether a process whose parent is `parent` runs (from /proc/*/stat).
+bool HasChildProcess(pid_t parent) {
+  std::error_code error;
+  for (const std::filesystem::directory_entry& entry : std::filesystem::directory_iterator("/proc", error)) {
+    std::ifstream stat(entry.path() / "stat");
+    std::string line;
+    if (!std::getline(stat, line)) continue;
+    // pid (comm) state ppid ...: comm may hold spaces, so parse after its ')'.
+    const std::size_t close = line.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(line.substr(close + 1));
+    std::string state;
+    pid_t ppid = 0;
+    if (rest >> state >> ppid && ppid == parent) return true;
+  }
+  return false;
+}
+
+// A models folder is parsed before graspd serves; a signal meanwhile stops the
+// loads (the parse in the sandbox is killed) instead of waiting for them. The
+// parser here never answers, so without that graspd would wait out the
+// sandbox's 30 s wall limit.
+TEST_F(GraspdTest, SigtermDuringStartUpLoadsStopsAtOnce) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "models");
+  dir.Write("models/cube.stl", CubeStl(0.1));
+  const std::filesystem::path parser = dir.Write("stuck-parser", "#!/bin/sh\nexec sleep 60\n");
+  std::filesystem::permissions(parser, std::filesystem::perms::owner_all);
+  ASSERT_EQ(setenv("GRASPD_MESH_PARSER", parser.c_str(), 1), 0);
+  const auto graspd = StartGraspd(domain_, {"--models", (dir.path() / "models").string()});
+  unsetenv("GRASPD_MESH_PARSER");
+  // Wait until graspd is parsing (its parser runs: a child of its own).
+  const Clock::time_point start = Clock::now();
+  bool parsing = false;
+  while (!parsing && Clock::now() - start < kStartTimeout) {
+    parsing = HasChildProcess(graspd->pid());
+    if (!parsing) std::this_thread::sleep_for(milliseconds(20));
+  }
+  ASSERT_TRUE(parsing) << graspd->Log();
+  const Clock::time_point signalled = Clock::now();
+  graspd->Signal(SIGTERM);
+  constexpr milliseconds kPrompt = seconds(10);  // far below the parse's 30 s limit
+  const std::optional<int> status = graspd->WaitExit(kPrompt);
+  ASSERT_TRUE(status.has_value()) << "graspd still loading " << kPrompt.count() << " ms after SIGTERM";
+  ASSERT_TRUE(WIFEXITED(*status)) << "wait status " << *status;
+  EXPECT_EQ(WEXITSTATUS(*status), 0);
+  EXPECT_LT(Clock::now() - signalled, kPrompt);
+  const std::string log = graspd->Log();
+  EXPECT_NE(log.find("stopped during start-up"), std::string::npos) << log;
+  EXPECT_EQ(log.find("serving on DDS domain"), std::string::npos) << log;
 }
 
 TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
