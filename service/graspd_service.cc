@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cassert>
 #include <condition_variable>
 #include <deque>
 #include <iostream>
@@ -455,6 +456,12 @@ class ServiceImpl {
     try {
       ObjectCall call = wire::DecodeObjectRequest(sample);
       CheckObjectCall(call);
+      if (call.operation == ObjectCall::Operation::kUnload) {
+        // Quick (no parse, nothing that blocks): answered here, so that an unload
+        // never waits behind loads holding the object lane's workers.
+        FinishObject(to, Unload(call.name));
+        return;
+      }
       WorkerPool::Job job;
       job.run = [this, to, call] { RunObject(to, call); };
       job.reject = [this, to] {
@@ -569,16 +576,13 @@ class ServiceImpl {
       sampling.seed = call.sample_seed != 0 ? call.sample_seed : 1;
       std::shared_ptr<const ObjectModel> model;
       std::string source;
-      if (call.operation == ObjectCall::Operation::kUnload) {
-        FinishObject(to, Unload(call.name));
-        return;
-      }
       // A load never replaces an object (a plan may be using it): before the
       // parse, which may take long, and again, atomically, in AddObject.
       if (FindObject(call.name)) throw std::invalid_argument(AlreadyLoaded(call.name));
       switch (call.operation) {
         case ObjectCall::Operation::kUnload:
-          break;  // answered above
+          assert(false && "unloads are answered on receipt");
+          break;
         case ObjectCall::Operation::kLoadFile: {
           const fs::path path = ResolveUnderRoot(canonical_root_, call.source);
           model = LoadMeshSandboxed(MeshSource::FromFile(path.string()), call.unit, sampling, call.name,

@@ -561,6 +561,41 @@ TEST_F(GraspdTest, SigtermDuringStartUpLoadsStopsAtOnce) {
   EXPECT_EQ(log.find("serving on DDS domain"), std::string::npos) << log;
 }
 
+// With two workers the object lane has one: a load whose parse hangs holds it
+// (up to the sandbox's 30 s). Unloads are answered on receipt, not queued behind it.
+TEST_F(GraspdTest, AnUnloadDoesNotWaitBehindAHangingLoad) {
+  TempDir dir;
+  const std::filesystem::path parser = dir.Write("stuck-parser", "#!/bin/sh\nexec sleep 60\n");
+  std::filesystem::permissions(parser, std::filesystem::perms::owner_all);
+  ASSERT_EQ(setenv("GRASPD_MESH_PARSER", parser.c_str(), 1), 0);
+  const auto graspd = StartWithDemoObjects({"--threads", "2"});
+  unsetenv("GRASPD_MESH_PARSER");
+  Client client(OptionsFor(domain_));
+  ReplySpy spy(domain_);
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ASSERT_TRUE(spy.WaitForService(kStartTimeout));
+  ObjectCall load;
+  load.operation = ObjectCall::Operation::kLoadMesh;
+  load.name = "cube";
+  load.format_hint = "stl";
+  load.mesh_bytes = CubeStl(0.1);
+  std::future<ObjectReply> hanging =
+      std::async(std::launch::async, [&client, &load] { return client.Object(load, kCallTimeout); });
+  ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
+  const Clock::time_point sent = Clock::now();
+  const ObjectReply unloaded = client.Unload("sphere", kCallTimeout);
+  EXPECT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
+  // Far below the parse's 30 s: the load is still hanging.
+  EXPECT_LT(Clock::now() - sent, seconds(10));
+  EXPECT_EQ(hanging.wait_for(milliseconds(0)), std::future_status::timeout);
+  EXPECT_EQ(client.Unload("sphere", kCallTimeout).status, ReplyStatus::kUnknownObject);
+  // Stopping kills the parse; the load is answered SHUTTING_DOWN.
+  graspd->Signal(SIGTERM);
+  ASSERT_EQ(hanging.wait_for(seconds(20)), std::future_status::ready);
+  EXPECT_EQ(hanging.get().status, ReplyStatus::kShuttingDown);
+  ASSERT_TRUE(graspd->WaitExit(seconds(20)).has_value());
+}
+
 TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
   const auto graspd = StartWithDemoObjects();
   Client client(OptionsFor(domain_));
