@@ -540,7 +540,9 @@ class ServiceImpl {
             request.time_budget_ms > 0 ? std::min(request.time_budget_ms, remaining_ms) : remaining_ms;
         request.threads = 1;  // parallelism is across requests
         request.cancel = &cancel_plans_;
-        reply.result = Plan(model, request);
+        // Each worker keeps its solvers' buffers across plans (allocated once).
+        thread_local PlanScratch scratch;
+        reply.result = Plan(model, request, &scratch);
         if (reply.result.stats.cancelled) {
           // Stopped by a shutdown: partial grasps are not an answer to the request.
           const double ran_ms = MsBetween(start, Clock::now());

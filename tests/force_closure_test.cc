@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <new>
 #include <numbers>
@@ -18,6 +19,7 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "grasp/internal/epa_polytope.h"
 #include "grasp/internal/wrench_space.h"
 #include "reference_lp.h"
 
@@ -691,6 +693,58 @@ TEST(ForceClosureSolverTest, DegenerateGraspsAreNotForceClosure) {
                                      C(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY(), 1.0)});
   EXPECT_FALSE(solver.CalcForceClosure(at_origin));
   EXPECT_TRUE(std::isnan(solver.CalcMinFriction(at_origin)));
+}
+
+// A long-lived solver's expanding polytope wraps its 32-bit round stamp after
+// ~4e9 rounds; a run across the wrap must give what a fresh scratch gives.
+TEST(ForceClosureEpsilonTest, PolytopeRunAcrossTheStampWrapMatchesAFreshOne) {
+  std::mt19937_64 rng(41);
+  int compared = 0;
+  for (int trial = 0; trial < 40 && compared < 10; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.3);
+    ForceClosureSolver solver;
+    if (!solver.CalcForceClosure(g)) continue;
+    internal::WrenchSpace ws;
+    internal::BuildWrenchSpace(g, 0, internal::CalcCharacteristicLength(g, 0.0), 0.0, &ws);
+    // A start simplex: support points towards the vertices of a regular simplex.
+    std::array<internal::Vector6d, 7> simplex;
+    for (int k = 0; k < 7; ++k) {
+      const internal::Vector6d u =
+          k < 6 ? internal::Vector6d(internal::Vector6d::Unit(k)) : internal::Vector6d(-internal::Vector6d::Ones());
+      internal::CalcSupport(ws, u, &simplex[static_cast<std::size_t>(k)]);
+    }
+    internal::EpaScratch fresh, wrapping;
+    wrapping.stamp = std::numeric_limits<std::uint32_t>::max() - 2;  // wraps in the third round
+    const internal::EpaResult a = internal::CalcEpaDepth(ws, simplex, kEpsilonRelTolExact, &fresh);
+    const internal::EpaResult b = internal::CalcEpaDepth(ws, simplex, kEpsilonRelTolExact, &wrapping);
+    if (fresh.iterations < 4) continue;  // too short to cross the wrap
+    ++compared;
+    EXPECT_LT(wrapping.stamp, 100u);  // it did wrap
+    EXPECT_EQ(a.converged, b.converged);
+    EXPECT_EQ(a.lower, b.lower);
+    EXPECT_EQ(a.upper, b.upper);
+    EXPECT_EQ(fresh.iterations, wrapping.iterations);
+  }
+  EXPECT_GE(compared, 5);
+}
+
+// set_options keeps the scratch: results are those of a solver built with the
+// new options.
+TEST(ForceClosureSolverTest, SetOptionsGivesWhatANewSolverGives) {
+  std::mt19937_64 rng(43);
+  ForceClosureSolver reused;
+  for (int trial = 0; trial < 30; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.3);
+    const ForceClosureOptions options{.cone_edges = (trial % 3) * 8, .characteristic_length = trial % 2 ? 0.0 : 0.2};
+    reused.set_options(options);
+    ForceClosureSolver fresh(options);
+    EXPECT_EQ(reused.CalcForceClosure(g), fresh.CalcForceClosure(g)) << trial;
+    const GraspQuality a = reused.CalcQuality(g), b = fresh.CalcQuality(g);
+    EXPECT_EQ(a.epsilon, b.epsilon) << trial;
+    EXPECT_EQ(a.epsilon_upper, b.epsilon_upper) << trial;
+    EXPECT_TRUE(a.min_mu == b.min_mu || (std::isnan(a.min_mu) && std::isnan(b.min_mu))) << trial;
+  }
+  EXPECT_THROW(reused.set_options(ForceClosureOptions{.cone_edges = 2}), std::invalid_argument);
 }
 
 TEST(ForceClosureSolverTest, MovedSolverKeepsWorking) {

@@ -194,6 +194,35 @@ TEST(PlannerTest, SphereGraspsAreForceClosureOnTheSurface) {
   EXPECT_GE(s.total_ms, s.classify_ms);
 }
 
+// A scratch kept across plans (as graspd's workers keep one each) changes
+// nothing: each plan equals a fresh one, whatever came before (other cone
+// models, lengths, thread counts).
+TEST(PlannerTest, AReusedScratchGivesWhatAFreshOneGives) {
+  const auto sphere = Sphere();
+  PlanScratch scratch;
+  EXPECT_EQ(scratch.solver_count(), 0);
+  for (const int round : {0, 1, 2, 3, 4}) {
+    PlanRequest request = FourAnywhere(0.5, round == 2 ? 5000 : 1500);
+    request.seed = 7 + static_cast<std::uint64_t>(round);
+    request.exact.cone_edges = round % 2 == 1 ? 8 : 0;
+    request.exact.characteristic_length = round == 3 ? 0.4 : 0.0;
+    request.threads = round == 2 ? 2 : 1;
+    const PlanResult fresh = Plan(*sphere, request);
+    const PlanResult reused = Plan(*sphere, request, &scratch);
+    SCOPED_TRACE("round " + std::to_string(round));
+    ASSERT_FALSE(fresh.grasps.empty());
+    EXPECT_EQ(reused.stats.threads, fresh.stats.threads);
+    EXPECT_EQ(reused.stats.exact, fresh.stats.exact);
+    ASSERT_EQ(reused.grasps.size(), fresh.grasps.size());
+    for (std::size_t g = 0; g < fresh.grasps.size(); ++g) {
+      EXPECT_EQ(reused.grasps[g].set, fresh.grasps[g].set);
+      EXPECT_EQ(reused.grasps[g].epsilon, fresh.grasps[g].epsilon);
+      EXPECT_EQ(reused.grasps[g].min_mu, fresh.grasps[g].min_mu);
+    }
+  }
+  EXPECT_EQ(scratch.solver_count(), 2);  // round 2's two threads
+}
+
 TEST(PlannerTest, PoseAndRegionsAreRespected) {
   const auto sphere = Sphere();
   PlanRequest request = FourAnywhere(0.6, 3000);

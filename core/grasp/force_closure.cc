@@ -142,6 +142,11 @@ ForceClosureSolver::ForceClosureSolver(const ForceClosureOptions& options)
   scratch_ = std::make_unique<internal::ForceClosureScratch>();
 }
 
+void ForceClosureSolver::set_options(const ForceClosureOptions& options) {
+  ValidateForceClosureOptions(options);
+  options_ = options;
+}
+
 ForceClosureSolver::~ForceClosureSolver() = default;
 ForceClosureSolver::ForceClosureSolver(ForceClosureSolver&&) noexcept = default;
 ForceClosureSolver& ForceClosureSolver::operator=(ForceClosureSolver&&) noexcept = default;

@@ -129,6 +129,9 @@ class ForceClosureSolver {
   ForceClosureSolver& operator=(ForceClosureSolver&&) noexcept;
 
   const ForceClosureOptions& options() const { return options_; }
+  /// Replaces the options, keeping the scratch (results then depend on the new
+  /// options only). @throws std::invalid_argument as the constructor.
+  void set_options(const ForceClosureOptions& options);
 
   /// The exact verdict, each contact with its own mu. ~2 us for four contacts
   /// with exact cones, ~3 us with 32 edges (one core).

@@ -1013,6 +1013,13 @@ void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request) 
 }
 
 PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
+  PlanScratch scratch;
+  return Plan(object, request, &scratch);
+}
+
+PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScratch* plan_scratch) {
+  PlanScratch local_scratch;
+  if (plan_scratch == nullptr) plan_scratch = &local_scratch;
   const Clock::time_point start = Clock::now();
   CheckFields(request);
   PlanResult result;
@@ -1043,9 +1050,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
       std::max<std::int64_t>(1, request.max_sets / kMinSetsPerThread);
   const int threads = static_cast<int>(
       std::min<std::int64_t>({static_cast<std::int64_t>(request.threads), chunks, useful_threads}));
-  std::vector<ForceClosureSolver> solvers;
-  solvers.reserve(static_cast<std::size_t>(threads));
-  for (int w = 0; w < threads; ++w) solvers.emplace_back(solver_options);
+  std::vector<ForceClosureSolver>& solvers = plan_scratch->solvers_;
+  for (ForceClosureSolver& solver : solvers) solver.set_options(solver_options);
+  while (static_cast<int>(solvers.size()) < threads) solvers.emplace_back(solver_options);
   std::vector<WorkerOutput> outputs(static_cast<std::size_t>(threads));
   SearchInput input;
   input.request = &request;

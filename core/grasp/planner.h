@@ -200,7 +200,29 @@ inline constexpr double kDuplicateFraction = 0.01;
 /// from a non-unit quaternion), threads, method vs finger count.
 void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request);
 
-/// Plans. @throws std::invalid_argument as ValidatePlanRequest.
+/// Plan()'s per-thread solver scratch (as MuJoCo's mjData to its mjModel): a
+/// caller that plans repeatedly keeps one per thread and passes it, so the
+/// solvers' buffers (~2 MB each, one per search thread) are allocated once
+/// rather than per plan. Not thread-safe: one plan at a time. Move-only.
+class PlanScratch {
+ public:
+  PlanScratch() = default;
+  PlanScratch(PlanScratch&&) noexcept = default;
+  PlanScratch& operator=(PlanScratch&&) noexcept = default;
+
+  /// Solvers built so far (grows to the most threads a plan used).
+  int solver_count() const { return static_cast<int>(solvers_.size()); }
+
+ private:
+  friend PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScratch* scratch);
+  std::vector<ForceClosureSolver> solvers_;
+};
+
+/// Plans, reusing `scratch` (nullptr: a fresh one for this call). The result
+/// does not depend on the scratch's history.
+/// @throws std::invalid_argument as ValidatePlanRequest.
+PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScratch* scratch);
+/// Plans with a fresh scratch.
 PlanResult Plan(const ObjectModel& object, const PlanRequest& request);
 
 /// True when `p_P` and inward normal `n_P` (planning frame) satisfy `region`.

@@ -123,11 +123,12 @@ struct Latency {
 Latency MeasureLatency(grasp::Client& client, const grasp::ObjectModel& object, std::int64_t sets, int top_k,
                        int requests, std::size_t* grasps) {
   std::vector<double> local, remote, service, queue, transport, overhead;
+  grasp::PlanScratch scratch;  // kept across plans, as each graspd worker keeps one
   for (int i = 0; i < requests; ++i) {
     // The same seed each time: the same work, so the spread is the transport's.
     const grasp::PlanCall call = MakeCall(sets, 1, top_k);
     Clock::time_point t0 = Clock::now();
-    const grasp::PlanResult result = grasp::Plan(object, call.request);
+    const grasp::PlanResult result = grasp::Plan(object, call.request, &scratch);
     local.push_back(Ms(Clock::now() - t0));
     t0 = Clock::now();
     const grasp::PlanReply reply = CheckedPlan(client, call);
@@ -185,8 +186,9 @@ double MeasureLocalThroughput(const grasp::ObjectModel& object, int threads_coun
   const Clock::time_point t0 = Clock::now();
   for (int c = 0; c < threads_count; ++c) {
     threads.emplace_back([&, c] {
+      grasp::PlanScratch scratch;
       for (int i = 0; i < per_thread; ++i) {
-        grasp::Plan(object, MakeCall(sets, static_cast<std::uint64_t>(1 + i + per_thread * c)).request);
+        grasp::Plan(object, MakeCall(sets, static_cast<std::uint64_t>(1 + i + per_thread * c)).request, &scratch);
       }
     });
   }

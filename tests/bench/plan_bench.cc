@@ -67,9 +67,10 @@ Timed Run(const grasp::ObjectModel& object, grasp::PlanRequest request, int thre
   request.threads = threads;
   Timed best;
   best.wall_ms = 1e300;
+  grasp::PlanScratch scratch;  // kept across runs, as a graspd worker keeps one
   for (int r = 0; r < repeat; ++r) {
     const Clock::time_point start = Clock::now();
-    const grasp::PlanResult result = grasp::Plan(object, request);
+    const grasp::PlanResult result = grasp::Plan(object, request, &scratch);
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
     if (ms < best.wall_ms) {
       best.wall_ms = ms;

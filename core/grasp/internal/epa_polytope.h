@@ -249,7 +249,13 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
     // Walk the facets seen from s, starting at the closest one (it sees s since
     // h > d), and collect the horizon.
     const double visible_tol = visible_tolerance * (std::abs(h) + 1.0);
-    const std::uint32_t stamp = ++e->stamp;
+    if (++e->stamp == 0) {
+      // Wrapped (a long-lived solver, ~4e9 rounds): 0 is what fresh facets and
+      // the cleared table hold, so clear the table again and start over at 1.
+      for (int i = 0; i < (1 << EpaScratch::kLinkBits); ++i) e->links[static_cast<std::size_t>(i)].stamp = 0;
+      e->stamp = 1;
+    }
+    const std::uint32_t stamp = e->stamp;
     int stack_size = 0, visible_count = 0, horizon_count = 0;
     e->facets[static_cast<std::size_t>(closest)].seen = stamp;
     e->facets[static_cast<std::size_t>(closest)].visible = true;
