@@ -126,11 +126,15 @@ struct Outgoing {
 constexpr int kPlanLane = 0;
 constexpr int kObjectLane = 1;
 
-// Loads may take up to the mesh sandbox's wall limit (30 s): with two workers
-// or more, one is always left to plans, so uploads never stall all planning.
-std::array<int, WorkerPool::kLanes> ObjectLaneLimits(int threads) {
+// The pool has one worker more than the `threads` plan workers. Plans may use
+// `threads` of them, so a load never waits for running plans; loads (up to the
+// mesh sandbox's 30 s each) may use threads - 1 (at least 1), so with two plan
+// workers or more uploads never stall all planning either.
+int PoolWorkers(int threads) { return threads + 1; }
+std::array<int, WorkerPool::kLanes> LaneLimits(int threads) {
   std::array<int, WorkerPool::kLanes> limits{};
-  limits[kObjectLane] = threads >= 2 ? threads - 1 : 0;
+  limits[kPlanLane] = threads;
+  limits[kObjectLane] = std::max(1, threads - 1);
   return limits;
 }
 
@@ -163,9 +167,9 @@ class ServiceImpl {
         object_writers_(object_reader_.handle()),
         plan_cache_(options.reply_cache_per_client, options.reply_cache_clients),
         object_cache_(options.reply_cache_per_client, options.reply_cache_clients),
-        pool_(ResolveThreads(options.threads),
+        pool_(PoolWorkers(ResolveThreads(options.threads)),
               options.queue_capacity > 0 ? options.queue_capacity : 4 * ResolveThreads(options.threads),
-              ObjectLaneLimits(ResolveThreads(options.threads))) {
+              LaneLimits(ResolveThreads(options.threads))) {
     waitset_.Attach(stop_, 0);
     if (!options_.model_root.empty()) {
       std::error_code ec;
@@ -183,7 +187,7 @@ class ServiceImpl {
     StopReplier();
   }
 
-  int threads() const { return pool_.threads(); }
+  int threads() const { return pool_.lane_workers(kPlanLane); }
 
   void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model, const std::string& source,
                  bool replace = true) {
@@ -227,8 +231,8 @@ class ServiceImpl {
     PublishStatus();
     StartIntake();  // after the start-up objects are in the catalogue
     Clock::time_point next_status = Clock::now() + period;
-    Log("serving on DDS domain " + std::to_string(options_.domain_id) + " with " + std::to_string(pool_.threads()) +
-        " workers");
+    Log("serving on DDS domain " + std::to_string(options_.domain_id) + " with " + std::to_string(threads()) +
+        " plan workers and up to " + std::to_string(pool_.lane_workers(kObjectLane)) + " for loads");
     while (!stop_.triggered()) {
       waitset_.Wait(std::max(Clock::duration::zero(), next_status - Clock::now()));
       if (Clock::now() >= next_status) {
@@ -806,7 +810,7 @@ class ServiceImpl {
       std::shared_lock<std::shared_mutex> lock(catalogue_mutex_);
       info.objects = static_cast<int>(catalogue_.size());
     }
-    info.workers = pool_.threads();
+    info.workers = threads();
     info.queue_depth = pool_.queue_depth();
     info.queue_capacity = pool_.capacity() * WorkerPool::kLanes;  // as queue_depth, over both lanes (split evenly)
     info.in_flight = pool_.in_flight();

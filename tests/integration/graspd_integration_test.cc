@@ -596,6 +596,37 @@ TEST_F(GraspdTest, AnUnloadDoesNotWaitBehindAHangingLoad) {
   ASSERT_TRUE(graspd->WaitExit(seconds(20)).has_value());
 }
 
+// Plans filling every plan worker do not hold up a load: loads have a worker
+// of their own.
+TEST_F(GraspdTest, ALoadIsServedWhileLongPlansHoldEveryPlanWorker) {
+  const auto graspd = StartWithDemoObjects({"--threads", "1"});
+  Client client(OptionsFor(domain_));
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
+  ASSERT_FALSE(services.empty());
+  EXPECT_EQ(services[0].workers, 1);
+  PlanCall endless = SmallCall("cylinder");
+  endless.request.max_sets = services[0].limits.max_sets;
+  endless.request.time_budget_ms = services[0].limits.max_time_budget_ms;  // 30 s by default
+  endless.deadline_ms = services[0].limits.max_deadline_ms;
+  ASSERT_GE(endless.request.time_budget_ms, 20000.0) << "the test needs a plan far longer than the load below";
+  std::future<PlanReply> pending = client.PlanAsync(endless, kCallTimeout);
+  ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
+  ObjectCall load;
+  load.operation = ObjectCall::Operation::kLoadPrimitive;
+  load.name = "box";
+  load.source = "box:x=0.1,y=0.2,z=0.3";
+  const Clock::time_point sent = Clock::now();
+  const ObjectReply loaded = client.Object(load, kCallTimeout);
+  EXPECT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
+  EXPECT_LT(Clock::now() - sent, seconds(10));  // far below the plan's 20 s and more
+  EXPECT_EQ(pending.wait_for(milliseconds(0)), std::future_status::timeout) << "the plan ended first";
+  graspd->Signal(SIGTERM);
+  ASSERT_EQ(pending.wait_for(seconds(20)), std::future_status::ready);
+  EXPECT_EQ(pending.get().status, ReplyStatus::kShuttingDown);
+  ASSERT_TRUE(graspd->WaitExit(seconds(20)).has_value());
+}
+
 TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
   const auto graspd = StartWithDemoObjects();
   Client client(OptionsFor(domain_));
