@@ -623,6 +623,34 @@ TEST(PlannerTest, TinyTimeBudgetStillSearchesAFirstChunk) {
   ExpectValidGrasps(*sphere, request, result);
 }
 
+// A hard budget (a service's deadline) does not insist on a first top_k: spent
+// before the search, it returns the first chunk's count and no grasp, where
+// the soft one ranks a first top_k. Unspent, it changes nothing.
+TEST(PlannerTest, HardBudgetReturnsOnlyWhatIsEvaluatedInTime) {
+  const auto sphere = Sphere(500);
+  PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);
+  request.top_k = 20;
+  request.time_budget_ms = 1e-6;
+  const PlanResult soft = Plan(*sphere, request);
+  request.hard_budget = true;
+  const PlanResult hard = Plan(*sphere, request);
+  EXPECT_EQ(hard.stats.sets, soft.stats.sets);  // the first work item, drawn whatever the budget
+  EXPECT_GE(soft.grasps.size(), 10u);
+  EXPECT_TRUE(hard.grasps.empty());
+  request.max_sets = 3000;
+  request.time_budget_ms = 1e9;
+  const PlanResult roomy = Plan(*sphere, request);
+  request.hard_budget = false;
+  const PlanResult reference = Plan(*sphere, request);
+  ASSERT_EQ(roomy.grasps.size(), reference.grasps.size());
+  ASSERT_FALSE(reference.grasps.empty());
+  for (std::size_t g = 0; g < reference.grasps.size(); ++g) {
+    EXPECT_EQ(roomy.grasps[g].set, reference.grasps[g].set);
+    EXPECT_EQ(roomy.grasps[g].epsilon, reference.grasps[g].epsilon);
+    EXPECT_EQ(roomy.grasps[g].min_mu, reference.grasps[g].min_mu);
+  }
+}
+
 TEST(PlannerTest, AllocationsDoNotGrowWithSets) {
   const auto sphere = Sphere(2000);
   PlanRequest request = FourAnywhere(0.5, 1000);

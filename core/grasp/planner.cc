@@ -1203,9 +1203,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // after as many exact tests that found open sets as the search's first work
     // items hold (kChunkSets per thread, drawn whatever the budget): a budget spent
     // before the search tests what it drew, as testing every set did, and a larger
-    // one overruns by at most that many tests.
+    // one overruns by at most that many tests. A hard budget stops at once.
     const bool budget_spent = over_budget();
-    if (cancelled() || (budget_spent && (kept.size() + evaluated.size() >= top_k ||
+    if (cancelled() || (budget_spent && (request.hard_budget || kept.size() + evaluated.size() >= top_k ||
                                          open_after_budget >= kChunkSets * threads))) {
       pending.clear();  // rank what is evaluated
       continue;
@@ -1308,6 +1308,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const std::size_t scored = kept.size();
   for (std::size_t i = 0; i < scored; ++i) {
     Found& g = found[static_cast<std::size_t>(kept[i])];
+    if (request.hard_budget && over_budget()) {
+      g.min_mu = std::numeric_limits<double>::quiet_NaN();  // no time left for it
+      continue;
+    }
     FillGrasp(g, contacts, n, &grasp);
     g.min_mu = solver.CalcMinFriction(grasp);
   }

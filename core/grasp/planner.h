@@ -107,6 +107,12 @@ struct PlanRequest {
   /// are always drawn), so a budget that found grasps among those returns some
   /// (fewer than top_k when near-duplicates are among those first ones).
   double time_budget_ms{0.0};
+  /// Makes time_budget_ms a hard limit (a service's deadline): once it is spent,
+  /// the ranking returns the grasps evaluated by then, possibly none (no first
+  /// top_k is insisted on), and min_mu is left NaN for returned grasps it has
+  /// no time for. Plan() then overruns the budget by a few hundred sets' work
+  /// at most.
+  bool hard_budget{false};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
@@ -145,7 +151,9 @@ struct PlannedContact {
 struct PlannedGrasp {
   int rank{0};            ///< 1-based
   double epsilon{0.0};    ///< Ferrari-Canny, torques about the centroid, see force_closure.h
-  double min_mu{0.0};     ///< smallest closing friction (NaN if the solver found none)
+  /// Smallest closing friction; NaN if the solver found none, or if a hard
+  /// budget ran out before it was computed.
+  double min_mu{0.0};
   bool geometric{false};  ///< accepted by the paper's test
   std::int64_t set{0};    ///< index of the drawn set (reproduce with the same seed)
   std::vector<PlannedContact> contacts;  ///< one per finger, in request order
