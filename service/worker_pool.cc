@@ -21,6 +21,7 @@ WorkerPool::WorkerPool(int threads, int queue_capacity, std::array<int, 2> lane_
   }
   workers_.reserve(static_cast<std::size_t>(threads));
   for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { Work(); });
+  timer_ = std::thread([this] { Expire(); });
 }
 
 WorkerPool::~WorkerPool() { Shutdown(); }
@@ -31,10 +32,46 @@ bool WorkerPool::TrySubmit(Job job, int lane) {
     std::lock_guard<std::mutex> lock(mutex_);
     std::deque<Job>& queue = queues_[lane];
     if (stopping_ || static_cast<int>(queue.size()) >= capacity_) return false;
+    const bool timed = job.expire != nullptr && job.deadline != Clock::time_point::max();
     queue.push_back(std::move(job));
+    if (timed) deadline_changed_.notify_one();
   }
   ready_.notify_one();
   return true;
+}
+
+void WorkerPool::Expire() {
+  std::vector<Job> due;
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stopping_) {
+    Clock::time_point next = Clock::time_point::max();
+    const Clock::time_point now = Clock::now();
+    for (std::deque<Job>& queue : queues_) {
+      for (auto it = queue.begin(); it != queue.end();) {
+        if (it->expire == nullptr) {
+          ++it;
+        } else if (it->deadline <= now) {
+          due.push_back(std::move(*it));
+          it = queue.erase(it);
+        } else {
+          next = std::min(next, it->deadline);
+          ++it;
+        }
+      }
+    }
+    if (!due.empty()) {
+      lock.unlock();
+      for (Job& job : due) job.expire();  // replies: outside the lock
+      due.clear();
+      lock.lock();
+      continue;
+    }
+    if (next == Clock::time_point::max()) {
+      deadline_changed_.wait(lock);
+    } else {
+      deadline_changed_.wait_until(lock, next);
+    }
+  }
 }
 
 void WorkerPool::Shutdown() {
@@ -49,6 +86,8 @@ void WorkerPool::Shutdown() {
     }
   }
   ready_.notify_all();
+  deadline_changed_.notify_all();
+  if (timer_.joinable()) timer_.join();
   for (Job& job : rejected) {
     if (job.reject) job.reject();
   }

@@ -4,24 +4,37 @@
 // at once (the service answers BUSY) instead of stalling request intake; lanes
 // are served in turn, so a flood in one lane neither starves nor fills another.
 // A lane may be limited to fewer workers than the pool has, so that slow jobs of
-// that lane (mesh loads) never hold every worker.
+// that lane (mesh loads) never hold every worker. A job queued with a deadline
+// that is still queued then is expired (the service answers DEADLINE_EXCEEDED at
+// the deadline, not once a worker is free).
 
 #include <array>
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <deque>
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace grasp::service {
 
 class WorkerPool {
  public:
+  using Clock = std::chrono::steady_clock;
   struct Job {
+    Job() = default;
+    Job(std::function<void()> run_job, std::function<void()> reject_job, std::function<void()> expire_job = nullptr,
+        Clock::time_point expire_at = Clock::time_point::max())
+        : run(std::move(run_job)), reject(std::move(reject_job)), expire(std::move(expire_job)), deadline(expire_at) {}
     std::function<void()> run;     ///< on a worker thread
     std::function<void()> reject;  ///< instead of run, when the pool shuts down first
+    /// Instead of run, when still queued at `deadline` (on the pool's timer
+    /// thread, at the deadline); none when empty.
+    std::function<void()> expire;
+    Clock::time_point deadline{Clock::time_point::max()};
   };
 
   static constexpr int kLanes = 2;
@@ -41,7 +54,8 @@ class WorkerPool {
   bool TrySubmit(Job job, int lane = 0);
 
   /// Stops accepting jobs, calls `reject` of every queued job not yet started (on
-  /// the calling thread), lets running jobs finish and joins the workers.
+  /// the calling thread), lets running jobs finish and joins the workers and the
+  /// timer.
   void Shutdown();
 
   int threads() const { return static_cast<int>(workers_.size()); }
@@ -53,6 +67,8 @@ class WorkerPool {
 
  private:
   void Work();
+  // The timer thread: expires queued jobs whose deadline has come.
+  void Expire();
   // The lane whose job a free worker takes next, or -1; under mutex_.
   int NextLane() const;
 
@@ -66,6 +82,8 @@ class WorkerPool {
   std::array<int, kLanes> lane_running_{};  // jobs of each lane running
   bool stopping_{false};
   std::vector<std::thread> workers_;
+  std::condition_variable deadline_changed_;  // a job with a deadline was queued, or stopping
+  std::thread timer_;
 };
 
 }  // namespace grasp::service

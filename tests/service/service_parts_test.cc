@@ -248,6 +248,38 @@ TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
   EXPECT_EQ(order, "opopp");
 }
 
+// A job still queued at its deadline is expired then (on the pool's timer),
+// not when a worker frees up; others queued with it are untouched.
+TEST(WorkerPoolTest, QueuedJobsExpireAtTheirDeadline) {
+  using Clock = std::chrono::steady_clock;
+  WorkerPool pool(1, 4);
+  std::promise<void> release;
+  std::shared_future<void> released = release.get_future().share();
+  std::promise<void> started;
+  ASSERT_TRUE(pool.TrySubmit({[&] {
+                                started.set_value();
+                                released.wait();
+                              },
+                              nullptr}));
+  started.get_future().wait();  // the worker is busy: everything below queues
+  std::atomic<int> ran{0}, expired_late{0};
+  std::promise<void> expired;
+  WorkerPool::Job soon{[&] { ++ran; }, nullptr, [&] { expired.set_value(); }, Clock::now() + std::chrono::milliseconds(50)};
+  WorkerPool::Job untimed{[&] { ++ran; }, nullptr};
+  WorkerPool::Job later{[&] { ++ran; }, nullptr, [&] { ++expired_late; }, Clock::now() + std::chrono::minutes(10)};
+  ASSERT_TRUE(pool.TrySubmit(std::move(later)));
+  ASSERT_TRUE(pool.TrySubmit(std::move(soon)));
+  ASSERT_TRUE(pool.TrySubmit(std::move(untimed)));
+  // The worker stays busy until the first deadline's job has been expired.
+  ASSERT_EQ(expired.get_future().wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  EXPECT_EQ(pool.queue_depth(), 2);
+  release.set_value();
+  while (ran.load() < 2) std::this_thread::yield();
+  pool.Shutdown();
+  EXPECT_EQ(ran.load(), 2);
+  EXPECT_EQ(expired_late.load(), 0);
+}
+
 TEST(WorkerPoolTest, RefusesBadSizes) {
   EXPECT_NE(ErrorOf([] { WorkerPool(0, 1); }).find("worker threads 0"), std::string::npos);
   EXPECT_NE(ErrorOf([] { WorkerPool(1, 0); }).find("queue capacity 0"), std::string::npos);
