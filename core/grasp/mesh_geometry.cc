@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cassert>
+#include <array>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <utility>
 
 #include <Eigen/Geometry>
@@ -24,7 +27,141 @@ std::uint64_t EdgeKey(int a, int b) {
 
 void Rewind(Eigen::Vector3i* t) { std::swap((*t)[1], (*t)[2]); }
 
+using Cell = std::array<std::int64_t, 3>;
+
+// Open-addressing map from a grid cell to the last vertex put in it (a flat table:
+// a node-based map costs an allocation per vertex, which dominated the weld).
+class CellTable {
+ public:
+  explicit CellTable(std::size_t max_cells) {
+    std::size_t capacity = 16;
+    while (capacity < 2 * max_cells) capacity *= 2;
+    mask_ = capacity - 1;
+    slots_.assign(capacity, Entry{});
+  }
+  /// The head of `cell`, to set: the cell's last vertex, or -1 if it has none yet.
+  std::int32_t& Slot(const Cell& cell) {
+    std::size_t at = Hash(cell) & mask_;
+    while (slots_[at].head >= 0 && slots_[at].cell != cell) at = (at + 1) & mask_;
+    slots_[at].cell = cell;  // harmless when the caller leaves the slot empty
+    return slots_[at].head;
+  }
+  std::int32_t Find(const Cell& cell) const {
+    for (std::size_t at = Hash(cell) & mask_; slots_[at].head >= 0; at = (at + 1) & mask_) {
+      if (slots_[at].cell == cell) return slots_[at].head;
+    }
+    return -1;
+  }
+
+ private:
+  struct Entry {  // the key and its value side by side: one cache line per probe
+    Cell cell{};
+    std::int32_t head{-1};
+  };
+  static std::size_t Hash(const Cell& c) {
+    std::uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (std::int64_t k : c) {
+      h ^= static_cast<std::uint64_t>(k) * 0xbf58476d1ce4e5b9ULL;
+      h = (h ^ (h >> 29)) * 0x94d049bb133111ebULL;
+    }
+    return static_cast<std::size_t>(h ^ (h >> 32));
+  }
+  std::size_t mask_{0};
+  std::vector<Entry> slots_;
+};
+
 }  // namespace
+
+VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices_in,
+                              std::vector<Eigen::Vector3i>* triangles_in, double rel_tolerance) {
+  std::vector<Eigen::Vector3d>& vertices = *vertices_in;
+  std::vector<Eigen::Vector3i>& triangles = *triangles_in;
+  assert(rel_tolerance >= 0.0);
+  VertexMerge out;
+  if (vertices.size() < 2) return out;
+  Eigen::Vector3d lo = vertices.front();
+  Eigen::Vector3d hi = vertices.front();
+  for (const Eigen::Vector3d& v : vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const Eigen::Vector3d extent = hi - lo;  // may overflow for a hostile soup
+  const double diagonal = std::hypot(extent.x(), extent.y(), extent.z());
+  const double tolerance = rel_tolerance * diagonal;
+  // A tolerance this small or a box this large would make cell indices meaningless;
+  // such objects are refused by size later anyway.
+  if (!std::isfinite(diagonal) || !(tolerance >= std::numeric_limits<double>::min())) return out;
+  out.tolerance = tolerance;
+  // Cells of kCellsPerTolerance tolerances: a vertex within the tolerance of
+  // another lies in the same cell or, along an axis, in the neighbour whose face is
+  // within the tolerance; so most vertices need one cell searched, not 27. And as
+  // vertices kept are more than the tolerance apart, a cell holds at most ~5^3 of
+  // them whatever the input: the search stays O(1) per vertex.
+  constexpr double kCellsPerTolerance = 4.0;
+  const double cell_size = kCellsPerTolerance * tolerance;
+  const double near_face = 1.0 / kCellsPerTolerance;  // the tolerance, in cells
+  // Coordinates are below diagonal / cell_size = 1 / (4 rel_tolerance) cells: the
+  // clamp only guards the conversion.
+  constexpr double kMaxCell = 0x1.0p52;
+  const double tolerance_sq = tolerance * tolerance;
+  CellTable head(vertices.size());               // cell -> last kept vertex in it
+  std::vector<std::int32_t> next_in_cell;        // per kept vertex (new index)
+  next_in_cell.reserve(vertices.size());
+  std::vector<std::int32_t> new_index(vertices.size(), -1);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    const Eigen::Vector3d p = vertices[i];
+    Cell home;
+    std::array<int, 3> side{};  // -1, 0 or +1: the neighbour to search along each axis
+    for (int d = 0; d < 3; ++d) {
+      const double u = std::min((p[d] - lo[d]) / cell_size, kMaxCell);
+      const double f = std::floor(u);
+      home[static_cast<std::size_t>(d)] = static_cast<std::int64_t>(f);
+      const double fraction = u - f;
+      side[static_cast<std::size_t>(d)] =
+          fraction <= near_face ? -1 : (fraction >= 1.0 - near_face ? 1 : 0);
+    }
+    std::int32_t best = -1;
+    double best_sq = std::numeric_limits<double>::infinity();
+    for (int corner = 0; corner < 8; ++corner) {
+      Cell c = home;
+      bool skip = false;
+      for (int d = 0; d < 3; ++d) {
+        if (((corner >> d) & 1) == 0) continue;
+        const int step = side[static_cast<std::size_t>(d)];
+        skip = skip || step == 0;
+        c[static_cast<std::size_t>(d)] += step;
+      }
+      if (skip) continue;
+      for (std::int32_t k = head.Find(c); k >= 0; k = next_in_cell[static_cast<std::size_t>(k)]) {
+        const double d_sq = (vertices[static_cast<std::size_t>(k)] - p).squaredNorm();
+        // The nearest within the tolerance; the earliest kept on a tie.
+        if (d_sq <= tolerance_sq && (d_sq < best_sq || (d_sq == best_sq && k < best))) {
+          best = k;
+          best_sq = d_sq;
+        }
+      }
+    }
+    if (best >= 0) {
+      new_index[i] = best;
+      ++out.merged;
+      continue;
+    }
+    const auto index = static_cast<std::int32_t>(kept);
+    vertices[kept++] = p;  // kept <= i: compacts in place, in order
+    new_index[i] = index;
+    std::int32_t& slot = head.Slot(home);
+    next_in_cell.push_back(slot);
+    slot = index;
+  }
+  vertices.resize(kept);
+  if (out.merged > 0) {
+    for (Eigen::Vector3i& t : triangles) {
+      for (int j = 0; j < 3; ++j) t[j] = new_index[static_cast<std::size_t>(t[j])];
+    }
+  }
+  return out;
+}
 
 MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
                          std::vector<Eigen::Vector3i>* triangles_in, double degenerate_rel_area) {
@@ -55,6 +192,34 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
     }
   }
   triangles.resize(kept);
+
+  // 1b. Duplicates: a face written twice (in either winding) would count its area
+  // twice and make every edge of it non-manifold. Sorting by vertex set keeps the
+  // first copy whatever the hash or platform.
+  {
+    std::vector<std::pair<std::array<int, 3>, std::int32_t>> keyed(triangles.size());
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      std::array<int, 3> key{triangles[t][0], triangles[t][1], triangles[t][2]};
+      std::sort(key.begin(), key.end());
+      keyed[t] = {key, static_cast<std::int32_t>(t)};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    std::vector<char> duplicate(triangles.size(), 0);
+    for (std::size_t k = 1; k < keyed.size(); ++k) {
+      if (keyed[k].first == keyed[k - 1].first) {
+        duplicate[static_cast<std::size_t>(keyed[k].second)] = 1;  // a later copy
+      }
+    }
+    kept = 0;
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      if (duplicate[t] != 0) {
+        ++out.duplicate_dropped;
+      } else {
+        triangles[kept++] = triangles[t];
+      }
+    }
+    triangles.resize(kept);
+  }
   if (triangles.empty()) {
     vertices.clear();
     return out;

@@ -12,6 +12,7 @@ namespace grasp::internal {
 /// What AnalyseMesh found and derived. Lengths in the mesh's units.
 struct MeshAnalysis {
   std::int64_t degenerate_dropped{0};     ///< repeated vertex or ~zero area
+  std::int64_t duplicate_dropped{0};      ///< same three vertices as an earlier triangle
   std::int64_t boundary_edges{0};         ///< edges used by one triangle
   std::int64_t nonmanifold_edges{0};      ///< edges used by three or more triangles
   std::int64_t orientation_conflicts{0};  ///< two-triangle edges left wound alike
@@ -25,9 +26,32 @@ struct MeshAnalysis {
   Eigen::Vector3d bbox_max_O{Eigen::Vector3d::Zero()};
 };
 
+/// What MergeNearVertices did.
+struct VertexMerge {
+  std::int64_t merged{0};  ///< vertices mapped onto another (and removed)
+  double tolerance{0.0};   ///< the distance used: rel_tolerance x bounding-box diagonal
+};
+
+/// Merges vertices closer than `rel_tolerance` times the bounding-box diagonal of
+/// the vertices, so that copies of one vertex that differ by rounding (as a seam
+/// at sin(2 pi) ~ 1e-16 instead of 0) become one. Vertices are taken in order;
+/// each one within the tolerance of an earlier kept vertex is mapped onto the
+/// nearest such (the lowest index on ties) and removed, the others are kept at
+/// their own positions, in order. So the result depends only on the input and its
+/// order, and vertices farther apart than the tolerance always stay distinct.
+/// Runs in O(n) expected time with a hash grid of cells four tolerances wide.
+/// Vertices no triangle uses are kept (and merged) like the others. Triangles are
+/// renumbered; any made degenerate (a repeated vertex) are left to AnalyseMesh.
+/// Nothing is merged when the diagonal is zero or not finite (an overflowing box).
+/// Preconditions: indices are in range; coordinates are finite; rel_tolerance >= 0.
+VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices,
+                              std::vector<Eigen::Vector3i>* triangles, double rel_tolerance);
+
 /// Cleans and orients a welded triangle soup in place:
 ///  1. drops triangles with a repeated vertex or with twice their area below
-///     `degenerate_rel_area` times their longest edge squared;
+///     `degenerate_rel_area` times their longest edge squared; then drops every
+///     triangle with the same three vertices as an earlier one (in any order, so
+///     either winding: a face written twice), keeping the first;
 ///  2. drops vertices no triangle uses (and renumbers);
 ///  3. builds the edge map (sorted vertex pairs) to count boundary and non-manifold
 ///     edges, and re-winds triangles so that neighbours across two-triangle edges

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cctype>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <filesystem>
@@ -41,6 +42,15 @@ namespace {
 // longest edge squared, i.e. its height is ~1e-12 of its length: its normal is
 // then noise.
 constexpr double kDegenerateRelArea = 1e-12;
+// Vertices closer than this fraction of the mesh's bounding-box diagonal are one
+// vertex. Copies of a vertex that differ only by rounding (a seam at sin(2 pi) ~
+// -2e-16 written instead of 0, sums of node transforms) are ~1e-16 of the size
+// apart, which no exact weld (ours, or assimp's, whose ULP test fails near a zero
+// coordinate) merges: the mesh would be reported open. 1e-9 is 1e6 times above
+// double rounding, yet 100 times below float resolution at the mesh's own scale
+// (6e-8), so no two vertices a float file places apart at coordinates of its size
+// are merged, and nothing is lost that a hand could feel (1 nm on a 1 m object).
+constexpr double kWeldRelTolerance = 1e-9;
 // A "closed" mesh whose enclosed volume is below this fraction of its bounding-box
 // diagonal cubed (a doubly covered sheet, say) has no usable volume centroid.
 constexpr double kMinRelVolume = 1e-12;
@@ -587,6 +597,7 @@ struct PositionHash {
 struct GatheredMesh {
   std::vector<Eigen::Vector3d> vertices;
   std::vector<Eigen::Vector3i> triangles;
+  internal::VertexMerge merge;  // what the tolerance weld merged
 };
 
 Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
@@ -671,8 +682,9 @@ void GatherScene(const aiScene& scene, double scale, const std::string& source, 
   }
 }
 
-// Checks an untrusted soup and welds its vertices by exact position (in order of
-// first use by a triangle), which drops vertices no triangle uses.
+// Checks an untrusted soup and welds its vertices: by exact position first (in
+// order of first use by a triangle, which drops vertices no triangle uses), then
+// those within kWeldRelTolerance of the size (rounding), in that order.
 GatheredMesh WeldSoup(MeshSoup* soup, const std::string& source) {
   constexpr std::size_t kMaxCount = static_cast<std::size_t>(std::numeric_limits<int>::max());
   if (soup->vertices.size() > kMaxCount || soup->triangles.size() > kMaxCount) {
@@ -723,6 +735,7 @@ GatheredMesh WeldSoup(MeshSoup* soup, const std::string& source) {
   }
   soup->vertices.clear();
   soup->vertices.shrink_to_fit();
+  out.merge = internal::MergeNearVertices(&out.vertices, &out.triangles, kWeldRelTolerance);
   return out;
 }
 
@@ -870,6 +883,13 @@ struct ObjectModelBuilder {
     MeshAnalysis analysis = AnalyseMesh(&gathered.vertices, &gathered.triangles,
                                         kDegenerateRelArea);
     report.degenerate_triangles_dropped = analysis.degenerate_dropped;
+    if (gathered.merge.merged > 0) {
+      // Two digits: the tolerance is a derived bound, not a value the user gave.
+      char tolerance[32];
+      std::snprintf(tolerance, sizeof tolerance, "%.2g", gathered.merge.tolerance);
+      report.warnings.push_back(std::to_string(gathered.merge.merged) + " vertices within " +
+                                tolerance + " m of another merged into it (rounding)");
+    }
     if (gathered.triangles.empty()) {
       std::string message = "mesh '" + source + "' has no triangles";
       if (analysis.degenerate_dropped > 0) {
@@ -896,6 +916,10 @@ struct ObjectModelBuilder {
     if (analysis.degenerate_dropped > 0) {
       report.warnings.push_back(std::to_string(analysis.degenerate_dropped) +
                                 " degenerate triangles dropped");
+    }
+    if (analysis.duplicate_dropped > 0) {
+      report.warnings.push_back(std::to_string(analysis.duplicate_dropped) +
+                                " duplicate triangles dropped (the same three vertices as another)");
     }
     if (analysis.boundary_edges > 0) {
       report.warnings.push_back("mesh is open (not watertight): " +

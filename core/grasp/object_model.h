@@ -53,7 +53,8 @@ struct ObjectReport {
   /// L for torques: the largest distance from the centroid to the surface (for a
   /// mesh, to its farthest vertex, which is the same thing).
   double characteristic_length{0.0};
-  /// e.g. open or non-manifold mesh, degenerate triangles dropped, "winding was
+  /// e.g. open or non-manifold mesh, degenerate or duplicate triangles dropped,
+  /// "N vertices within D m of another merged into it (rounding)", "winding was
   /// inward-facing; flipped", and assimp's own warnings prefixed "assimp: ".
   std::vector<std::string> warnings;
 };
@@ -142,9 +143,11 @@ class ObjectModel {
   // All of them throw std::invalid_argument for a SamplingOptions::count outside
   // 0..kMaxSurfaceSamples.
   /// Loads any format assimp reads, merging all meshes with their node transforms
-  /// (and welding coincident vertices across meshes). Points and lines are dropped,
-  /// degenerate triangles are dropped and counted, an open or non-manifold mesh loads
-  /// with a warning, and the winding is made consistent and inward-facing.
+  /// (and welding coincident vertices across meshes, as FromMeshSoup does). Points
+  /// and lines are dropped, degenerate triangles are dropped and counted, triangles
+  /// repeating another's three vertices (a face written twice, in either winding)
+  /// are dropped with a warning, an open or non-manifold mesh loads with a warning,
+  /// and the winding is made consistent and inward-facing.
   /// @throws std::runtime_error with the path and assimp's message for a missing,
   ///         unreadable, unsupported or malformed file (or ours, for the files
   ///         ReadMeshSoup refuses before parsing); std::invalid_argument (with
@@ -157,8 +160,11 @@ class ObjectModel {
       const std::string& bytes, const std::string& format_hint, LengthUnit unit,
       const SamplingOptions& sampling = {}, const std::string& name = "");
   /// Builds a mesh model from a soup (from ReadMeshSoup, possibly in another
-  /// process, so it is not trusted): welds vertices by exact position, then cleans,
-  /// orients, reports and samples as LoadMesh does. `source` names the mesh in the
+  /// process, so it is not trusted): welds vertices by exact position and then
+  /// those closer than 1e-9 of the bounding-box diagonal (copies that differ by
+  /// rounding; a warning says how many), keeping the first of each at its own
+  /// position, then cleans, orients, reports and samples as LoadMesh does. The
+  /// same soup always gives the same model. `source` names the mesh in the
   /// report and in errors; the soup's warnings open the report's warnings.
   /// @throws std::invalid_argument naming `source` for a bad sample count, more
   ///         than 2^31 - 1 vertices or triangles, a NaN or infinite vertex, a
