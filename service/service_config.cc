@@ -4,7 +4,6 @@
 #include <cctype>
 #include <fstream>
 #include <iostream>
-#include <set>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -123,7 +122,8 @@ void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig
       const auto name = Get<std::string>(objects[i], "name", where);
       const auto spec = Get<std::string>(objects[i], "spec", where);
       if (name.empty()) throw std::invalid_argument(where + ".name is empty");
-      config.objects.push_back({name, ResolveSpec(spec, s.model_root.empty() ? base : s.model_root)});
+      config.objects.push_back(
+          {name, ResolveSpec(spec, s.model_root.empty() ? base : s.model_root), ObjectOrigin::kConfigFile, where});
     }
   }
   if (doc.contains("limits")) {
@@ -141,6 +141,34 @@ void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig
     if (l.contains("max_top_k")) lim.max_top_k = Get<int>(l, "max_top_k", w);
     if (l.contains("max_mesh_bytes")) lim.max_mesh_bytes = Get<std::int64_t>(l, "max_mesh_bytes", w);
     if (l.contains("max_objects")) lim.max_objects = Get<int>(l, "max_objects", w);
+  }
+}
+
+// "object 'a' is named twice on the command line (--object a=... and --object a=...)".
+namespace {
+std::string NamedTwice(const StartupObject& first, const StartupObject& second) {
+  const auto place = [](ObjectOrigin origin) {
+    return origin == ObjectOrigin::kConfigFile ? "in the configuration file" : "on the command line";
+  };
+  const auto entry = [](const StartupObject& object) {
+    return object.where.empty() ? "'" + object.spec + "'" : object.where;
+  };
+  std::string message = "object '" + first.name + "' is named ";
+  if (first.origin == second.origin) {
+    message += std::string("twice ") + place(first.origin) + " (" + entry(first) + " and " + entry(second) + ")";
+  } else {
+    message += std::string("both ") + place(first.origin) + " (" + entry(first) + ") and " +
+               place(second.origin) + " (" + entry(second) + ")";
+  }
+  return message + "; give each object a name of its own";
+}
+}  // namespace
+
+void CheckObjectNames(const GraspdConfig& config) {
+  std::map<std::string, const StartupObject*> seen;
+  for (const StartupObject& object : config.objects) {
+    const auto [it, inserted] = seen.emplace(object.name, &object);
+    if (!inserted) throw std::invalid_argument(NamedTwice(*it->second, object));
   }
 }
 
@@ -178,7 +206,7 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
       if (eq == std::string::npos || eq == 0 || eq + 1 == v.size()) {
         throw std::invalid_argument("--object '" + v + "' is not NAME=SPEC");
       }
-      config.objects.push_back({v.substr(0, eq), v.substr(eq + 1)});
+      config.objects.push_back({v.substr(0, eq), v.substr(eq + 1), ObjectOrigin::kCommandLine, "--object " + v});
     } else if (arg == "--domain") {
       config.service.domain_id = ParseInt(value(), "--domain");
     } else if (arg == "--threads") {
@@ -189,6 +217,7 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
     }
   }
   ValidateServiceOptions(config.service);
+  CheckObjectNames(config);
   return config;
 }
 
@@ -201,6 +230,7 @@ std::string CatalogueSource(const fs::path& file, const fs::path& root) {
   const fs::path relative = fs::relative(file, root, ec);
   return ec || relative.empty() || *relative.begin() == ".." ? file.string() : relative.string();
 }
+
 }  // namespace
 
 void LoadStartupObjects(const GraspdConfig& config, Service& service, const std::atomic<bool>* cancel) {
@@ -208,6 +238,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
   SamplingOptions sampling;
   sampling.count = config.service.default_sample_count;
   const fs::path root = config.service.model_root;
+  // Checked first: a clash should not wait for a folder's meshes to load.
+  CheckObjectNames(config);
   // A name is loaded once: the first folder's file of a stem wins over later
   // folders', and an object named explicitly (config or --object) over any file.
   std::map<std::string, std::string> from_folders;  // name -> file
@@ -236,12 +268,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
       }
     }
   }
-  std::set<std::string> explicit_names;
   for (const StartupObject& object : config.objects) {
     if (cancelled()) return;
-    if (!explicit_names.insert(object.name).second) {
-      throw std::invalid_argument("object '" + object.name + "' is named twice (config objects and --object)");
-    }
     if (const auto it = from_folders.find(object.name); it != from_folders.end()) {
       std::cerr << "graspd: warning: object '" << object.name << "' (" << object.spec << ") replaces '"
                 << it->second << "' from the models folder\n";

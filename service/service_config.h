@@ -33,9 +33,15 @@
 
 namespace grasp::service {
 
+/// Where a start-up object was named, for messages.
+enum class ObjectOrigin { kConfigFile, kCommandLine };
+
 struct StartupObject {
   std::string name;
   std::string spec;  ///< as grasp::ObjectModel::FromSpec; mesh paths already resolved
+  ObjectOrigin origin{ObjectOrigin::kCommandLine};
+  /// The entry as the user wrote it: "config.objects[1]" or "--object NAME=SPEC".
+  std::string where;
 };
 
 struct GraspdConfig {
@@ -50,17 +56,26 @@ struct GraspdConfig {
 const char* GraspdUsage();
 
 /// Parses the command line (argv[0] excluded), reading --config's file.
-/// @throws std::invalid_argument naming the option, key or value at fault.
+/// @throws std::invalid_argument naming the option, key or value at fault, or
+/// an object name given twice (CheckObjectNames).
 GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args);
 
 /// Applies a configuration document to `config`; `base` is the folder relative
 /// paths are resolved from. @throws std::invalid_argument naming the key.
 void ApplyConfigJson(const std::string& text, const std::filesystem::path& base, GraspdConfig& config);
 
+/// @throws std::invalid_argument when two of config.objects share a name: "object
+/// 'a' is named twice in the configuration file (config.objects[0] and
+/// config.objects[1])", "... twice on the command line (--object a=... and
+/// --object a=...)" or "... both in the configuration file (...) and on the
+/// command line (...)".
+void CheckObjectNames(const GraspdConfig& config);
+
 /// Loads the start-up objects (folders, then the file's and --object's) into
-/// `service`. A folder's unreadable mesh, a file of a stem already taken and a
-/// file of no mesh format are skipped with a warning on stderr naming it; an
-/// explicit object that fails to load is an error. Once `*cancel` is set (a
+/// `service`. Two explicit objects of one name are an error (CheckObjectNames),
+/// raised before anything is loaded. A folder's unreadable mesh, a file of a
+/// stem already taken and a file of no mesh format are skipped with a warning
+/// on stderr naming it; an explicit object that fails to load is an error. Once `*cancel` is set (a
 /// signal during start-up) it returns early: a folder's mesh being parsed in the
 /// sandbox is killed, and the objects not yet loaded are left out (an explicit
 /// mesh, parsed in process, finishes first).

@@ -374,6 +374,42 @@ TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
             std::string::npos);
 }
 
+// A name given twice is refused, and the message says where each one is.
+TEST(GraspdConfigTest, ObjectNamedTwiceSaysWhereEachIs) {
+  const fs::path dir = fs::temp_directory_path() / ("graspd_dup_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path file = dir / "dup.json";
+  std::ofstream(file) << R"({"objects": [{"name": "a", "spec": "sphere:radius=0.1"},
+                                         {"name": "a", "spec": "sphere:radius=0.2"}]})";
+  const std::string in_file = ErrorOf([&] { ParseGraspdArgs({"--config", file.string()}); });
+  EXPECT_NE(in_file.find("object 'a' is named twice in the configuration file (config.objects[0] and "
+                         "config.objects[1])"),
+            std::string::npos)
+      << in_file;
+  const std::string on_line = ErrorOf(
+      [] { ParseGraspdArgs({"--object", "a=sphere:radius=0.1", "--object", "a=sphere:radius=0.2"}); });
+  EXPECT_NE(on_line.find("object 'a' is named twice on the command line (--object a=sphere:radius=0.1 and "
+                         "--object a=sphere:radius=0.2)"),
+            std::string::npos)
+      << on_line;
+  std::ofstream(file, std::ios::trunc) << R"({"objects": [{"name": "a", "spec": "sphere:radius=0.1"}]})";
+  const std::string in_both =
+      ErrorOf([&] { ParseGraspdArgs({"--object", "a=box:x=1,y=1,z=1", "--config", file.string()}); });
+  EXPECT_NE(in_both.find("object 'a' is named both in the configuration file (config.objects[0]) and on the "
+                         "command line (--object a=box:x=1,y=1,z=1)"),
+            std::string::npos)
+      << in_both;
+  // Distinct names pass; a programmatic config is checked the same way.
+  EXPECT_NO_THROW(ParseGraspdArgs({"--config", file.string(), "--object", "b=sphere:radius=0.1"}));
+  GraspdConfig config;
+  config.objects = {{"c", "sphere:radius=0.1", ObjectOrigin::kCommandLine, ""},
+                    {"c", "sphere:radius=0.2", ObjectOrigin::kCommandLine, ""}};
+  EXPECT_NE(ErrorOf([&] { CheckObjectNames(config); })
+                .find("named twice on the command line ('sphere:radius=0.1' and 'sphere:radius=0.2')"),
+            std::string::npos);
+  fs::remove_all(dir);
+}
+
 TEST(GraspdConfigTest, LimitsAreValidated) {
   ServiceOptions options;
   options.limits.max_top_k = 65;
