@@ -410,6 +410,38 @@ TEST(GraspdConfigTest, ObjectNamedTwiceSaysWhereEachIs) {
   fs::remove_all(dir);
 }
 
+// deploy/graspd.example.json, as shipped, is what the README points new users
+// to: it must parse, name an existing model root (graspd refuses one that is not
+// a directory) and load every object it lists.
+TEST(GraspdConfigTest, ShippedExampleLoadsAsShipped) {
+  constexpr int kSamples = 500;  // enough to build each model; the file's 20000 are slow here
+  constexpr double kBoxTol = 1e-12;
+  const Eigen::Vector3d kBlockSize(0.06, 0.04, 0.03);  // deploy/models/block.obj, 60 x 40 x 30 mm
+  const char* source_dir = std::getenv("GRASPD_SOURCE_DIR");
+  const fs::path source =
+      source_dir != nullptr ? fs::path(source_dir) : fs::path(__FILE__).parent_path().parent_path().parent_path();
+  const fs::path example = source / "deploy" / "graspd.example.json";
+  ASSERT_TRUE(fs::is_regular_file(example)) << example;
+  const GraspdConfig config = ParseGraspdArgs({"--config", example.string()});
+  EXPECT_TRUE(fs::is_directory(config.service.model_root)) << config.service.model_root;
+  SamplingOptions sampling;
+  sampling.count = kSamples;
+  ASSERT_EQ(config.model_folders.size(), 1u);
+  const ModelFolder folder = ListModelFolder(config.model_folders[0]);
+  for (const std::string& line : folder.skipped) ADD_FAILURE() << line;
+  ASSERT_EQ(folder.meshes.size(), 1u);
+  EXPECT_EQ(folder.meshes[0].filename(), "block.obj");
+  const auto block = ObjectModel::LoadMesh(folder.meshes[0].string(), config.models_unit, sampling, "block");
+  const ObjectReport& report = block->report();
+  EXPECT_TRUE(report.watertight);
+  for (const std::string& warning : report.warnings) ADD_FAILURE() << "block.obj: " << warning;
+  EXPECT_LT(((report.bbox_max_O - report.bbox_min_O) - kBlockSize).norm(), kBoxTol);
+  ASSERT_FALSE(config.objects.empty());
+  for (const StartupObject& object : config.objects) {
+    EXPECT_NO_THROW(ObjectModel::FromSpec(object.spec, sampling, object.name)) << object.where;
+  }
+}
+
 TEST(GraspdConfigTest, LimitsAreValidated) {
   ServiceOptions options;
   options.limits.max_top_k = 65;
