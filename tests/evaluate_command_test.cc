@@ -220,5 +220,32 @@ TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
   EXPECT_NE(no_input.err.find("--input"), std::string::npos) << no_input.err;
 }
 
+// Unknown keys are refused, as in workspace and configuration files: a typo such
+// as "muu" would otherwise leave the contact on the top-level friction unnoticed.
+TEST(EvaluateCommandTest, UnknownKeysAreNamedWithTheirPlace) {
+  const std::string two = R"([{"point":[0.3,0,0],"normal":[-1,0,0],"mu":0.1},{"point":[-0.3,0,0],"normal":[1,0,0]}])";
+  const BadInput cases[] = {
+      {R"({"mu": 0.5, "grasps": [)" + two + R"(], "extra": 1})", "",
+       "input: unknown key 'extra' (known: mu, grasps)"},
+      {R"({"mu": 0.5, "Grasps": []})", "", "input: unknown key 'Grasps'"},
+      {R"({"mu": 0.5, "grasps": [)" + two + "," +
+           R"([{"point":[0.3,0,0],"normal":[-1,0,0]},{"point":[-0.3,0,0],"normal":[1,0,0],"muu":3}]]})",
+       "", "grasp 1, contact 1: unknown key 'muu' (known: point, normal, mu)"},
+      // Also when --mu overrides every friction coefficient.
+      {R"({"grasps": [[{"point":[0.3,0,0],"normal":[-1,0,0],"nromal":[1,0,0]},{"point":[-0.3,0,0],"normal":[1,0,0]}]]})",
+       "--mu 0.5", "grasp 0, contact 0: unknown key 'nromal'"},
+  };
+  for (const BadInput& c : cases) {
+    const auto path = WriteTempFile("evaluate_unknown_key.json", c.document);
+    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c.options);
+    EXPECT_EQ(run.status, 2) << c.expected << "\n" << run.err;
+    EXPECT_NE(run.err.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << run.err;
+    EXPECT_TRUE(run.out.empty()) << run.out;
+  }
+  // The known keys alone still pass.
+  const json out = Evaluate(R"({"mu": 0.5, "grasps": [)" + two + "]}");
+  EXPECT_EQ(out.at("grasps").size(), 1u);
+}
+
 }  // namespace
 }  // namespace grasp

@@ -3,9 +3,11 @@
 // Input:  {"mu": 0.6, "grasps": [[{"point":[x,y,z], "normal":[x,y,z], "mu":0.5}, ...], ...]}
 //   points in metres relative to the torque reference (the object's centroid),
 //   normals pointing into the object (any length), a per-contact "mu" overrides the
-//   top-level one and --mu overrides both.
+//   top-level one and --mu overrides both. Other keys are errors.
 // Output: one JSON object on stdout (see README.md, "graspctl evaluate").
+#include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <iostream>
 #include <limits>
 #include <sstream>
@@ -50,6 +52,19 @@ Eigen::Vector3d ReadVector(const json& contact, const char* field, const std::st
   return v;
 }
 
+// Unknown keys are errors, as in workspace and graspd configuration files: a
+// mistyped "mu" would otherwise be silently replaced by the top-level one.
+void CheckKeys(const json& object, std::initializer_list<const char*> known, const std::string& what) {
+  for (auto it = object.begin(); it != object.end(); ++it) {
+    if (std::find_if(known.begin(), known.end(), [&](const char* k) { return it.key() == k; }) != known.end()) {
+      continue;
+    }
+    std::string list;
+    for (const char* k : known) list += std::string(list.empty() ? "" : ", ") + k;
+    throw std::invalid_argument(what + ": unknown key '" + it.key() + "' (known: " + list + ")");
+  }
+}
+
 std::optional<double> ReadMu(const json& object, const std::string& what) {
   const auto it = object.find("mu");
   if (it == object.end()) return std::nullopt;
@@ -67,6 +82,7 @@ std::vector<grasp::Grasp> ParseGrasps(const std::string& text, std::optional<dou
     throw std::invalid_argument(std::string("input is not valid JSON: ") + e.what());
   }
   if (!doc.is_object()) throw std::invalid_argument("input must be a JSON object");
+  CheckKeys(doc, {"mu", "grasps"}, "input");
   const std::optional<double> top_mu = ReadMu(doc, "input");
   const auto grasps_it = doc.find("grasps");
   if (grasps_it == doc.end() || !grasps_it->is_array()) {
@@ -90,6 +106,7 @@ std::vector<grasp::Grasp> ParseGrasps(const std::string& text, std::optional<dou
       const std::string what = grasp_what + ", contact " + std::to_string(c);
       const json& contact = contacts[c];
       if (!contact.is_object()) throw std::invalid_argument(what + ": must be an object");
+      CheckKeys(contact, {"point", "normal", "mu"}, what);
       const Eigen::Vector3d point = ReadVector(contact, "point", what);
       const Eigen::Vector3d normal = ReadVector(contact, "normal", what);
       std::optional<double> mu = mu_override;
