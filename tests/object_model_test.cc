@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -23,6 +24,7 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "grasp/mesh_geometry.h"
 #include "scratch_dir.h"
 
 namespace grasp {
@@ -1347,5 +1349,294 @@ TEST(ObjectModelSoups, FromMeshSoupRefusesWhatACrashedOrHostileParserMightSend) 
   expect_refused(MeshSoup{}, {"mesh 'up.stl' has no triangles"});
   expect_refused(TetrahedronSoup(), {"up.stl: sample count -3"}, {-3, 1});
 }
+
+// ---------------------------------------------------------------------------------
+// Welding within a tolerance (copies of a vertex that differ by rounding) and
+// faces written twice.
+namespace weld {
+
+using Triangle = std::array<Eigen::Vector3d, 3>;
+
+// An ASCII STL of `faces` (each on its own three vertices, as STL always is),
+// written to round trip.
+std::string StlText(const std::vector<Triangle>& faces) {
+  std::ostringstream o;
+  o.precision(17);
+  o << "solid t\n";
+  for (const Triangle& f : faces) {
+    o << " facet normal 0 0 0\n  outer loop\n";
+    for (const Eigen::Vector3d& v : f) o << "   vertex " << v.x() << " " << v.y() << " " << v.z() << "\n";
+    o << "  endloop\n endfacet\n";
+  }
+  o << "endsolid t\n";
+  return o.str();
+}
+
+// A right prism over the triangle (0,0), (a,0), (0,b), from z = 0 to z = h, with
+// outward winding: 8 triangles, 6 corners, the corner (0,0,h) on two zero
+// coordinates. Volume a b h / 2, centroid (a/3, b/3, h/2).
+constexpr double kPrismA = 0.06, kPrismB = 0.05, kPrismH = 0.04;
+std::vector<Triangle> Prism() {
+  const Eigen::Vector3d p0(0, 0, 0), p1(kPrismA, 0, 0), p2(0, kPrismB, 0);
+  const Eigen::Vector3d q0(0, 0, kPrismH), q1(kPrismA, 0, kPrismH), q2(0, kPrismB, kPrismH);
+  return {{p0, p2, p1}, {q0, q1, q2},                  // bottom (facing -z), top
+          {p0, p1, q1}, {p0, q1, q0},                  // y = 0
+          {p1, p2, q2}, {p1, q2, q1},                  // hypotenuse
+          {p2, p0, q0}, {p2, q0, q2}};                 // x = 0
+}
+constexpr double kPrismVolume = 0.5 * kPrismA * kPrismB * kPrismH;
+const Eigen::Vector3d kPrismCentroid(kPrismA / 3, kPrismB / 3, kPrismH / 2);
+
+// The prism with one copy of the corner (0, 0, h) (the one in the x = 0 face's
+// second triangle) moved by `dx` along x.
+std::string PrismWithSeam(double dx) {
+  std::vector<Triangle> faces = Prism();
+  faces[7][1].x() += dx;
+  return StlText(faces);
+}
+
+double PrismDiagonal() { return Eigen::Vector3d(kPrismA, kPrismB, kPrismH).norm(); }
+
+TEST(ObjectModelWeld, SeamPerturbedByRoundingNearZeroIsWelded) {
+  // 1e-12 of the size, on a zero coordinate: the ULP test of assimp's join and an
+  // exact weld both keep it apart; the load must not then call the prism open.
+  constexpr double kSeamRel = 1e-12;
+  const auto model = ObjectModel::LoadMeshFromMemory(PrismWithSeam(kSeamRel * PrismDiagonal()),
+                                                     "stl", LengthUnit::kMetre, {500, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_TRUE(r.watertight);
+  EXPECT_TRUE(r.manifold);
+  EXPECT_EQ(r.triangles, 8);
+  EXPECT_EQ(model->vertices().size(), 6u);
+  EXPECT_EQ(r.centroid_kind, "volume");
+  EXPECT_NEAR(r.volume, kPrismVolume, kFloatRelTol * kPrismVolume);
+  EXPECT_LT((r.p_OCentroid - kPrismCentroid).norm(), kFloatRelTol * PrismDiagonal());
+  EXPECT_TRUE(HasWarning(r, "1 vertices within"));
+  EXPECT_TRUE(HasWarning(r, "m of another merged into it (rounding)"));
+  EXPECT_FALSE(HasWarning(r, "open"));
+  // The kept copy is the first one, exactly (0, 0, h) as the file wrote it first.
+  const auto corner = std::find_if(model->vertices().begin(), model->vertices().end(),
+                                   [](const Eigen::Vector3d& v) {
+                                     return v.x() < 0.5 * kPrismA && v.y() < 0.5 * kPrismB &&
+                                            v.z() > 0.5 * kPrismH;
+                                   });
+  ASSERT_NE(corner, model->vertices().end());
+  EXPECT_EQ(corner->x(), 0.0);
+  EXPECT_EQ(corner->y(), 0.0);
+  // A closed prism without the perturbation gives the same report.
+  const auto exact = ObjectModel::LoadMeshFromMemory(StlText(Prism()), "stl", LengthUnit::kMetre,
+                                                     {500, 1});
+  EXPECT_TRUE(exact->report().warnings.empty());
+  EXPECT_NEAR(r.volume, exact->report().volume, kFormulaRelTol * kPrismVolume);
+  EXPECT_LT((r.p_OCentroid - exact->report().p_OCentroid).norm(), kFormulaRelTol * PrismDiagonal());
+}
+
+TEST(ObjectModelWeld, VerticesFartherThanTheToleranceStayDistinct) {
+  // 1e-7 of the size is 100 times the weld tolerance: a real gap, kept open.
+  constexpr double kGapRel = 1e-7;
+  const auto model = ObjectModel::LoadMeshFromMemory(PrismWithSeam(kGapRel * PrismDiagonal()),
+                                                     "stl", LengthUnit::kMetre, {100, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_FALSE(r.watertight);
+  EXPECT_EQ(model->vertices().size(), 7u);
+  EXPECT_EQ(r.centroid_kind, "area");
+  EXPECT_EQ(r.volume, 0.0);
+  EXPECT_TRUE(HasWarning(r, "mesh is open (not watertight): 4 boundary edges"));
+  EXPECT_FALSE(HasWarning(r, "merged"));
+}
+
+TEST(ObjectModelWeld, TrigonometricSeamOfACylinderIsClosed) {
+  // A 32-gon prism whose closing column is computed at angle 2 pi, where sin is
+  // -2.4e-16, not 0: its own copy of each seam vertex, as generators write them.
+  constexpr int kSides = 32;
+  constexpr double kRadius = 0.03, kHalfHeight = 0.05;
+  std::ostringstream obj;
+  obj.precision(17);
+  for (int k = 0; k <= kSides; ++k) {
+    const double phi = 2.0 * kPi * k / kSides;
+    for (double z : {-kHalfHeight, kHalfHeight}) {
+      obj << "v " << kRadius * std::cos(phi) << " " << kRadius * std::sin(phi) << " " << z << "\n";
+    }
+  }
+  const int bottom_centre = 2 * (kSides + 1) + 1, top_centre = bottom_centre + 1;  // 1-based
+  obj << "v 0 0 " << -kHalfHeight << "\nv 0 0 " << kHalfHeight << "\n";
+  for (int k = 0; k < kSides; ++k) {
+    const int b0 = 2 * k + 1, t0 = b0 + 1, b1 = b0 + 2, t1 = b0 + 3;
+    obj << "f " << b0 << " " << b1 << " " << t1 << "\nf " << b0 << " " << t1 << " " << t0 << "\n";
+    obj << "f " << bottom_centre << " " << b1 << " " << b0 << "\n";
+    obj << "f " << top_centre << " " << t0 << " " << t1 << "\n";
+  }
+  ASSERT_NE(std::sin(2.0 * kPi), 0.0);  // else this tests nothing
+  const auto model = ObjectModel::LoadMeshFromMemory(obj.str(), "obj", LengthUnit::kMetre, {500, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_TRUE(r.watertight);
+  EXPECT_EQ(r.centroid_kind, "volume");
+  EXPECT_EQ(model->vertices().size(), static_cast<std::size_t>(2 * kSides + 2));
+  EXPECT_TRUE(HasWarning(r, "2 vertices within"));
+  const double volume = 0.5 * kSides * kRadius * kRadius * std::sin(2.0 * kPi / kSides) *
+                        2.0 * kHalfHeight;
+  EXPECT_NEAR(r.volume, volume, kFloatRelTol * volume);
+  EXPECT_LT(r.p_OCentroid.norm(), kFloatRelTol * kRadius);
+}
+
+// A brute-force reference of MergeNearVertices: each vertex in order goes to the
+// nearest earlier kept vertex within `tolerance` (the earliest on a tie), or is kept.
+std::vector<int> ReferenceMerge(const std::vector<Eigen::Vector3d>& v, double tolerance) {
+  std::vector<int> to(v.size(), -1);
+  std::vector<std::size_t> kept;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      const double d = (v[kept[k]] - v[i]).squaredNorm();
+      if (d <= tolerance * tolerance && d < best) {
+        best = d;
+        to[i] = static_cast<int>(k);
+      }
+    }
+    if (to[i] < 0) {
+      to[i] = static_cast<int>(kept.size());
+      kept.push_back(i);
+    }
+  }
+  return to;
+}
+
+TEST(ObjectModelWeld, MergeNearVerticesMatchesBruteForce) {
+  // Clusters of points at fractions of the tolerance from a centre, across grid
+  // cell faces, mixed with points 1.5 to 3 tolerances away that must stay apart.
+  constexpr double kRelTol = 1e-9;
+  constexpr std::uint64_t kSeed = 7;
+  std::uint64_t state = kSeed;
+  const auto uniform = [&state] {  // splitmix64: the same stream everywhere
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  };
+  std::vector<Eigen::Vector3d> points = {{0, 0, 0}, {1, 1, 1}};
+  const double tolerance = kRelTol * std::sqrt(3.0);  // about: clusters may poke out
+  for (int c = 0; c < 300; ++c) {
+    const Eigen::Vector3d centre(uniform(), uniform(), uniform());
+    const int members = 1 + static_cast<int>(uniform() * 5);
+    for (int m = 0; m < members; ++m) {
+      const Eigen::Vector3d dir =
+          Eigen::Vector3d(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5).normalized();
+      const double r = (uniform() < 0.5 ? 0.9 * uniform() : 1.5 + 1.5 * uniform()) * tolerance;
+      points.push_back(centre + r * dir);
+    }
+  }
+  std::vector<Eigen::Vector3d> merged = points;
+  std::vector<Eigen::Vector3i> triangles;
+  for (int i = 0; i + 2 < static_cast<int>(points.size()); i += 3) triangles.emplace_back(i, i + 1, i + 2);
+  const std::vector<Eigen::Vector3i> before = triangles;
+  const internal::VertexMerge result = internal::MergeNearVertices(&merged, &triangles, kRelTol);
+  EXPECT_NEAR(result.tolerance, tolerance, 1e-6 * tolerance);
+  const std::vector<int> reference = ReferenceMerge(points, result.tolerance);
+  const int kept = *std::max_element(reference.begin(), reference.end()) + 1;
+  ASSERT_EQ(merged.size(), static_cast<std::size_t>(kept));
+  EXPECT_EQ(result.merged, static_cast<std::int64_t>(points.size()) - kept);
+  EXPECT_GT(result.merged, 100);  // the clusters did merge (224 of 899 with this seed)
+  EXPECT_GT(kept, 500);           // the far points did not
+  for (std::size_t t = 0; t < triangles.size(); ++t) {
+    for (int j = 0; j < 3; ++j) {
+      const int original = before[t][j];
+      EXPECT_EQ(triangles[t][j], reference[static_cast<std::size_t>(original)]) << t << " " << j;
+    }
+  }
+  // Kept vertices are pairwise farther apart than the tolerance.
+  for (std::size_t a = 0; a < merged.size(); ++a) {
+    for (std::size_t b = a + 1; b < merged.size(); ++b) {
+      ASSERT_GT((merged[a] - merged[b]).norm(), result.tolerance) << a << " " << b;
+    }
+  }
+}
+
+TEST(ObjectModelWeld, NothingIsMergedForAPointOrAnOverflowingBox) {
+  constexpr double kRelTol = 1e-9;
+  std::vector<Eigen::Vector3d> same = {{1, 2, 3}, {1, 2, 3}};
+  std::vector<Eigen::Vector3i> none;
+  EXPECT_EQ(internal::MergeNearVertices(&same, &none, kRelTol).merged, 0);
+  EXPECT_EQ(same.size(), 2u);
+  const double huge = 0.9 * std::numeric_limits<double>::max();
+  std::vector<Eigen::Vector3d> far = {{-huge, 0, 0}, {huge, 0, 0}, {huge, 1, 0}};
+  EXPECT_EQ(internal::MergeNearVertices(&far, &none, kRelTol).merged, 0);
+  EXPECT_EQ(far.size(), 3u);
+}
+
+// The cube of CubeObj(0.5) moved to `offset`, as outward triangles.
+std::vector<Triangle> CubeTriangles(const Eigen::Vector3d& offset) {
+  const auto corner = [&](int i) -> Eigen::Vector3d {
+    return Eigen::Vector3d((i & 1) ? 0.5 : -0.5, (i & 2) ? 0.5 : -0.5, (i & 4) ? 0.5 : -0.5) + offset;
+  };
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  std::vector<Triangle> out;
+  for (const auto& q : quads) {
+    out.push_back({corner(q[0]), corner(q[1]), corner(q[2])});
+    out.push_back({corner(q[0]), corner(q[2]), corner(q[3])});
+  }
+  return out;
+}
+
+TEST(ObjectModelWeld, DuplicatedFacesAreDroppedInEitherWinding) {
+  const Eigen::Vector3d offset(0.3, -0.2, 0.1);  // off the origin: the centroid must follow
+  const std::vector<Triangle> cube = CubeTriangles(offset);
+  const auto reference = ObjectModel::LoadMeshFromMemory(StlText(cube), "stl", LengthUnit::kMetre, {200, 1});
+  ASSERT_TRUE(reference->report().watertight);
+  ASSERT_NEAR(reference->report().volume, 1.0, kFloatRelTol);
+  enum class Copy { kSame, kReversed, kReversedFirst };
+  for (Copy copy : {Copy::kSame, Copy::kReversed, Copy::kReversedFirst}) {
+    SCOPED_TRACE(static_cast<int>(copy));
+    std::vector<Triangle> doubled;
+    for (std::size_t t = 0; t < cube.size(); ++t) {
+      const Triangle& f = cube[t];
+      const Triangle reversed{f[0], f[2], f[1]};
+      if (copy == Copy::kSame) {
+        doubled.insert(doubled.end(), {f, f});
+      } else if (copy == Copy::kReversed || t % 2 == 0) {
+        doubled.insert(doubled.end(), {f, reversed});
+      } else {
+        doubled.insert(doubled.end(), {reversed, f});  // the first copy is the wrong way round
+      }
+    }
+    const auto model = ObjectModel::LoadMeshFromMemory(StlText(doubled), "stl", LengthUnit::kMetre, {200, 1});
+    const ObjectReport& r = model->report();
+    SCOPED_TRACE(Describe(r));
+    EXPECT_EQ(r.triangles, 12);
+    EXPECT_TRUE(r.watertight);
+    EXPECT_TRUE(r.manifold);
+    EXPECT_EQ(r.centroid_kind, "volume");
+    EXPECT_TRUE(HasWarning(r, "12 duplicate triangles dropped (the same three vertices as another)"));
+    EXPECT_FALSE(HasWarning(r, "non-manifold"));
+    EXPECT_NEAR(r.area, 6.0, kFloatRelTol * 6.0);
+    EXPECT_NEAR(r.area, reference->report().area, kFormulaRelTol * 6.0);
+    EXPECT_NEAR(r.volume, reference->report().volume, kFormulaRelTol);
+    EXPECT_LT((r.p_OCentroid - offset).norm(), kFloatRelTol);
+    EXPECT_GT(FractionInsideAlongNormal(*model, 200, 1e-3), 0.99);  // inward normals
+  }
+}
+
+TEST(ObjectModelWeld, DuplicatesInASoupAreDroppedAfterTheWeld) {
+  // Copies named by other soup vertices at the same positions: duplicates only
+  // once welded.
+  MeshSoup soup = TetrahedronSoup();
+  const MeshSoup copy = TetrahedronSoup();
+  const int base = static_cast<int>(soup.vertices.size());
+  soup.vertices.insert(soup.vertices.end(), copy.vertices.begin(), copy.vertices.end());
+  for (const Eigen::Vector3i& t : copy.triangles) soup.triangles.emplace_back(base + t[0], base + t[2], base + t[1]);
+  const auto model = ObjectModel::FromMeshSoup(soup, "tet.stl", {100, 1});
+  const ObjectReport& r = model->report();
+  SCOPED_TRACE(Describe(r));
+  EXPECT_EQ(r.triangles, 4);
+  EXPECT_TRUE(r.watertight);
+  EXPECT_TRUE(HasWarning(r, "4 duplicate triangles dropped"));
+  EXPECT_NEAR(r.volume, 1.0 / 6.0, kFormulaRelTol);
+  EXPECT_NEAR(r.area, 1.5 + std::sqrt(3.0) / 2.0, kFormulaRelTol);
+}
+
+}  // namespace weld
 
 }  // namespace grasp
