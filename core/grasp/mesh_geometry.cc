@@ -95,7 +95,7 @@ VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices_in,
   // Cells of kCellsPerTolerance tolerances: a vertex within the tolerance of
   // another lies in the same cell or, along an axis, in the neighbour whose face is
   // within the tolerance; so most vertices need one cell searched, not 27. And as
-  // vertices kept are more than the tolerance apart, a cell holds at most ~5^3 of
+  // vertices kept are more than the tolerance apart, a cell holds under 200 of
   // them whatever the input: the search stays O(1) per vertex.
   constexpr double kCellsPerTolerance = 4.0;
   const double cell_size = kCellsPerTolerance * tolerance;
