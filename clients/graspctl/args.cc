@@ -7,7 +7,8 @@
 namespace graspctl {
 
 ArgParser::ArgParser(Args args, const std::set<std::string>& valued,
-                     const std::set<std::string>& flags) {
+                     const std::set<std::string>& flags,
+                     const std::map<std::string, std::string>& elsewhere) {
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string name = args[i];
     if (name.rfind("--", 0) != 0) throw UsageError{"unexpected argument '" + name + "'"};
@@ -26,6 +27,8 @@ ArgParser::ArgParser(Args args, const std::set<std::string>& valued,
         value = args[++i];
       }
       values_.emplace(key, *value);
+    } else if (const auto it = elsewhere.find(key); it != elsewhere.end()) {
+      throw UsageError{"option " + name + " " + it->second};
     } else {
       throw UsageError{"unknown option " + name};
     }

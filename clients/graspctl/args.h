@@ -1,7 +1,8 @@
 #pragma once
 // A small option parser for graspctl's verbs: "--name value", "--name=value" and
 // bare flags. Unknown options and missing or malformed values are UsageErrors
-// that name the option.
+// that name the option; an option of another form of the verb (plan --local and
+// plan on graspd) is a UsageError saying where it applies.
 
 #include <cstdint>
 #include <map>
@@ -17,7 +18,10 @@ namespace graspctl {
 class ArgParser {
  public:
   /// `valued` are options that take a value, `flags` those that do not.
-  ArgParser(Args args, const std::set<std::string>& valued, const std::set<std::string>& flags);
+  /// `elsewhere` maps options (without "--") that this form of the verb does not
+  /// take to why: "option --NAME WHY" is the UsageError for them.
+  ArgParser(Args args, const std::set<std::string>& valued, const std::set<std::string>& flags,
+            const std::map<std::string, std::string>& elsewhere = {});
 
   bool Has(const std::string& name) const { return values_.count(name) > 0; }
   std::optional<std::string> String(const std::string& name) const;

@@ -20,6 +20,7 @@
 #include "args.h"
 #include "commands.h"
 #include "input_files.h"
+#include "plan_options.h"
 #include "plan_table.h"
 
 #if __has_include("grasp/client.h")
@@ -187,7 +188,7 @@ int RunPlanOnline(Args args) {
   const ArgParser parser(args,
                          {"object", "mu", "candidates", "time-ms", "top", "seed", "method", "workspace", "fingers",
                           "threads", "cone-edges", "deadline-ms", "domain", "timeout-ms"},
-                         {"json", "wait-through-restart", "classify-all"});
+                         {"json", "wait-through-restart", "classify-all"}, LocalOnlyPlanOptions());
   const std::optional<std::string> object = parser.String("object");
   if (!object || object->empty()) throw UsageError{"option --object NAME is required (a catalogue name)"};
   const std::optional<double> mu = parser.Double("mu");

@@ -20,6 +20,7 @@
 #include "args.h"
 #include "commands.h"
 #include "input_files.h"
+#include "plan_options.h"
 #include "plan_table.h"
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
@@ -53,8 +54,6 @@ constexpr const char* kPlanLocalHelp =
     "                  sets that could rank; the same grasps)\n";
 
 constexpr std::int64_t kDefaultSets = 10000;
-// "Unlimited" sets when only a time budget is given.
-constexpr std::int64_t kUnlimitedSets = std::numeric_limits<std::int64_t>::max() / 2;
 
 bool HasFlag(Args args, const char* flag) {
   for (const std::string& a : args) {
@@ -83,7 +82,7 @@ int RunPlanLocal(Args args) {
   const ArgParser parser(args,
                          {"object", "scale", "mu", "candidates", "time-ms", "top", "seed", "method",
                           "workspace", "fingers", "threads", "cone-edges", "samples", "sample-seed"},
-                         {"local", "json", "classify-all"});
+                         {"local", "json", "classify-all"}, OnlineOnlyPlanOptions());
   std::optional<std::string> spec = parser.String("object");
   if (!spec || spec->empty()) throw UsageError{"option --object SPEC is required"};
   const std::optional<double> mu = parser.Double("mu");
