@@ -1,8 +1,31 @@
 #include "plan_table.h"
 
+#include <cmath>
 #include <cstdio>
 
+#include "plan_options.h"
+
 namespace graspctl {
+
+std::string FormatEpsilon(double epsilon) {
+  char buffer[32];
+  const bool small = epsilon != 0.0 && std::abs(epsilon) < kSmallEpsilon;
+  std::snprintf(buffer, sizeof(buffer), small ? "%.3e" : "%.6f", epsilon);
+  return buffer;
+}
+
+std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::PlanStats& stats) {
+  if (stats.sets >= request.max_sets) return "";
+  const std::string drawn = std::to_string(stats.sets);
+  if (stats.cancelled) {
+    return "note: the search was cancelled after " + drawn + " of " + std::to_string(request.max_sets) +
+           " sets; counts and grasps may be partial";
+  }
+  // A time budget alone asks for as many sets as it allows: no "of M" then.
+  const std::string of = request.max_sets >= kUnlimitedSets ? "" : " of " + std::to_string(request.max_sets);
+  return "note: the time budget or deadline stopped the search after " + drawn + of +
+         " sets; grasps depend on the machine's speed";
+}
 
 std::string FormatPoint(const Eigen::Vector3d& v) {
   char buffer[96];
@@ -30,7 +53,7 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
     for (std::size_t c = 0; c < g.contacts.size(); ++c) {
       const grasp::PlannedContact& contact = g.contacts[c];
       if (c == 0) {
-        std::printf("%4d  %-10.6f %-10.4g %-5s  ", g.rank, g.epsilon, g.min_mu,
+        std::printf("%4d  %-10s %-10.4g %-5s  ", g.rank, FormatEpsilon(g.epsilon).c_str(), g.min_mu,
                     g.geometric ? "yes" : "no");
       } else {
         std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
@@ -48,6 +71,7 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
               static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
   std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f%s\n", s.sample_ms,
               s.classify_ms, s.rank_ms, s.total_ms, context.time_suffix.c_str());
+  if (const std::string note = SearchStoppedNote(request, s); !note.empty()) std::printf("%s\n", note.c_str());
 }
 
 nlohmann::json PlanRequestToJson(const grasp::PlanRequest& request) {

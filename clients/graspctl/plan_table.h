@@ -14,6 +14,20 @@ namespace graspctl {
 /// "[  0.12345,  -0.50000,   1.00000]": fixed width, so table columns line up.
 std::string FormatPoint(const Eigen::Vector3d& v);
 
+/// Below this, the table prints epsilon as "%.3e" rather than "%.6f", which
+/// would show 0.000000 for the tiny epsilons of low friction.
+inline constexpr double kSmallEpsilon = 1e-4;
+
+/// The epsilon column: "0.123457", or "2.131e-07" for |epsilon| < kSmallEpsilon
+/// (not 0). --json prints full precision instead.
+std::string FormatEpsilon(double epsilon);
+
+/// The note that the search drew fewer sets than the request's max_sets (a time
+/// budget, a deadline or a cancel stopped it, so the grasps depend on the
+/// machine's speed): "note: the time budget or deadline stopped the search after
+/// N of M sets; grasps depend on the machine's speed". Empty when it drew them all.
+std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::PlanStats& stats);
+
 struct PlanTableContext {
   std::string where;        ///< e.g. "threads 2" or "on graspd"
   std::string time_suffix;  ///< appended to the time line (e.g. graspd's times)
@@ -24,7 +38,7 @@ struct PlanTableContext {
 nlohmann::json PlanRequestToJson(const grasp::PlanRequest& request);
 
 /// Prints the object line, the request line, one row per contact of each grasp,
-/// and the statistics.
+/// the statistics, and SearchStoppedNote when there is one.
 void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest& request,
                     const grasp::PlanResult& result, const PlanTableContext& context);
 
