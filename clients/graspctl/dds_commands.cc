@@ -355,7 +355,14 @@ int RunLoad(Args args) {
     return TimedOut("load", timeout, options.domain_id);
   }
   const bool as_json = parser.Has("json");
-  if (reply.status != grasp::ReplyStatus::kOk) return Refused("load", reply.status, reply.message, as_json);
+  if (reply.status != grasp::ReplyStatus::kOk) {
+    // graspd knows an upload only as "<memory>.EXT": name the file that was sent.
+    const bool about_mesh = call.operation == grasp::ObjectCall::Operation::kLoadMesh &&
+                            (reply.status == grasp::ReplyStatus::kBadRequest ||
+                             reply.status == grasp::ReplyStatus::kInternalError);
+    const std::string message = about_mesh ? NameUploadedFile(reply.message, call.source) : reply.message;
+    return Refused("load", reply.status, message, as_json);
+  }
   if (as_json) {
     std::cout << json{{"status", "OK"}, {"object", ObjectInfoToJson(reply.object)}}.dump(2) << "\n";
   } else {

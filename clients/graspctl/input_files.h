@@ -10,4 +10,10 @@ namespace graspctl {
 /// (`what` names the file's role, e.g. "workspace file").
 std::string ReadFile(const std::string& path, const char* what, bool stdin_dash = false);
 
+/// graspd's message about a mesh uploaded from `path`, naming that file: graspd
+/// parses the bytes as "<memory>.EXT" (grasp::MemoryMeshSource), which is
+/// replaced by `path` wherever it occurs; a message without it gets
+/// " (mesh file 'PATH')" appended.
+std::string NameUploadedFile(const std::string& message, const std::string& path);
+
 }  // namespace graspctl
