@@ -1,0 +1,154 @@
+// graspctl's own parts: the plan table's number formats and notes, naming an
+// uploaded file in graspd's messages (in-process, built from graspctl's sources),
+// and plan's refusal of the other form's options (the built binary).
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "graspctl_runner.h"
+
+// graspctl has no library; its sources are compiled into this test.
+#include "../clients/graspctl/input_files.cc"
+#include "../clients/graspctl/plan_table.cc"
+
+namespace graspctl {
+namespace {
+
+using grasp::testing::CommandRun;
+using grasp::testing::RunGraspctl;
+
+// A plan with one grasp of `epsilon` after `sets` of `max_sets` drawn.
+struct FakePlan {
+  grasp::ObjectReport report;
+  grasp::PlanRequest request;
+  grasp::PlanResult result;
+};
+
+FakePlan MakeFakePlan(double epsilon, std::int64_t sets, std::int64_t max_sets) {
+  FakePlan plan;
+  plan.report.name = "ball";
+  plan.report.kind = "sphere";
+  plan.request.fingers = grasp::MakeUnconstrainedFingers(2);
+  plan.request.max_sets = max_sets;
+  grasp::PlannedGrasp g;
+  g.rank = 1;
+  g.epsilon = epsilon;
+  g.min_mu = 2.131e-07;
+  for (const grasp::FingerRegion& finger : plan.request.fingers) {
+    grasp::PlannedContact c;
+    c.finger = finger.finger;
+    c.p_PC = c.p_OC = Eigen::Vector3d::UnitX();
+    c.n_P = c.n_O = -Eigen::Vector3d::UnitX();
+    g.contacts.push_back(c);
+  }
+  plan.result.grasps.push_back(g);
+  plan.result.stats.sets = sets;
+  return plan;
+}
+
+std::string PrintedTable(const FakePlan& plan) {
+  ::testing::internal::CaptureStdout();
+  PrintPlanTable(plan.report, plan.request, plan.result, {"threads 1", ""});
+  std::fflush(stdout);
+  return ::testing::internal::GetCapturedStdout();
+}
+
+TEST(PlanTableTest, TinyEpsilonsStayReadable) {
+  constexpr double kTiny = 6.533e-07;  // mu 1e-6 gives epsilons of this size
+  constexpr double kOrdinary = 0.1234567;
+  EXPECT_EQ(FormatEpsilon(kTiny), "6.533e-07");
+  EXPECT_EQ(FormatEpsilon(kOrdinary), "0.123457");
+  EXPECT_EQ(FormatEpsilon(kSmallEpsilon), "0.000100");  // the switch is strictly below it
+  EXPECT_EQ(FormatEpsilon(0.0), "0.000000");
+  const std::string table = PrintedTable(MakeFakePlan(kTiny, 10, 10));
+  EXPECT_NE(table.find("   1  6.533e-07  2.131e-07"), std::string::npos) << table;
+  EXPECT_EQ(table.find("0.000000"), std::string::npos) << table;
+}
+
+TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {
+  constexpr std::int64_t kAsked = 100000;
+  constexpr std::int64_t kDrawn = 1024;
+  const std::string expected =
+      "note: the time budget or deadline stopped the search after 1024 of 100000 sets; grasps depend on "
+      "the machine's speed";
+  const FakePlan stopped = MakeFakePlan(0.1, kDrawn, kAsked);
+  EXPECT_EQ(SearchStoppedNote(stopped.request, stopped.result.stats), expected);
+  const std::string table = PrintedTable(stopped);
+  EXPECT_NE(table.find(expected + "\n"), std::string::npos) << table;
+  // All sets drawn: no note.
+  const FakePlan complete = MakeFakePlan(0.1, kAsked, kAsked);
+  EXPECT_EQ(SearchStoppedNote(complete.request, complete.result.stats), "");
+  EXPECT_EQ(PrintedTable(complete).find("note:"), std::string::npos);
+  // A time budget alone asks for "unlimited" sets: no "of M".
+  const FakePlan unlimited = MakeFakePlan(0.1, kDrawn, kUnlimitedSets);
+  EXPECT_EQ(SearchStoppedNote(unlimited.request, unlimited.result.stats),
+            "note: the time budget or deadline stopped the search after 1024 sets; grasps depend on the "
+            "machine's speed");
+  FakePlan cancelled = MakeFakePlan(0.1, kDrawn, kAsked);
+  cancelled.result.stats.cancelled = true;
+  EXPECT_EQ(SearchStoppedNote(cancelled.request, cancelled.result.stats),
+            "note: the search was cancelled after 1024 of 100000 sets; counts and grasps may be partial");
+}
+
+TEST(UploadMessageTest, NamesTheFileSent) {
+  const std::string path = "/home/me/mug.ply";
+  EXPECT_EQ(NameUploadedFile("cannot load mesh '<memory>.ply': PLY header is incomplete", path),
+            "cannot load mesh '/home/me/mug.ply': PLY header is incomplete");
+  // Every occurrence, whatever the extension's case.
+  EXPECT_EQ(NameUploadedFile("<memory>.PLY: bad; <memory>.PLY again", path),
+            "/home/me/mug.ply: bad; /home/me/mug.ply again");
+  EXPECT_EQ(NameUploadedFile("mesh of 20000000 bytes is over the limit", path),
+            "mesh of 20000000 bytes is over the limit (mesh file '/home/me/mug.ply')");
+}
+
+// Each form of plan names the other's options as such, not as unknown.
+TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
+  struct Case {
+    std::string arguments, expected;
+  };
+  const Case cases[] = {
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --domain 5",
+       "option --domain does not apply with --local: --local plans in this process, without graspd"},
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --deadline-ms=100", "option --deadline-ms does not apply"},
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --timeout-ms 100", "option --timeout-ms does not apply"},
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --wait-through-restart",
+       "option --wait-through-restart does not apply with --local"},
+      // Refused before any DDS entity is made.
+      {"plan --object ball --mu 0.5 --scale mm",
+       "option --scale applies only with --local: graspd's objects are loaded already"},
+      {"plan --object ball --mu 0.5 --samples 100", "option --samples applies only with --local"},
+      {"plan --object ball --mu 0.5 --sample-seed 3", "option --sample-seed applies only with --local"},
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --bogus 1", "unknown option --bogus"},
+  };
+  for (const Case& c : cases) {
+    const CommandRun run = RunGraspctl(c.arguments);
+    EXPECT_EQ(run.status, 2) << c.arguments << "\n" << run.err;
+    EXPECT_NE(run.err.find(c.expected), std::string::npos) << c.arguments << ": expected '" << c.expected
+                                                           << "' in: " << run.err;
+  }
+}
+
+// The table prints a tiny epsilon readably while --json keeps full precision,
+// and a search that drew every set has no note.
+TEST(PlanOptionsTest, LocalTableOfLowFriction) {
+  constexpr double kLowMu = 1e-6;
+  const std::string common = "plan --local --object sphere:radius=0.1 --mu 1e-6 --candidates 2000 --top 1 "
+                             "--seed 3 --samples 2000 --threads 1";
+  const CommandRun table = RunGraspctl(common);
+  ASSERT_EQ(table.status, 0) << table.err;
+  const CommandRun as_json = RunGraspctl(common + " --json");
+  ASSERT_EQ(as_json.status, 0) << as_json.err;
+  const nlohmann::json out = nlohmann::json::parse(as_json.out);
+  ASSERT_EQ(out.at("grasps").size(), 1u);
+  const double epsilon = out.at("grasps")[0].at("epsilon").get<double>();
+  ASSERT_GT(epsilon, 0.0);
+  ASSERT_LT(epsilon, kSmallEpsilon) << "mu " << kLowMu << " should give a tiny epsilon";
+  EXPECT_NE(table.out.find("   1  " + FormatEpsilon(epsilon) + " "), std::string::npos) << table.out;
+  EXPECT_EQ(table.out.find("0.000000"), std::string::npos) << table.out;
+  EXPECT_EQ(table.out.find("note:"), std::string::npos) << table.out;
+}
+
+}  // namespace
+}  // namespace graspctl
