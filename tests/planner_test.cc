@@ -406,7 +406,9 @@ TEST(PlannerTest, PaperSphereCaseFindsGrasps) {
     EXPECT_GT(result.stats.antipodal, 0);
     EXPECT_GT(result.stats.geometric, 0);
     if (method == Method::kGeometric) {
-      EXPECT_EQ(result.stats.cheap_rejected, 0);
+      // Only sets with two fingers on one spot (the three on the lower half
+      // overlap): about 1 in 3,000 here.
+      EXPECT_LT(result.stats.cheap_rejected, 20);
       EXPECT_EQ(result.stats.exact, 0);
       EXPECT_LE(result.stats.geometric, result.stats.antipodal);
     }
@@ -621,6 +623,62 @@ TEST(PlannerTest, TinyTimeBudgetStillSearchesAFirstChunk) {
   EXPECT_LT(result.stats.sets, 100000);
   EXPECT_FALSE(result.grasps.empty());
   ExpectValidGrasps(*sphere, request, result);
+}
+
+// A time budget must leave the ranking time to rank what the search found:
+// the search used to take half of it and the first bounds of its sets the
+// other half, so the ranking fell back on crude bounds and a 100 ms budget gave
+// worse grasps than 10,000 sets without one. Sets are drawn in the same order
+// either way, so a budgeted plan that drew more sets must do at least as well.
+TEST(PlannerTest, ABudgetedPlanDoesAtLeastAsWellAsTheSetsItDrew) {
+  const auto cylinder = ObjectModel::MakeCylinder(0.3, 1.0);
+  for (const double budget_ms : {100.0, 300.0}) {
+    SCOPED_TRACE("budget " + std::to_string(budget_ms) + " ms");
+    PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);
+    request.top_k = 5;
+    request.seed = 7;
+    request.time_budget_ms = budget_ms;
+    const PlanResult budgeted = Plan(*cylinder, request);
+    constexpr std::int64_t kReferenceSets = 5000;
+    ASSERT_GE(budgeted.stats.sets, kReferenceSets) << "a machine this slow cannot test this";
+    request.time_budget_ms = 0.0;
+    request.max_sets = kReferenceSets;
+    const PlanResult reference = Plan(*cylinder, request);
+    ASSERT_FALSE(reference.grasps.empty());
+    ASSERT_FALSE(budgeted.grasps.empty());
+    EXPECT_GE(budgeted.grasps[0].epsilon, reference.grasps[0].epsilon);
+    EXPECT_GE(budgeted.grasps.back().epsilon, reference.grasps.back().epsilon);
+  }
+}
+
+// Overlapping regions can draw two fingers on one spot: such sets are never
+// returned (they are three contacts, not four). Index and middle share a ball
+// holding a few samples (a user's workspace, where every grasp returned used
+// to put both on one sample).
+TEST(PlannerTest, NoGraspPutsTwoFingersOnOneSpot) {
+  const auto sphere = ObjectModel::MakeSphere(0.1, SamplingOptions{2000, 1});
+  PlanRequest request = FourAnywhere(0.5, 10000);
+  request.top_k = 3;
+  const std::array<Vector3d, 4> centers = {Vector3d(0.1, 0, 0), Vector3d(-0.1, 0, 0), Vector3d(-0.1, 0, 0),
+                                           Vector3d(0, 0.1, 0)};
+  const double separation = kDuplicateFraction * sphere->report().characteristic_length;
+  std::size_t returned = 0;
+  for (const double shared_radius : {0.006, 0.008, 0.01}) {
+    const std::array<double, 4> radii = {0.03, shared_radius, shared_radius, 0.03};
+    for (std::size_t f = 0; f < 4; ++f) {
+      request.fingers[f].shape = FingerRegion::Shape::kSphere;
+      request.fingers[f].center_P = centers[f];
+      request.fingers[f].radius = radii[f];
+    }
+    const PlanResult result = Plan(*sphere, request);
+    EXPECT_GT(result.stats.cheap_rejected, 0) << shared_radius;
+    returned += result.grasps.size();
+    for (const PlannedGrasp& g : result.grasps) {
+      EXPECT_GE((g.contacts[1].p_OC - g.contacts[2].p_OC).norm(), separation)
+          << "radius " << shared_radius << ", set " << g.set << ": index and middle on one spot";
+    }
+  }
+  EXPECT_GT(returned, 0u);
 }
 
 // A hard budget (a service's deadline) does not insist on a first top_k: spent

@@ -22,9 +22,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Share of a time budget the search may use; the rest is left for ranking what
-// it found (upper bounds for every force-closure set, then epsilons).
-constexpr double kSearchShareOfBudget = 0.5;
+// Share of a time budget that the search and the ranking's first bounds (one
+// per set found, in proportion to them) may use together; the rest is left for
+// the best-first ranking (descents and epsilons). The search alone used to take
+// half: the first bounds of what it found then spent the other half, and the
+// ranking, out of time, took the top_k of the crude first bounds, so a larger
+// budget gave worse grasps (epsilon 0.13 at 100 ms against 0.20 unbudgeted).
+constexpr double kSearchAndBoundsShareOfBudget = 0.6;
+// A set's first bound costs about this many times the search's time per drawn
+// set (measured 2.1 on the cylinder and the sphere, same code paths on any
+// machine; rounded up).
+constexpr double kBoundCostPerDrawnSetCost = 2.5;
 
 // Sets per work item. Workers claim items in order and check the clock between
 // items, so this is also the period of the time-budget check.
@@ -353,7 +361,36 @@ struct SearchInput {
   ContactSource contacts;
   std::uint64_t seed_base{0};
   Clock::time_point start;
+  // Fingers closer than this (squared, in metres^2) are one contact.
+  double min_separation2{0.0};
 };
+
+// Sets drawn and found by all workers so far (for the time-budget estimate).
+struct SearchProgress {
+  std::atomic<std::int64_t> drawn{0};
+  std::atomic<std::int64_t> found{0};
+};
+
+// Whether the search should stop drawing: its time so far plus the estimated
+// first bounds of what it found reach the share of the budget.
+bool SearchBudgetSpent(const PlanRequest& request, Clock::time_point start, const SearchProgress& progress) {
+  const double elapsed_ms = MsSince(start);
+  const std::int64_t drawn = progress.drawn.load(std::memory_order_relaxed);
+  const std::int64_t found = progress.found.load(std::memory_order_relaxed);
+  const double bounds_ms =
+      drawn > 0 ? kBoundCostPerDrawnSetCost * elapsed_ms * static_cast<double>(found) / static_cast<double>(drawn) : 0.0;
+  return elapsed_ms + bounds_ms >= kSearchAndBoundsShareOfBudget * request.time_budget_ms;
+}
+
+// Two fingers within sqrt(min_separation2) of each other.
+bool HasCoincidentFingers(const Grasp& grasp, double min_separation2) {
+  for (int i = 0; i < grasp.size(); ++i) {
+    for (int j = i + 1; j < grasp.size(); ++j) {
+      if ((grasp[i].p_OC - grasp[j].p_OC).squaredNorm() < min_separation2) return true;
+    }
+  }
+  return false;
+}
 
 // A cache line each: workers update their counts for every set drawn.
 struct alignas(64) WorkerOutput {
@@ -362,7 +399,7 @@ struct alignas(64) WorkerOutput {
 };
 
 void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
-                  std::atomic<std::int64_t>* next_chunk,
+                  std::atomic<std::int64_t>* next_chunk, SearchProgress* progress,
                   std::atomic<bool>* stop, WorkerOutput* out) {
   const PlanRequest& request = *in.request;
   const int n = static_cast<int>(request.fingers.size());
@@ -392,7 +429,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
     // The first work item is drawn whatever the budget, so that a budget too
     // small for the set-up still searches something.
     if (has_time_budget && next_chunk->load(std::memory_order_relaxed) > 0 &&
-        MsSince(in.start) >= kSearchShareOfBudget * request.time_budget_ms) {
+        SearchBudgetSpent(request, in.start, *progress)) {
       stop->store(true, std::memory_order_relaxed);
       break;
     }
@@ -400,6 +437,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
     if (chunk >= ChunkCount(request.max_sets)) break;
     const std::int64_t begin = chunk * kChunkSets;
     const std::int64_t end = std::min(begin + kChunkSets, request.max_sets);
+    const std::size_t found_before = out->found.size();
     for (std::int64_t s = begin; s < end; ++s) {
       std::uint64_t state = in.seed_base ^ (static_cast<std::uint64_t>(s) * 0xD1B54A32D192ED03ULL);
       for (int f = 0; f < n; ++f) {
@@ -409,6 +447,12 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         contacts.Fill(sample, &grasp[f]);
       }
       ++counts.sets;
+      // Two fingers on one spot are not an n-finger grasp (overlapping regions
+      // can draw it): rejected whatever the tests would say.
+      if (HasCoincidentFingers(grasp, in.min_separation2)) {
+        ++counts.cheap_rejected;
+        continue;
+      }
       // The paper's test runs first (it is the cheaper one), so the coplanar and
       // antipodal counts are the same whichever method is asked for.
       bool geometric = false;
@@ -459,6 +503,8 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       found.verdict = verdict;
       out->found.push_back(found);
     }
+    progress->drawn.fetch_add(end - begin, std::memory_order_relaxed);
+    progress->found.fetch_add(static_cast<std::int64_t>(out->found.size() - found_before), std::memory_order_relaxed);
   }
 }
 
@@ -1061,10 +1107,13 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   std::uint64_t seed_state = request.seed;
   input.seed_base = SplitMix64(&seed_state);
   input.start = start;
+  const double min_separation = kDuplicateFraction * report.characteristic_length;
+  input.min_separation2 = min_separation * min_separation;
   std::atomic<std::int64_t> next_chunk{0};
+  SearchProgress progress;
   std::atomic<bool> stop{false};
   RunWorkers(threads, [&](int w) {
-    SearchWorker(input, &solvers[static_cast<std::size_t>(w)], &next_chunk, &stop,
+    SearchWorker(input, &solvers[static_cast<std::size_t>(w)], &next_chunk, &progress, &stop,
                  &outputs[static_cast<std::size_t>(w)]);
   });
   Counts counts;

@@ -96,9 +96,10 @@ struct PlanRequest {
   double mu{0.5};                     ///< friction coefficient, finite, > 0
   std::int64_t max_sets{10000};       ///< budget of contact sets drawn (> 0)
   /// Wall-time budget of the search and the ranking, from the start of Plan();
-  /// <= 0 means none (NaN is an error). The search draws sets for at most half of
-  /// it (checked every few hundred sets per worker; the first few hundred are
-  /// drawn whatever the budget), leaving the rest for ranking; sets whose first
+  /// <= 0 means none (NaN is an error). The search stops drawing sets once its
+  /// time plus the first bounds of what it found (estimated from its own pace)
+  /// reach 60% of it (checked every few hundred sets per worker; the first few
+  /// hundred are drawn whatever the budget), leaving the rest for ranking; sets whose first
   /// bound the budget leaves no time for are not ranked (the first few hundred
   /// always are). Once it is spent, grasps whose epsilon is not yet computed are
   /// left out of the ranking, except that a first top_k are always evaluated
@@ -168,7 +169,11 @@ struct PlannedGrasp {
 /// do not depend on the method. cheap_rejected includes sets whose epsilon bound
 /// went negative; it, exact and unverified depend on top_k unless
 /// PlanRequest::classify_all (then unverified is 0 and the counts are complete).
-/// Under kGeometric nothing is cheaply rejected or unverified and exact is 0.
+/// cheap_rejected also counts sets with two fingers closer than
+/// kDuplicateFraction * L to each other (one spot, not two contacts), under
+/// either method; such sets are never returned.
+/// Under kGeometric nothing else is cheaply rejected, nothing is unverified and
+/// exact is 0.
 /// coplanar/antipodal are counted for four and five fingers only (five: all
 /// points coplanar / some thumb subset antipodal).
 struct PlanStats {

@@ -421,9 +421,11 @@ TEST_F(GraspdTest, ServiceKilledAndRestartedWhileTheClientRetries) {
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
   ASSERT_FALSE(services.empty());
-  PlanCall slow = SmallCall("cylinder");
+  // The sphere's million sets take longer than the budget: in flight long
+  // enough to be seen (the status comes once a second) and killed under it.
+  PlanCall slow = SmallCall("sphere");
   slow.request.max_sets = services[0].limits.max_sets;
-  slow.request.time_budget_ms = 1500;  // in flight long enough to be killed under it
+  slow.request.time_budget_ms = 3000;
   std::future<PlanReply> pending = client.PlanAsync(slow, kCallTimeout);
   ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   graspd->Signal(SIGKILL);
