@@ -138,6 +138,11 @@ std::array<int, WorkerPool::kLanes> LaneLimits(int threads) {
   return limits;
 }
 
+// Of the time left before a plan's deadline, what is kept for encoding and
+// sending the reply: this much plus this share (the planner gets the rest).
+constexpr double kReplyReserveMs = 0.2;
+constexpr double kReplyReserveShare = 0.05;
+
 std::string BusyMessage(const char* lane, int capacity) {
   return "the " + std::string(lane) + " queue is full (" + std::to_string(capacity) + " " + lane +
          " requests queued, its capacity); retry later";
@@ -395,6 +400,13 @@ class ServiceImpl {
       job.reject = [this, to] {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
+      // Still queued at its deadline: answered then, not once a worker frees up.
+      job.expire = [this, to, received, deadline] {
+        FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded,
+                                            "deadline_ms " + Format(MsBetween(received, deadline)) +
+                                                " passed while the request waited in the queue (every plan worker busy)"));
+      };
+      job.deadline = deadline;
       if (!pool_.TrySubmit(std::move(job), kPlanLane)) {
         FinishPlan(to,
                    MakeError<PlanReply>(ReplyStatus::kBusy, BusyMessage("plan", pool_.capacity())));
@@ -537,11 +549,16 @@ class ServiceImpl {
     } else {
       try {
         PlanRequest request = call.request;
-        // The planner's own budget is cut to what is left of the deadline.
+        // The planner's own budget is cut to what is left of the deadline, less a
+        // reserve for the reply, and is then a hard one: the planner returns what
+        // it has evaluated by then rather than insisting on a first top_k.
         const double remaining_ms = MsBetween(start, deadline);
-        const bool deadline_bound = !(request.time_budget_ms > 0) || remaining_ms < request.time_budget_ms;
-        request.time_budget_ms =
-            request.time_budget_ms > 0 ? std::min(request.time_budget_ms, remaining_ms) : remaining_ms;
+        const double planning_ms = remaining_ms - std::min(0.5 * remaining_ms, kReplyReserveMs + kReplyReserveShare * remaining_ms);
+        const bool deadline_bound = !(request.time_budget_ms > 0) || planning_ms < request.time_budget_ms;
+        if (deadline_bound) {
+          request.time_budget_ms = planning_ms;
+          request.hard_budget = true;
+        }
         request.threads = 1;  // parallelism is across requests
         request.cancel = &cancel_plans_;
         // Each worker keeps its solvers' buffers across plans (allocated once).
@@ -553,6 +570,13 @@ class ServiceImpl {
           reply.result.grasps.clear();
           reply.status = ReplyStatus::kShuttingDown;
           reply.message = "planning cancelled after " + Format(ran_ms) + " ms: the service is shutting down";
+        } else if (const Clock::time_point done = Clock::now(); done > deadline) {
+          // Even the work a plan always does (a first chunk of sets) overran it.
+          reply.result.grasps.clear();
+          reply.status = ReplyStatus::kDeadlineExceeded;
+          reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " passed while planning (" +
+                          Format(MsBetween(start, done)) + " ms after " + Format(reply.queue_ms) +
+                          " ms in the queue)";
         } else if (deadline_bound && reply.result.grasps.empty() && reply.result.stats.sets < request.max_sets) {
           // The deadline, not the request's budgets, ended a search that found
           // nothing: say so rather than answer OK with no grasps.

@@ -536,6 +536,8 @@ TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
   const PlanReply late = client().Plan(hurried, kCallTimeout);
   EXPECT_EQ(late.status, ReplyStatus::kDeadlineExceeded) << late.message;
   EXPECT_NE(late.message.find("in the queue"), std::string::npos) << late.message;
+  // Answered at its deadline, not once the worker was free.
+  EXPECT_EQ(first.wait_for(std::chrono::milliseconds(0)), std::future_status::timeout);
   EXPECT_EQ(first.get().status, ReplyStatus::kOk);
 }
 
