@@ -138,6 +138,10 @@ std::array<int, WorkerPool::kLanes> LaneLimits(int threads) {
   return limits;
 }
 
+// Fewest surface samples a load may ask for: fewer cannot place five fingers
+// apart, let alone give a choice of grasps.
+constexpr int kMinSampleCount = 16;
+
 // Of the time left before a plan's deadline, what is kept for encoding and
 // sending the reply: this much plus this share (the planner gets the rest).
 constexpr double kReplyReserveMs = 0.2;
@@ -383,6 +387,7 @@ class ServiceImpl {
     }
     try {
       PlanCall call = wire::DecodePlanRequest(sample);
+      if (call.object.empty()) throw std::invalid_argument("object_name: empty object name");
       const double deadline_ms = CheckPlanLimits(call);
       std::shared_ptr<const ObjectModel> model = FindObject(call.object);
       if (!model) {
@@ -430,7 +435,10 @@ class ServiceImpl {
       throw std::invalid_argument("time_budget_ms " + Format(r.time_budget_ms) +
                                   " is negative (0: no budget beyond the deadline)");
     }
-    if (std::isnan(r.time_budget_ms) || r.time_budget_ms > l.max_time_budget_ms) {
+    if (!std::isfinite(r.time_budget_ms)) {
+      throw std::invalid_argument("time_budget_ms " + Format(r.time_budget_ms) + " is not finite");
+    }
+    if (r.time_budget_ms > l.max_time_budget_ms) {
       throw std::invalid_argument("time_budget_ms " + Format(r.time_budget_ms) + " exceeds the service's limit of " +
                                   Format(l.max_time_budget_ms));
     }
@@ -438,7 +446,10 @@ class ServiceImpl {
       throw std::invalid_argument("top_k " + std::to_string(r.top_k) + " exceeds the service's limit of " +
                                   std::to_string(l.max_top_k));
     }
-    if (std::isnan(call.deadline_ms) || call.deadline_ms > l.max_deadline_ms) {
+    if (!std::isfinite(call.deadline_ms)) {
+      throw std::invalid_argument("deadline_ms " + Format(call.deadline_ms) + " is not finite (<= 0: the service's default)");
+    }
+    if (call.deadline_ms > l.max_deadline_ms) {
       throw std::invalid_argument("deadline_ms " + Format(call.deadline_ms) + " exceeds the service's limit of " +
                                   Format(l.max_deadline_ms));
     }
@@ -496,9 +507,10 @@ class ServiceImpl {
   void CheckObjectCall(const ObjectCall& call) const {
     if (call.name.empty()) throw std::invalid_argument("name: empty object name");
     if (call.operation == ObjectCall::Operation::kUnload) return;
-    if (call.sample_count < 0 || call.sample_count > options_.max_sample_count) {
-      throw std::invalid_argument("sample_count " + std::to_string(call.sample_count) + " is not in 0.." +
-                                  std::to_string(options_.max_sample_count));
+    if (call.sample_count != 0 && (call.sample_count < kMinSampleCount || call.sample_count > options_.max_sample_count)) {
+      throw std::invalid_argument("sample_count " + std::to_string(call.sample_count) + " is not 0 (the default, " +
+                                  std::to_string(options_.default_sample_count) + ") or in " +
+                                  std::to_string(kMinSampleCount) + ".." + std::to_string(options_.max_sample_count));
     }
     switch (call.operation) {
       case ObjectCall::Operation::kLoadMesh: {

@@ -355,6 +355,14 @@ TEST(PlannerTest, BadRequestsNameTheField) {
   r = FourAnywhere();
   r.time_budget_ms = std::numeric_limits<double>::quiet_NaN();
   ExpectInvalid(plan(r), "time_budget_ms");
+  // A pose far beyond kMaxCoordinate would round contacts in P to 1e-4 m or worse.
+  r = FourAnywhere();
+  r.X_PO.translation() = Vector3d(1e300, 0, 0);
+  ExpectInvalid(plan(r), "X_PO translation");
+  r.X_PO.translation() = Vector3d(0, -2e6, 0);
+  ExpectInvalid(plan(r), "has a coordinate beyond 1e+06 m");
+  r.X_PO.translation() = Vector3d(0, 0, 1e6);  // at the limit: accepted
+  EXPECT_NO_THROW(plan(r)());
   r = FourAnywhere();
   r.fingers[2].finger = "index";
   ExpectInvalid(plan(r), "finger 2 'index': name is also used by finger 1");

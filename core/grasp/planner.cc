@@ -200,6 +200,14 @@ void CheckFields(const PlanRequest& request) {
   if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0.0) {
     throw std::invalid_argument("plan request: X_PO's last row is not [0 0 0 1]");
   }
+  // Far off, planning-frame points lose the object's detail in rounding (at
+  // 1e12 m the spacing of doubles is 1e-4 m), as contacts beyond it would.
+  const double offset = request.X_PO.translation().cwiseAbs().maxCoeff();
+  if (offset > kMaxCoordinate) {
+    throw std::invalid_argument("plan request: X_PO translation " + FormatVector(request.X_PO.translation()) +
+                                " m has a coordinate beyond " + FormatNumber(kMaxCoordinate) +
+                                " m; express the pose in a frame near the object");
+  }
   ValidateForceClosureOptions(request.exact);
 }
 

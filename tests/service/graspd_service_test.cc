@@ -287,6 +287,24 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   call.request.time_budget_ms = -5;  // 0 is "no budget"; a negative one is nothing
   expect(call, ReplyStatus::kBadRequest, "time_budget_ms -5 is negative");
   call = SphereCall();
+  call.request.time_budget_ms = std::numeric_limits<double>::quiet_NaN();
+  expect(call, ReplyStatus::kBadRequest, "time_budget_ms nan is not finite");
+  call = SphereCall();
+  call.request.time_budget_ms = std::numeric_limits<double>::infinity();
+  expect(call, ReplyStatus::kBadRequest, "time_budget_ms inf is not finite");
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                           -std::numeric_limits<double>::infinity()}) {
+    call = SphereCall();
+    call.deadline_ms = bad;
+    expect(call, ReplyStatus::kBadRequest, "is not finite (<= 0: the service's default)");
+  }
+  call = SphereCall();
+  call.object = "";
+  expect(call, ReplyStatus::kBadRequest, "object_name: empty object name");
+  call = SphereCall();  // the planning frame far from everything
+  call.request.X_PO.translation() = Eigen::Vector3d(1e300, 0, 0);
+  expect(call, ReplyStatus::kBadRequest, "X_PO translation");
+  call = SphereCall();
   call.request.top_k = 6;
   expect(call, ReplyStatus::kBadRequest, "top_k 6 exceeds the service's limit of 5");
   call = SphereCall();
@@ -757,6 +775,16 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
                    kCallTimeout)
                 .status,
             ReplyStatus::kOk);
+
+  // Fewer samples than fingers could ever be placed apart on: refused.
+  ObjectCall sparse;
+  sparse.operation = ObjectCall::Operation::kLoadPrimitive;
+  sparse.name = "sparse";
+  sparse.source = "sphere:radius=0.1";
+  sparse.sample_count = 3;
+  const ObjectReply too_few = client().Object(sparse, kCallTimeout);
+  EXPECT_EQ(too_few.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(too_few.message.find("sample_count 3 is not 0 (the default"), std::string::npos) << too_few.message;
 
   const ObjectReply refused = client().LoadPrimitive("evil", "/etc/passwd", kCallTimeout);
   EXPECT_EQ(refused.status, ReplyStatus::kBadRequest);
