@@ -1207,6 +1207,32 @@ TEST(ObjectModelConfinement, TruncatedBinaryPlyIsRefused) {
       {"binary PLY is corrupt: face 0 has a negative list length"});
 }
 
+// assimp names a mesh read from memory after its placeholder file
+// ("$$$___magic___$$$.obj"): messages name "<memory>.obj" instead.
+TEST(ObjectModelConfinement, MessagesAboutMeshesFromMemoryDoNotNameAssimpsPlaceholder) {
+  int checked = 0;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {truncated::ReadBytes(kModels + "invalid/malformed.obj"), "obj"},
+      {truncated::ReadBytes(kModels + "invalid/malformed2.obj"), "obj"},
+      {"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0\nendloop\nendfacet\nendsolid\n", "stl"},
+      {std::string(84, '\0') + "garbage", "stl"}};
+  for (const auto& [bytes, format] : cases) {
+    if (bytes.empty()) continue;
+    ++checked;
+    try {
+      const auto model = ObjectModel::LoadMeshFromMemory(bytes, format, LengthUnit::kMetre);
+      for (const std::string& warning : model->report().warnings) {
+        EXPECT_EQ(warning.find("$$$"), std::string::npos) << warning;
+      }
+    } catch (const std::exception& e) {
+      const std::string message = e.what();
+      EXPECT_EQ(message.find("$$$"), std::string::npos) << message;
+      EXPECT_NE(message.find("<memory>"), std::string::npos) << message;
+    }
+  }
+  EXPECT_GT(checked, 0);
+}
+
 // Motion capture (a skeleton, no surface): assimp would make up a bone mesh.
 TEST(ObjectModelConfinement, SkeletonFormatsAreRefused) {
   for (const std::string file : {"BVH/01_01.bvh", "CSM/ThomasFechten.csm"}) {

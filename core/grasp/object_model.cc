@@ -26,6 +26,7 @@
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/DefaultLogger.hpp>
 #include <assimp/Importer.hpp>
+#include <assimp/MemoryIOWrapper.h>
 #include <assimp/Logger.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -88,6 +89,16 @@ void CheckObjectSize(double length, const std::string& source) {
 // their own messages for the report.
 thread_local std::vector<std::string>* t_assimp_messages = nullptr;
 
+// assimp names a mesh read from memory after its own placeholder file
+// ("$$$___magic___$$$.stl"); messages say "<memory>.stl", as ours do.
+std::string WithoutMemoryFileName(std::string text) {
+  const std::string magic = AI_MEMORYIO_MAGIC_FILENAME;
+  for (std::size_t at = text.find(magic); at != std::string::npos; at = text.find(magic, at)) {
+    text.replace(at, magic.size(), "<memory>");
+  }
+  return text;
+}
+
 class CapturingLogger final : public Assimp::Logger {
  public:
   CapturingLogger() : Assimp::Logger(Assimp::Logger::NORMAL) {}
@@ -106,7 +117,7 @@ class CapturingLogger final : public Assimp::Logger {
   static void Keep(const char* message) {
     std::vector<std::string>* sink = t_assimp_messages;
     if (sink == nullptr || sink->size() >= kMaxAssimpMessages) return;
-    std::string text = std::string("assimp: ") + message;
+    std::string text = WithoutMemoryFileName(std::string("assimp: ") + message);
     while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
     if (std::find(sink->begin(), sink->end(), text) == sink->end()) sink->push_back(text);
   }
@@ -1015,7 +1026,7 @@ MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const s
                        LengthUnit unit, std::vector<std::string> messages) {
   if (scene == nullptr) {
     std::string message =
-        "cannot load mesh '" + source + "': assimp: " + importer->GetErrorString();
+        "cannot load mesh '" + source + "': assimp: " + WithoutMemoryFileName(importer->GetErrorString());
     throw std::runtime_error(message);
   }
   if ((scene->mFlags & AI_SCENE_FLAGS_VALIDATION_WARNING) != 0 && messages.empty()) {
