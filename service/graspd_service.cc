@@ -527,6 +527,12 @@ class ServiceImpl {
           throw std::invalid_argument("format_hint '" + call.format_hint +
                                       "' is not a file extension such as 'stl' or 'obj'");
         }
+        // assimp would sniff the bytes whatever the hint, and the catalogue would
+        // then say "inline:xyz" for an STL file.
+        if (!IsMeshFileExtension(call.format_hint)) {
+          throw std::invalid_argument("format_hint '" + call.format_hint +
+                                      "' is not a mesh format graspd reads (e.g. stl, obj, ply, off, dae, glb)");
+        }
         break;
       }
       case ObjectCall::Operation::kLoadPrimitive:

@@ -811,6 +811,16 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
       "facet normal -1 0 0\nouter loop\nvertex 0 0 0\nvertex 0 0 0.1\nvertex 0 0.1 0\nendloop\nendfacet\n"
       "facet normal 1 1 1\nouter loop\nvertex 0.1 0 0\nvertex 0 0.1 0\nvertex 0 0 0.1\nendloop\nendfacet\n"
       "endsolid t\n";
+  // A hint that names no mesh format is refused (assimp would sniff the bytes
+  // and the catalogue would say "inline:xyz").
+  ObjectCall mislabelled = mesh;
+  mislabelled.name = "mislabelled";
+  mislabelled.format_hint = "xyz";
+  const ObjectReply unknown_format = client().Object(mislabelled, kCallTimeout);
+  EXPECT_EQ(unknown_format.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(unknown_format.message.find("format_hint 'xyz' is not a mesh format graspd reads"), std::string::npos)
+      << unknown_format.message;
+
   const ObjectReply uploaded = client().Object(mesh, kCallTimeout);
   ASSERT_EQ(uploaded.status, ReplyStatus::kOk) << uploaded.message;
   EXPECT_EQ(uploaded.object.report.triangles, 4);
