@@ -1120,11 +1120,11 @@ namespace binary_ply {
 // A closed unit cube as a binary PLY: 8 vertices (x, y, z as float), 12
 // triangles (a list of int, then a uchar flag), with `count_type` (uchar, char
 // or int) as the lists' length type.
-std::string Cube(bool big_endian, const std::string& count_type = "uchar") {
+std::string Cube(bool big_endian, const std::string& count_type = "uchar", int copies = 1) {
   std::string out = std::string("ply\nformat ") + (big_endian ? "binary_big_endian" : "binary_little_endian") +
                     " 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
-                    "element face 12\nproperty list " + count_type + " int vertex_indices\nproperty uchar flags\n"
-                    "end_header\n";
+                    "element face " + std::to_string(12 * copies) + "\nproperty list " + count_type +
+                    " int vertex_indices\nproperty uchar flags\nend_header\n";
   const auto put = [&](const void* data, std::size_t n) {
     const char* bytes = static_cast<const char*>(data);
     for (std::size_t k = 0; k < n; ++k) out += bytes[big_endian ? n - 1 - k : k];  // the test host is little endian
@@ -1137,6 +1137,7 @@ std::string Cube(bool big_endian, const std::string& count_type = "uchar") {
   }
   const int faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
                             {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+  for (int copy = 0; copy < copies; ++copy) {
   for (const auto& face : faces) {
     if (count_type == "uchar" || count_type == "char") {
       out += '\x03';
@@ -1149,6 +1150,7 @@ std::string Cube(bool big_endian, const std::string& count_type = "uchar") {
       put(&i, sizeof i);
     }
     out += '\0';  // flags
+  }
   }
   return out;
 }
@@ -1205,6 +1207,20 @@ TEST(ObjectModelConfinement, TruncatedBinaryPlyIsRefused) {
   ExpectThrowWith<std::runtime_error>(
       [&] { ObjectModel::LoadMeshFromMemory(negative, "ply", LengthUnit::kMetre); },
       {"binary PLY is corrupt: face 0 has a negative list length"});
+  // From a file, read in chunks: the walk must stop at the negative length and
+  // not read on in the next chunk (it once wrote past its length buffer).
+  std::string long_negative = binary_ply::Cube(false, "char", 1000);  // ~170 kB
+  ASSERT_GT(long_negative.size(), std::size_t{2} << 16);  // more than two 64 KiB chunks
+  long_negative[binary_ply::DataOffset(long_negative) + 8 * 12] = '\xff';
+  const std::string negative_path = truncated::WriteTemp("negative.ply", long_negative);
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMesh(negative_path, LengthUnit::kMetre); },
+                                      {"face 0 has a negative list length"});
+  // A list length too large for any file is a cut, not an overflow to a small skip.
+  std::string huge = binary_ply::Cube(false, "int");
+  const std::size_t first_count = binary_ply::DataOffset(huge) + 8 * 12;
+  for (std::size_t k = 0; k < 4; ++k) huge[first_count + k] = '\x7f';
+  ExpectThrowWith<std::runtime_error>([&] { ObjectModel::LoadMeshFromMemory(huge, "ply", LengthUnit::kMetre); },
+                                      {"binary PLY is truncated", "ends in face 0"});
 }
 
 // assimp names a mesh read from memory after its placeholder file

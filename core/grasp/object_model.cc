@@ -291,7 +291,10 @@ std::optional<PlyHeader> CheckPlyHeader(std::string_view head, std::uintmax_t to
       if (words.size() >= 5 && words[1] == "list") {
         property.count_size = PlyTypeSize(words[2], &property.count_signed);
         property.size = PlyTypeSize(words[3], &item_signed);
-        if (property.count_size == 0) property.size = 0;
+        // A list's length must be an integer type; else assimp says what it makes of it.
+        const bool integer_count = words[2] != "float" && words[2] != "float32" && words[2] != "double" &&
+                                   words[2] != "float64";
+        if (property.count_size == 0 || !integer_count) property.size = 0;
       } else if (words.size() >= 3) {
         property.size = PlyTypeSize(words[1], &item_signed);
       }
@@ -436,6 +439,7 @@ class BinaryPlyWalker {
   explicit BinaryPlyWalker(const PlyHeader& header) : header_(header) { Settle(); }
 
   void Add(std::string_view chunk) {
+    if (negative_) return;  // nothing after it can be walked
     std::size_t at = 0;
     while (at < chunk.size() && !complete()) {
       if (skip_ > 0) {
@@ -458,7 +462,11 @@ class BinaryPlyWalker {
           return;
         }
         have_ = 0;
-        skip_ = static_cast<std::uint64_t>(length) * static_cast<std::uint64_t>(property.size);
+        // A length whose bytes overflow cannot be in any file: never satisfied.
+        if (__builtin_mul_overflow(static_cast<std::uint64_t>(length), static_cast<std::uint64_t>(property.size),
+                                   &skip_)) {
+          skip_ = std::numeric_limits<std::uint64_t>::max();
+        }
         Next();
       }
     }
