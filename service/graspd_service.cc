@@ -31,6 +31,12 @@
 
 namespace grasp::service {
 
+namespace {
+// Fewest surface samples an object may have: fewer cannot place five fingers
+// apart, let alone give a choice of grasps.
+constexpr int kMinSampleCount = 16;
+}  // namespace
+
 void ValidateServiceOptions(const ServiceOptions& o) {
   const auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
     throw std::invalid_argument("service option " + field + " " + value + " " + rule);
@@ -61,8 +67,12 @@ void ValidateServiceOptions(const ServiceOptions& o) {
     fail("limits.max_objects", std::to_string(l.max_objects),
          "must be in 1.." + std::to_string(kMaxCatalogueObjects));
   }
-  if (o.default_sample_count < 1 || o.default_sample_count > o.max_sample_count) {
-    fail("sample_count", std::to_string(o.default_sample_count), "must be in 1..max_sample_count");
+  if (o.max_sample_count < kMinSampleCount) {
+    fail("max_sample_count", std::to_string(o.max_sample_count), "must be >= " + std::to_string(kMinSampleCount));
+  }
+  if (o.default_sample_count < kMinSampleCount || o.default_sample_count > o.max_sample_count) {
+    fail("sample_count", std::to_string(o.default_sample_count),
+         "must be in " + std::to_string(kMinSampleCount) + "..max_sample_count");
   }
   if (o.reply_cache_per_client < 1) fail("reply_cache_per_client", std::to_string(o.reply_cache_per_client), "must be >= 1");
   if (o.reply_cache_clients < 1) fail("reply_cache_clients", std::to_string(o.reply_cache_clients), "must be >= 1");
@@ -137,10 +147,6 @@ std::array<int, WorkerPool::kLanes> LaneLimits(int threads) {
   limits[kObjectLane] = std::max(1, threads - 1);
   return limits;
 }
-
-// Fewest surface samples a load may ask for: fewer cannot place five fingers
-// apart, let alone give a choice of grasps.
-constexpr int kMinSampleCount = 16;
 
 // Of the time left before a plan's deadline, what is kept for encoding and
 // sending the reply: this much plus this share (the planner gets the rest).
@@ -241,7 +247,8 @@ class ServiceImpl {
     StartIntake();  // after the start-up objects are in the catalogue
     Clock::time_point next_status = Clock::now() + period;
     Log("serving on DDS domain " + std::to_string(options_.domain_id) + " with " + std::to_string(threads()) +
-        " plan workers and up to " + std::to_string(pool_.lane_workers(kObjectLane)) + " for loads");
+        " plan workers (" + std::to_string(pool_.threads()) + " in the pool, of which loads use up to " +
+        std::to_string(pool_.lane_workers(kObjectLane)) + ")");
     while (!stop_.triggered()) {
       waitset_.Wait(std::max(Clock::duration::zero(), next_status - Clock::now()));
       if (Clock::now() >= next_status) {
@@ -573,10 +580,9 @@ class ServiceImpl {
         const double remaining_ms = MsBetween(start, deadline);
         const double planning_ms = remaining_ms - std::min(0.5 * remaining_ms, kReplyReserveMs + kReplyReserveShare * remaining_ms);
         const bool deadline_bound = !(request.time_budget_ms > 0) || planning_ms < request.time_budget_ms;
-        if (deadline_bound) {
-          request.time_budget_ms = planning_ms;
-          request.hard_budget = true;
-        }
+        // The client's own budget stays soft (a first top_k), under the hard limit.
+        request.hard_limit_ms = planning_ms;
+        if (deadline_bound) request.time_budget_ms = 0.0;
         request.threads = 1;  // parallelism is across requests
         request.cancel = &cancel_plans_;
         // Each worker keeps its solvers' buffers across plans (allocated once).
@@ -595,6 +601,11 @@ class ServiceImpl {
           reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " passed while planning (" +
                           Format(MsBetween(start, done)) + " ms after " + Format(reply.queue_ms) +
                           " ms in the queue)";
+        } else if (reply.result.grasps.empty() && reply.result.stats.limit_cut) {
+          // Sets were found, but the deadline left no time to rank them: not "none found".
+          reply.status = ReplyStatus::kDeadlineExceeded;
+          reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " left no time to rank the " +
+                          std::to_string(reply.result.stats.sets) + " sets drawn";
         } else if (deadline_bound && reply.result.grasps.empty() && reply.result.stats.sets < request.max_sets) {
           // The deadline, not the request's budgets, ended a search that found
           // nothing: say so rather than answer OK with no grasps.

@@ -61,7 +61,13 @@ void WorkerPool::Expire() {
     }
     if (!due.empty()) {
       lock.unlock();
-      for (Job& job : due) job.expire();  // replies: outside the lock
+      for (Job& job : due) {
+        try {
+          job.expire();  // replies: outside the lock
+        } catch (...) {
+          // The job's own reply failed; the timer must go on for the others.
+        }
+      }
       due.clear();
       lock.lock();
       continue;

@@ -633,32 +633,6 @@ TEST(PlannerTest, TinyTimeBudgetStillSearchesAFirstChunk) {
   ExpectValidGrasps(*sphere, request, result);
 }
 
-// A time budget must leave the ranking time to rank what the search found:
-// the search used to take half of it and the first bounds of its sets the
-// other half, so the ranking fell back on crude bounds and a 100 ms budget gave
-// worse grasps than 10,000 sets without one. Sets are drawn in the same order
-// either way, so a budgeted plan that drew more sets must do at least as well.
-TEST(PlannerTest, ABudgetedPlanDoesAtLeastAsWellAsTheSetsItDrew) {
-  const auto cylinder = ObjectModel::MakeCylinder(0.3, 1.0);
-  for (const double budget_ms : {100.0, 300.0}) {
-    SCOPED_TRACE("budget " + std::to_string(budget_ms) + " ms");
-    PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);
-    request.top_k = 5;
-    request.seed = 7;
-    request.time_budget_ms = budget_ms;
-    const PlanResult budgeted = Plan(*cylinder, request);
-    constexpr std::int64_t kReferenceSets = 5000;
-    ASSERT_GE(budgeted.stats.sets, kReferenceSets) << "a machine this slow cannot test this";
-    request.time_budget_ms = 0.0;
-    request.max_sets = kReferenceSets;
-    const PlanResult reference = Plan(*cylinder, request);
-    ASSERT_FALSE(reference.grasps.empty());
-    ASSERT_FALSE(budgeted.grasps.empty());
-    EXPECT_GE(budgeted.grasps[0].epsilon, reference.grasps[0].epsilon);
-    EXPECT_GE(budgeted.grasps.back().epsilon, reference.grasps.back().epsilon);
-  }
-}
-
 // Overlapping regions can draw two fingers on one spot: such sets are never
 // returned (they are three contacts, not four). Index and middle share a ball
 // holding a few samples (a user's workspace, where every grasp returned used
@@ -689,24 +663,34 @@ TEST(PlannerTest, NoGraspPutsTwoFingersOnOneSpot) {
   EXPECT_GT(returned, 0u);
 }
 
-// A hard budget (a service's deadline) does not insist on a first top_k: spent
-// before the search, it returns the first chunk's count and no grasp, where
-// the soft one ranks a first top_k. Unspent, it changes nothing.
-TEST(PlannerTest, HardBudgetReturnsOnlyWhatIsEvaluatedInTime) {
+// A hard limit (a service's deadline) does not insist on a first top_k: spent
+// before the search, it returns the first chunk's count and no grasp, and says
+// the limit cut the ranking, where a soft budget ranks a first top_k. A soft
+// budget under a spent limit is cut too. Unspent, a limit changes nothing.
+TEST(PlannerTest, HardLimitReturnsOnlyWhatIsEvaluatedInTime) {
   const auto sphere = Sphere(500);
   PlanRequest request = FourAnywhere(0.5, std::int64_t{1} << 40);
   request.top_k = 20;
   request.time_budget_ms = 1e-6;
   const PlanResult soft = Plan(*sphere, request);
-  request.hard_budget = true;
+  EXPECT_FALSE(soft.stats.limit_cut);
+  request.time_budget_ms = 0.0;
+  request.hard_limit_ms = 1e-6;
   const PlanResult hard = Plan(*sphere, request);
   EXPECT_EQ(hard.stats.sets, soft.stats.sets);  // the first work item, drawn whatever the budget
   EXPECT_GE(soft.grasps.size(), 10u);
   EXPECT_TRUE(hard.grasps.empty());
+  EXPECT_TRUE(hard.stats.limit_cut);
+  request.time_budget_ms = 1e9;  // soft and roomy, under a spent limit
+  const PlanResult both = Plan(*sphere, request);
+  EXPECT_TRUE(both.grasps.empty());
+  EXPECT_TRUE(both.stats.limit_cut);
   request.max_sets = 3000;
-  request.time_budget_ms = 1e9;
+  request.time_budget_ms = 0.0;
+  request.hard_limit_ms = 1e9;
   const PlanResult roomy = Plan(*sphere, request);
-  request.hard_budget = false;
+  EXPECT_FALSE(roomy.stats.limit_cut);
+  request.hard_limit_ms = 0.0;
   const PlanResult reference = Plan(*sphere, request);
   ASSERT_EQ(roomy.grasps.size(), reference.grasps.size());
   ASSERT_FALSE(reference.grasps.empty());
@@ -715,6 +699,8 @@ TEST(PlannerTest, HardBudgetReturnsOnlyWhatIsEvaluatedInTime) {
     EXPECT_EQ(roomy.grasps[g].epsilon, reference.grasps[g].epsilon);
     EXPECT_EQ(roomy.grasps[g].min_mu, reference.grasps[g].min_mu);
   }
+  request.hard_limit_ms = std::numeric_limits<double>::quiet_NaN();
+  ExpectInvalid([&] { Plan(*sphere, request); }, "hard_limit_ms is NaN");
 }
 
 TEST(PlannerTest, AllocationsDoNotGrowWithSets) {

@@ -176,6 +176,9 @@ void CheckFields(const PlanRequest& request) {
   if (std::isnan(request.time_budget_ms)) {
     throw std::invalid_argument("plan request: time_budget_ms is NaN (use <= 0 for no limit)");
   }
+  if (std::isnan(request.hard_limit_ms)) {
+    throw std::invalid_argument("plan request: hard_limit_ms is NaN (use <= 0 for no limit)");
+  }
   if (request.top_k < 1) {
     throw std::invalid_argument("plan request: top_k " + std::to_string(request.top_k) +
                                 " must be >= 1");
@@ -368,7 +371,8 @@ struct SearchInput {
   const std::vector<FingerCandidates>* candidates{nullptr};
   ContactSource contacts;
   std::uint64_t seed_base{0};
-  Clock::time_point start;
+  Clock::time_point start;         // of Plan()
+  Clock::time_point search_start;  // of the search (after the set-up)
   // Fingers closer than this (squared, in metres^2) are one contact.
   double min_separation2{0.0};
 };
@@ -379,15 +383,28 @@ struct SearchProgress {
   std::atomic<std::int64_t> found{0};
 };
 
-// Whether the search should stop drawing: its time so far plus the estimated
-// first bounds of what it found reach the share of the budget.
-bool SearchBudgetSpent(const PlanRequest& request, Clock::time_point start, const SearchProgress& progress) {
+// The budget the search paces itself to: the smaller of the soft budget and the
+// hard limit that are set; 0 when neither is.
+double PacingBudgetMs(const PlanRequest& request) {
+  const double soft = request.time_budget_ms > 0.0 ? request.time_budget_ms : 0.0;
+  const double hard = request.hard_limit_ms > 0.0 ? request.hard_limit_ms : 0.0;
+  if (soft > 0.0 && hard > 0.0) return std::min(soft, hard);
+  return soft > 0.0 ? soft : hard;
+}
+
+// Whether the search should stop drawing: the time since Plan() started plus
+// the estimated first bounds of what it found (at the search's own pace, from
+// search_start: the set-up before it is no measure of it) reach the share of
+// the budget.
+bool SearchBudgetSpent(double budget_ms, Clock::time_point start, Clock::time_point search_start,
+                       const SearchProgress& progress) {
   const double elapsed_ms = MsSince(start);
   const std::int64_t drawn = progress.drawn.load(std::memory_order_relaxed);
   const std::int64_t found = progress.found.load(std::memory_order_relaxed);
-  const double bounds_ms =
-      drawn > 0 ? kBoundCostPerDrawnSetCost * elapsed_ms * static_cast<double>(found) / static_cast<double>(drawn) : 0.0;
-  return elapsed_ms + bounds_ms >= kSearchAndBoundsShareOfBudget * request.time_budget_ms;
+  const double bounds_ms = drawn > 0 ? kBoundCostPerDrawnSetCost * MsSince(search_start) * static_cast<double>(found) /
+                                           static_cast<double>(drawn)
+                                     : 0.0;
+  return elapsed_ms + bounds_ms >= kSearchAndBoundsShareOfBudget * budget_ms;
 }
 
 // Two fingers within sqrt(min_separation2) of each other.
@@ -414,7 +431,8 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
   const ContactSource& contacts = in.contacts;
   const auto& candidates = *in.candidates;
   const bool exact = request.method == Method::kExact;
-  const bool has_time_budget = request.time_budget_ms > 0.0;
+  const double budget_ms = PacingBudgetMs(request);
+  const bool has_time_budget = budget_ms > 0.0;
 
   // Grasps are built once and overwritten in place: the Grasp constructor
   // validates and formats messages, which would allocate per set.
@@ -437,7 +455,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
     // The first work item is drawn whatever the budget, so that a budget too
     // small for the set-up still searches something.
     if (has_time_budget && next_chunk->load(std::memory_order_relaxed) > 0 &&
-        SearchBudgetSpent(request, in.start, *progress)) {
+        SearchBudgetSpent(budget_ms, in.start, in.search_start, *progress)) {
       stop->store(true, std::memory_order_relaxed);
       break;
     }
@@ -455,12 +473,6 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         contacts.Fill(sample, &grasp[f]);
       }
       ++counts.sets;
-      // Two fingers on one spot are not an n-finger grasp (overlapping regions
-      // can draw it): rejected whatever the tests would say.
-      if (HasCoincidentFingers(grasp, in.min_separation2)) {
-        ++counts.cheap_rejected;
-        continue;
-      }
       // The paper's test runs first (it is the cheaper one), so the coplanar and
       // antipodal counts are the same whichever method is asked for.
       bool geometric = false;
@@ -485,6 +497,13 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         // when every subset was seen to be coplanar.
         counts.coplanar += (all_coplanar && !geometric) ? 1 : 0;
         counts.antipodal += any_antipodal ? 1 : 0;
+      }
+      // Two fingers on one spot are not an n-finger grasp (overlapping regions
+      // can draw it): rejected whatever the tests say (after the paper's test's
+      // counts, which stay its Table 1 columns).
+      if (HasCoincidentFingers(grasp, in.min_separation2)) {
+        ++counts.cheap_rejected;
+        continue;
       }
       bool closure = geometric;
       Found::Verdict verdict = Found::Verdict::kClosed;
@@ -1115,6 +1134,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   std::uint64_t seed_state = request.seed;
   input.seed_base = SplitMix64(&seed_state);
   input.start = start;
+  input.search_start = classify_start;
   const double min_separation = kDuplicateFraction * report.characteristic_length;
   input.min_separation2 = min_separation * min_separation;
   std::atomic<std::int64_t> next_chunk{0};
@@ -1136,8 +1156,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const auto cancelled = [&] {
     return request.cancel != nullptr && request.cancel->load(std::memory_order_relaxed);
   };
+  const auto over_limit = [&] { return request.hard_limit_ms > 0.0 && MsSince(start) >= request.hard_limit_ms; };
   const auto over_budget = [&] {
-    return request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms;
+    return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_limit();
   };
   const double tolerance = kDuplicateFraction * report.characteristic_length;
   int key_finger = 0;
@@ -1221,11 +1242,14 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   };
   std::vector<int> pending, evaluated;
   pending.reserve(found.size());
+  bool unbounded = false;  // sets the first-bounds pass had no time for
   for (std::size_t r = 0; r < found.size(); ++r) {
+    unbounded = unbounded || found[r].stage == Found::Stage::kUnbounded;
     if (found[r].verdict != Found::Verdict::kOpenByBound && found[r].stage != Found::Stage::kUnbounded) {
       pending.push_back(static_cast<int>(r));
     }
   }
+  if (unbounded && over_limit() && !cancelled()) stats.limit_cut = true;
   std::make_heap(pending.begin(), pending.end(), by_upper);
   // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
   // not: a target for the bounds and the searches, never a reason to drop a set.
@@ -1260,10 +1284,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // after as many exact tests that found open sets as the search's first work
     // items hold (kChunkSets per thread, drawn whatever the budget): a budget spent
     // before the search tests what it drew, as testing every set did, and a larger
-    // one overruns by at most that many tests. A hard budget stops at once.
+    // one overruns by at most that many tests. A hard limit stops at once.
     const bool budget_spent = over_budget();
-    if (cancelled() || (budget_spent && (request.hard_budget || kept.size() + evaluated.size() >= top_k ||
-                                         open_after_budget >= kChunkSets * threads))) {
+    const bool limit_spent = budget_spent && over_limit();
+    if (cancelled() || limit_spent ||
+        (budget_spent && (kept.size() + evaluated.size() >= top_k || open_after_budget >= kChunkSets * threads))) {
+      if (limit_spent && !cancelled()) stats.limit_cut = true;
       pending.clear();  // rank what is evaluated
       continue;
     }
@@ -1365,8 +1391,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const std::size_t scored = kept.size();
   for (std::size_t i = 0; i < scored; ++i) {
     Found& g = found[static_cast<std::size_t>(kept[i])];
-    if (request.hard_budget && over_budget()) {
+    if (over_limit()) {
       g.min_mu = std::numeric_limits<double>::quiet_NaN();  // no time left for it
+      stats.limit_cut = true;
       continue;
     }
     FillGrasp(g, contacts, n, &grasp);

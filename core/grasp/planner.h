@@ -108,12 +108,15 @@ struct PlanRequest {
   /// are always drawn), so a budget that found grasps among those returns some
   /// (fewer than top_k when near-duplicates are among those first ones).
   double time_budget_ms{0.0};
-  /// Makes time_budget_ms a hard limit (a service's deadline): once it is spent,
-  /// the ranking returns the grasps evaluated by then, possibly none (no first
-  /// top_k is insisted on), and min_mu is left NaN for returned grasps it has
-  /// no time for. Plan() then overruns the budget by a few hundred sets' work
-  /// at most.
-  bool hard_budget{false};
+  /// A hard limit on the search and the ranking, ms from the start of Plan() (a
+  /// service's deadline); <= 0: none (NaN is an error). The search paces itself
+  /// to the smaller of it and time_budget_ms; once it is spent, the ranking
+  /// returns the grasps evaluated by then, possibly none (no first top_k is
+  /// insisted on), min_mu is left NaN for returned grasps it has no time for, and
+  /// PlanStats::limit_cut says so. Plan() then overruns it by a first work item
+  /// of sets and one first-bound block per worker at most, plus the final
+  /// O(sets found) merging.
+  double hard_limit_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
@@ -171,7 +174,8 @@ struct PlannedGrasp {
 /// PlanRequest::classify_all (then unverified is 0 and the counts are complete).
 /// cheap_rejected also counts sets with two fingers closer than
 /// kDuplicateFraction * L to each other (one spot, not two contacts), under
-/// either method; such sets are never returned.
+/// either method, after the paper's test's coplanar/antipodal counts but never
+/// in geometric; such sets are never returned.
 /// Under kGeometric nothing else is cheaply rejected, nothing is unverified and
 /// exact is 0.
 /// coplanar/antipodal are counted for four and five fingers only (five: all
@@ -193,6 +197,9 @@ struct PlanStats {
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
   int threads{0};  ///< worker threads used
+  /// PlanRequest::hard_limit_ms ended the ranking (or min_mu) before it was done:
+  /// grasps may be missing or lack min_mu.
+  bool limit_cut{false};
   /// PlanRequest::cancel was set when Plan() returned: counts and grasps may be
   /// partial.
   bool cancelled{false};
