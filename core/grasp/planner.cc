@@ -24,14 +24,21 @@ using Clock = std::chrono::steady_clock;
 
 // Share of a time budget that the search and the ranking's first bounds (one
 // per set found, in proportion to them) may use together; the rest is left for
-// the best-first ranking (descents and epsilons). The search alone used to take
-// half: the first bounds of what it found then spent the other half, and the
-// ranking, out of time, took the top_k of the crude first bounds, so a larger
-// budget gave worse grasps (epsilon 0.13 at 100 ms against 0.20 unbudgeted).
-constexpr double kSearchAndBoundsShareOfBudget = 0.6;
-// A set's first bound costs about this many times the search's time per drawn
-// set (measured 2.1 on the cylinder and the sphere, same code paths on any
-// machine; rounded up).
+// the best-first ranking, whose descents also grow with the sets found. The
+// search alone used to take half: the first bounds of what it found then spent
+// the other half, and the ranking, out of time, took the top_k of the crude
+// first bounds, so a larger budget gave worse grasps (epsilon 0.13 at 100 ms
+// against 0.20 unbudgeted). Measured on the paper's two cases (bench_plan): at
+// 0.6 the sphere's ranking still ran out of time at every budget; at 0.3 both
+// do at least as well as 10,000 sets from 100 ms on and end within the budget;
+// at 0.15 they draw too few sets.
+constexpr double kSearchAndBoundsShareOfBudget = 0.3;
+// The search times the first bound of one found set in this many (on its own
+// thread, a ~1/64 overhead) to estimate what the first-bounds pass will cost:
+// per found set it is 2x (the cylinder) to 7x (the paper's sphere, whose
+// search is cheap) the search's time per drawn set, so no fixed ratio serves.
+constexpr std::int64_t kBoundSamplePeriod = 64;
+// Until a first bound has been timed: this many times the search's time per set.
 constexpr double kBoundCostPerDrawnSetCost = 2.5;
 
 // Sets per work item. Workers claim items in order and check the clock between
@@ -375,12 +382,17 @@ struct SearchInput {
   Clock::time_point search_start;  // of the search (after the set-up)
   // Fingers closer than this (squared, in metres^2) are one contact.
   double min_separation2{0.0};
+  double length{1.0};  // L of the exact test and its bounds, metres
 };
 
-// Sets drawn and found by all workers so far (for the time-budget estimate).
+// Sets drawn and found by all workers so far, and the first bounds timed (for
+// the time-budget estimate).
 struct SearchProgress {
   std::atomic<std::int64_t> drawn{0};
   std::atomic<std::int64_t> found{0};
+  std::atomic<std::int64_t> bounds_timed{0};
+  std::atomic<std::int64_t> bound_ns{0};
+  int threads{1};  // of the search, and so of the first-bounds pass
 };
 
 // The budget the search paces itself to: the smaller of the soft budget and the
@@ -401,9 +413,15 @@ bool SearchBudgetSpent(double budget_ms, Clock::time_point start, Clock::time_po
   const double elapsed_ms = MsSince(start);
   const std::int64_t drawn = progress.drawn.load(std::memory_order_relaxed);
   const std::int64_t found = progress.found.load(std::memory_order_relaxed);
-  const double bounds_ms = drawn > 0 ? kBoundCostPerDrawnSetCost * MsSince(search_start) * static_cast<double>(found) /
-                                           static_cast<double>(drawn)
-                                     : 0.0;
+  const std::int64_t timed = progress.bounds_timed.load(std::memory_order_relaxed);
+  double bounds_ms = 0.0;
+  if (timed > 0) {
+    const double per_bound_ms = 1e-6 * static_cast<double>(progress.bound_ns.load(std::memory_order_relaxed)) /
+                                static_cast<double>(timed);
+    bounds_ms = per_bound_ms * static_cast<double>(found) / progress.threads;
+  } else if (drawn > 0) {
+    bounds_ms = kBoundCostPerDrawnSetCost * MsSince(search_start) * static_cast<double>(found) / static_cast<double>(drawn);
+  }
   return elapsed_ms + bounds_ms >= kSearchAndBoundsShareOfBudget * budget_ms;
 }
 
@@ -529,6 +547,15 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       found.geometric = geometric;
       found.verdict = verdict;
       out->found.push_back(found);
+      if (has_time_budget && out->found.size() % kBoundSamplePeriod == 1) {
+        // Time one first bound, as the ranking's first pass will compute it.
+        const Clock::time_point bound_start = Clock::now();
+        internal::UpperBoundSearch bound;
+        internal::StartEpsilonUpperBound(grasp, in.length, kBoundStarts, &bound);
+        const std::int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - bound_start).count();
+        progress->bound_ns.fetch_add(ns, std::memory_order_relaxed);
+        progress->bounds_timed.fetch_add(1, std::memory_order_relaxed);
+      }
     }
     progress->drawn.fetch_add(end - begin, std::memory_order_relaxed);
     progress->found.fetch_add(static_cast<std::int64_t>(out->found.size() - found_before), std::memory_order_relaxed);
@@ -1135,10 +1162,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   input.seed_base = SplitMix64(&seed_state);
   input.start = start;
   input.search_start = classify_start;
+  input.length = solver_options.characteristic_length;
   const double min_separation = kDuplicateFraction * report.characteristic_length;
   input.min_separation2 = min_separation * min_separation;
   std::atomic<std::int64_t> next_chunk{0};
   SearchProgress progress;
+  progress.threads = threads;
   std::atomic<bool> stop{false};
   RunWorkers(threads, [&](int w) {
     SearchWorker(input, &solvers[static_cast<std::size_t>(w)], &next_chunk, &progress, &stop,

@@ -98,7 +98,7 @@ struct PlanRequest {
   /// Wall-time budget of the search and the ranking, from the start of Plan();
   /// <= 0 means none (NaN is an error). The search stops drawing sets once its
   /// time plus the first bounds of what it found (estimated from its own pace)
-  /// reach 60% of it (checked every few hundred sets per worker; the first few
+  /// reach 30% of it (checked every few hundred sets per worker; the first few
   /// hundred are drawn whatever the budget), leaving the rest for ranking; sets whose first
   /// bound the budget leaves no time for are not ranked (the first few hundred
   /// always are). Once it is spent, grasps whose epsilon is not yet computed are

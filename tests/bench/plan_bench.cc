@@ -179,6 +179,31 @@ int main(int argc, char** argv) {
     PrintRow(name.c_str(), "exact", 1, Run(*object, FourFingersAnywhere(0.5, sets), 1, repeat), "-");
   }
 
+  // What a time budget buys: the same seed with budgets and no limit of sets,
+  // against the fixed number of sets above without a budget (one thread, one
+  // run each: a budget's outcome is the machine's speed, not a best of runs).
+  std::printf("\n| object | time budget ms | sets drawn | epsilons | total ms | best epsilon | 5th epsilon |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  for (const bool on_sphere : {false, true}) {
+    const grasp::ObjectModel& object = on_sphere ? *sphere : *cylinder;
+    for (const double budget_ms : {0.0, 30.0, 100.0, 300.0, 1000.0}) {
+      grasp::PlanRequest request = on_sphere ? PaperSphere(sets) : FourFingersAnywhere(0.6, sets);
+      request.top_k = 5;
+      request.seed = 7;
+      if (budget_ms > 0.0) {
+        request.time_budget_ms = budget_ms;
+        request.max_sets = std::int64_t{1} << 40;
+      }
+      grasp::PlanScratch scratch;
+      const grasp::PlanResult result = grasp::Plan(object, request, &scratch);
+      const auto epsilon = [&](std::size_t i) { return i < result.grasps.size() ? result.grasps[i].epsilon : 0.0; };
+      std::printf("| %s | %s | %lld | %lld | %.1f | %.4f | %.4f |\n", on_sphere ? "sphere r 0.5" : "cylinder d 0.6 h 1.0",
+                  budget_ms > 0.0 ? std::to_string(static_cast<int>(budget_ms)).c_str() : "none",
+                  static_cast<long long>(result.stats.sets), static_cast<long long>(result.stats.epsilons),
+                  result.stats.total_ms, epsilon(0), epsilon(4));
+    }
+  }
+
   const std::filesystem::path big = WriteSphereStl(100000);
   double best_load = 1e300;
   std::int64_t triangles = 0;

@@ -105,7 +105,18 @@ class GraspdTest : public ::testing::Test {
     return StartGraspd(domain_, args);
   }
 
+  /// The same with no cap of sets (limits.max_sets 1e12): a plan of that many
+  /// sets runs for its whole time budget, long enough to be seen in flight (the
+  /// status comes once a second) and to be stopped under it. With the default
+  /// cap of a million sets a plan ends in about 1.5 s.
+  std::unique_ptr<ChildProcess> StartWithoutSetCap(std::vector<std::string> extra = {}) {
+    const std::filesystem::path config = config_dir_.Write("graspd.json", "{\"limits\": {\"max_sets\": 1000000000000}}");
+    extra.insert(extra.begin(), {"--config", config.string()});
+    return StartWithDemoObjects(extra);
+  }
+
   int domain_{0};
+  TempDir config_dir_;
 };
 
 TEST_F(GraspdTest, PlanReplyGraspsPassTheExactTest) {
@@ -414,18 +425,16 @@ TEST_F(GraspdTest, ClientStartedBeforeTheServiceIsServed) {
 }
 
 TEST_F(GraspdTest, ServiceKilledAndRestartedWhileTheClientRetries) {
-  auto graspd = StartWithDemoObjects();
+  auto graspd = StartWithoutSetCap();
   ClientOptions options = OptionsFor(domain_, milliseconds(300));
   options.fail_when_service_lost = false;  // keep the call through the restart
   Client client(options);
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
   ASSERT_FALSE(services.empty());
-  // The sphere's million sets take longer than the budget: in flight long
-  // enough to be seen (the status comes once a second) and killed under it.
-  PlanCall slow = SmallCall("sphere");
-  slow.request.max_sets = services[0].limits.max_sets;
-  slow.request.time_budget_ms = 3000;
+  PlanCall slow = SmallCall("cylinder");
+  slow.request.max_sets = services[0].limits.max_sets;  // no cap: runs for its budget
+  slow.request.time_budget_ms = 3000;  // in flight long enough to be seen and killed under it
   std::future<PlanReply> pending = client.PlanAsync(slow, kCallTimeout);
   ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   graspd->Signal(SIGKILL);
@@ -433,7 +442,7 @@ TEST_F(GraspdTest, ServiceKilledAndRestartedWhileTheClientRetries) {
   ASSERT_TRUE(killed.has_value());
   EXPECT_TRUE(WIFSIGNALED(*killed));
   EXPECT_EQ(pending.wait_for(milliseconds(0)), std::future_status::timeout) << "answered before the kill";
-  graspd = StartWithDemoObjects();  // the same domain; the client keeps re-sending
+  graspd = StartWithoutSetCap();  // the same domain and limits; the client keeps re-sending
   const PlanReply reply = pending.get();
   EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
   EXPECT_FALSE(reply.result.grasps.empty());
@@ -481,7 +490,7 @@ TEST_F(GraspdTest, SigtermWithRequestsInFlightAnswersEachOnceAndExitsZero) {
 }
 
 TEST_F(GraspdTest, SigtermCancelsALongPlanAndAnswersItAtOnce) {
-  const auto graspd = StartWithDemoObjects({"--threads", "1"});
+  const auto graspd = StartWithoutSetCap({"--threads", "1"});
   Client client(OptionsFor(domain_));
   ReplySpy spy(domain_);
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
@@ -601,7 +610,7 @@ TEST_F(GraspdTest, AnUnloadDoesNotWaitBehindAHangingLoad) {
 // Plans filling every plan worker do not hold up a load: loads have a worker
 // of their own.
 TEST_F(GraspdTest, ALoadIsServedWhileLongPlansHoldEveryPlanWorker) {
-  const auto graspd = StartWithDemoObjects({"--threads", "1"});
+  const auto graspd = StartWithoutSetCap({"--threads", "1"});
   Client client(OptionsFor(domain_));
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
@@ -630,7 +639,7 @@ TEST_F(GraspdTest, ALoadIsServedWhileLongPlansHoldEveryPlanWorker) {
 }
 
 TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
-  const auto graspd = StartWithDemoObjects();
+  const auto graspd = StartWithoutSetCap();
   Client client(OptionsFor(domain_));
   ReplySpy spy(domain_);
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
@@ -638,7 +647,7 @@ TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
   // A client that never acknowledges: graspctl waiting on a long plan, stopped. Its
   // reply reader sees (and never acknowledges) every reply of the topic.
   ChildProcess stuck({GraspctlPath(), "plan", "--domain", std::to_string(domain_), "--object", "cylinder",
-                      "--mu", "0.5", "--candidates", "1000000", "--time-ms", "2000"},
+                      "--mu", "0.5", "--candidates", "1000000000000", "--time-ms", "3000"},
                      "stuck-graspctl");
   ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   stuck.Signal(SIGSTOP);
@@ -699,7 +708,7 @@ TEST_F(GraspdTest, TwoServicesOnOneDomainAnswerEachRequestOnce) {
 }
 
 TEST_F(GraspdTest, ServiceKilledDuringAPlanFailsTheCallSoonAndLaterCallsWork) {
-  auto graspd = StartWithDemoObjects();
+  auto graspd = StartWithoutSetCap();
   Client client(OptionsFor(domain_));  // fails when the service is lost (the default)
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
