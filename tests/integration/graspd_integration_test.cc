@@ -520,6 +520,18 @@ TEST_F(GraspdTest, SigtermCancelsALongPlanAndAnswersItAtOnce) {
   ExpectExactlyOneReplyEach(spy, client, 1);
 }
 
+// Runs `start` (starting graspd) with GRASPD_MESH_PARSER set to a parser, in
+// `dir`, that never answers: every mesh parse then hangs until killed.
+template <typename Start>
+std::unique_ptr<ChildProcess> WithStuckParser(const TempDir& dir, Start start) {
+  const std::filesystem::path parser = dir.Write("stuck-parser", "#!/bin/sh\nexec sleep 60\n");
+  std::filesystem::permissions(parser, std::filesystem::perms::owner_all);
+  EXPECT_EQ(setenv("GRASPD_MESH_PARSER", parser.c_str(), 1), 0);
+  std::unique_ptr<ChildProcess> graspd = start();
+  unsetenv("GRASPD_MESH_PARSER");
+  return graspd;
+}
+
 // Whether a process whose parent is `parent` runs (from /proc/*/stat).
 bool HasChildProcess(pid_t parent) {
   std::error_code error;
@@ -546,11 +558,7 @@ TEST_F(GraspdTest, SigtermDuringStartUpLoadsStopsAtOnce) {
   TempDir dir;
   std::filesystem::create_directories(dir.path() / "models");
   dir.Write("models/cube.stl", CubeStl(0.1));
-  const std::filesystem::path parser = dir.Write("stuck-parser", "#!/bin/sh\nexec sleep 60\n");
-  std::filesystem::permissions(parser, std::filesystem::perms::owner_all);
-  ASSERT_EQ(setenv("GRASPD_MESH_PARSER", parser.c_str(), 1), 0);
-  const auto graspd = StartGraspd(domain_, {"--models", (dir.path() / "models").string()});
-  unsetenv("GRASPD_MESH_PARSER");
+  const auto graspd = WithStuckParser(dir, [&] { return StartGraspd(domain_, {"--models", (dir.path() / "models").string()}); });
   // Wait until graspd is parsing (its parser runs: a child of its own).
   const Clock::time_point start = Clock::now();
   bool parsing = false;
@@ -576,11 +584,7 @@ TEST_F(GraspdTest, SigtermDuringStartUpLoadsStopsAtOnce) {
 // (up to the sandbox's 30 s). Unloads are answered on receipt, not queued behind it.
 TEST_F(GraspdTest, AnUnloadDoesNotWaitBehindAHangingLoad) {
   TempDir dir;
-  const std::filesystem::path parser = dir.Write("stuck-parser", "#!/bin/sh\nexec sleep 60\n");
-  std::filesystem::permissions(parser, std::filesystem::perms::owner_all);
-  ASSERT_EQ(setenv("GRASPD_MESH_PARSER", parser.c_str(), 1), 0);
-  const auto graspd = StartWithDemoObjects({"--threads", "2"});
-  unsetenv("GRASPD_MESH_PARSER");
+  const auto graspd = WithStuckParser(dir, [&] { return StartWithDemoObjects({"--threads", "2"}); });
   Client client(OptionsFor(domain_));
   ReplySpy spy(domain_);
   ASSERT_TRUE(client.WaitForService(kStartTimeout));

@@ -207,17 +207,35 @@ TEST(WorkerPoolTest, FullQueueRefusesAtOnceAndShutdownRejectsQueued) {
   EXPECT_FALSE(pool.TrySubmit({[&] { ++ran; }, nullptr}));
 }
 
+// Holds a one-worker pool's worker until Release(): jobs submitted meanwhile queue.
+class HeldWorker {
+ public:
+  explicit HeldWorker(WorkerPool* pool) {
+    std::promise<void> started;
+    const bool submitted = pool->TrySubmit({[this, &started] {
+                                              started.set_value();
+                                              released_.wait();
+                                            },
+                                            nullptr});
+    EXPECT_TRUE(submitted);
+    if (submitted) started.get_future().wait();
+  }
+  // Released at the latest here (declared after the pool, so before its shutdown).
+  ~HeldWorker() { Release(); }
+  void Release() {
+    if (!released_once_) release_.set_value();
+    released_once_ = true;
+  }
+
+ private:
+  bool released_once_{false};
+  std::promise<void> release_;
+  std::shared_future<void> released_{release_.get_future().share()};
+};
+
 TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
   WorkerPool pool(1, 3);
-  std::promise<void> release;
-  std::shared_future<void> released = release.get_future().share();
-  std::promise<void> started;
-  ASSERT_TRUE(pool.TrySubmit({[&] {
-                                started.set_value();
-                                released.wait();
-                              },
-                              nullptr}));
-  started.get_future().wait();  // the worker is busy: everything below queues
+  HeldWorker held(&pool);  // everything below queues
   std::mutex mutex;
   std::string order;  // 'p' for a plan-lane job, 'o' for an object-lane job, as run
   const auto job = [&](char tag) {
@@ -233,7 +251,7 @@ TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
   EXPECT_TRUE(pool.TrySubmit(job('o'), 1));
   EXPECT_EQ(pool.queue_depth(), 5);
   EXPECT_THROW(pool.TrySubmit(job('x'), 2), std::invalid_argument);
-  release.set_value();
+  held.Release();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   for (;;) {  // Shutdown() would reject what is still queued: wait for all five first
     {
@@ -253,15 +271,7 @@ TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
 TEST(WorkerPoolTest, QueuedJobsExpireAtTheirDeadline) {
   using Clock = std::chrono::steady_clock;
   WorkerPool pool(1, 4);
-  std::promise<void> release;
-  std::shared_future<void> released = release.get_future().share();
-  std::promise<void> started;
-  ASSERT_TRUE(pool.TrySubmit({[&] {
-                                started.set_value();
-                                released.wait();
-                              },
-                              nullptr}));
-  started.get_future().wait();  // the worker is busy: everything below queues
+  HeldWorker held(&pool);  // everything below queues
   std::atomic<int> ran{0}, expired_late{0};
   std::promise<void> expired;
   WorkerPool::Job soon{[&] { ++ran; }, nullptr, [&] { expired.set_value(); }, Clock::now() + std::chrono::milliseconds(50)};
@@ -273,7 +283,7 @@ TEST(WorkerPoolTest, QueuedJobsExpireAtTheirDeadline) {
   // The worker stays busy until the first deadline's job has been expired.
   ASSERT_EQ(expired.get_future().wait_for(std::chrono::seconds(30)), std::future_status::ready);
   EXPECT_EQ(pool.queue_depth(), 2);
-  release.set_value();
+  held.Release();
   while (ran.load() < 2) std::this_thread::yield();
   pool.Shutdown();
   EXPECT_EQ(ran.load(), 2);
