@@ -574,9 +574,9 @@ class ServiceImpl {
     } else {
       try {
         PlanRequest request = call.request;
-        // The planner's own budget is cut to what is left of the deadline, less a
-        // reserve for the reply, and is then a hard one: the planner returns what
-        // it has evaluated by then rather than insisting on a first top_k.
+        // What is left of the deadline, less a reserve for the reply, is the
+        // planner's hard limit: it returns what it has evaluated by then rather
+        // than insisting on a first top_k.
         const double remaining_ms = MsBetween(start, deadline);
         const double planning_ms = remaining_ms - std::min(0.5 * remaining_ms, kReplyReserveMs + kReplyReserveShare * remaining_ms);
         const bool deadline_bound = !(request.time_budget_ms > 0) || planning_ms < request.time_budget_ms;
