@@ -33,6 +33,12 @@ using Clock = std::chrono::steady_clock;
 // do at least as well as 10,000 sets from 100 ms on and end within the budget;
 // at 0.15 they draw too few sets.
 constexpr double kSearchAndBoundsShareOfBudget = 0.3;
+// Share of a hard limit after which the ranking stops; min_mu of the kept
+// grasps gets the rest (a 10 ms deadline left none for 64 before). It also
+// stops once what is left would not cover this much per grasp evaluated (a
+// min_mu with exact cones: 60-150 us measured here).
+constexpr double kRankShareOfLimit = 0.9;
+constexpr double kMinMuReserveMs = 0.2;
 // The search times the first bound of one found set in this many (on its own
 // thread, a ~1/64 overhead) to estimate what the first-bounds pass will cost:
 // per found set it is 2x (the cylinder) to 7x (the paper's sphere, whose
@@ -1186,8 +1192,13 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     return request.cancel != nullptr && request.cancel->load(std::memory_order_relaxed);
   };
   const auto over_limit = [&] { return request.hard_limit_ms > 0.0 && MsSince(start) >= request.hard_limit_ms; };
+  // The ranking stops short of the hard limit, so that the grasps it keeps get
+  // their min_mu in what is left.
+  const auto over_rank_limit = [&] {
+    return request.hard_limit_ms > 0.0 && MsSince(start) >= kRankShareOfLimit * request.hard_limit_ms;
+  };
   const auto over_budget = [&] {
-    return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_limit();
+    return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_rank_limit();
   };
   const double tolerance = kDuplicateFraction * report.characteristic_length;
   int key_finger = 0;
@@ -1278,7 +1289,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
       pending.push_back(static_cast<int>(r));
     }
   }
-  if (unbounded && over_limit() && !cancelled()) stats.limit_cut = true;
+  if (unbounded && over_rank_limit() && !cancelled()) stats.limit_cut = true;
   std::make_heap(pending.begin(), pending.end(), by_upper);
   // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
   // not: a target for the bounds and the searches, never a reason to drop a set.
@@ -1315,7 +1326,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // before the search tests what it drew, as testing every set did, and a larger
     // one overruns by at most that many tests. A hard limit stops at once.
     const bool budget_spent = over_budget();
-    const bool limit_spent = budget_spent && over_limit();
+    const bool no_time_for_min_mu =
+        request.hard_limit_ms > 0.0 &&
+        MsSince(start) + static_cast<double>(kept.size() + evaluated.size() + 1) * kMinMuReserveMs >= request.hard_limit_ms;
+    const bool limit_spent = (budget_spent && over_rank_limit()) || no_time_for_min_mu;
     if (cancelled() || limit_spent ||
         (budget_spent && (kept.size() + evaluated.size() >= top_k || open_after_budget >= kChunkSets * threads))) {
       if (limit_spent && !cancelled()) stats.limit_cut = true;

@@ -112,7 +112,8 @@ struct PlanRequest {
   /// service's deadline); <= 0: none (NaN is an error). The search paces itself
   /// to the smaller of it and time_budget_ms; once it is spent, the ranking
   /// returns the grasps evaluated by then, possibly none (no first top_k is
-  /// insisted on), min_mu is left NaN for returned grasps it has no time for, and
+  /// insisted on; it stops at 90% of the limit, leaving the rest for min_mu),
+  /// min_mu is left NaN for returned grasps it still has no time for, and
   /// PlanStats::limit_cut says so. Plan() then overruns it by a first work item
   /// of sets and one first-bound block per worker at most, plus the final
   /// O(sets found) merging.
