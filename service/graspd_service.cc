@@ -110,9 +110,6 @@ Reply MakeError(ReplyStatus status, std::string message) {
   return reply;
 }
 
-bool IsPrimitiveSpec(const std::string& spec) {
-  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 || spec.rfind("box:", 0) == 0;
-}
 
 // One reply waiting to be sent.
 // Who asked: the request's key and id, and the participant of the writer that

@@ -30,25 +30,12 @@ int ParseInt(const std::string& text, const std::string& option) {
   }
 }
 
-bool IsPrimitive(const std::string& spec) {
-  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 || spec.rfind("box:", 0) == 0;
-}
-
-// "torus:r=1": a word, a colon, then key=value, like a primitive spec.
-bool LooksLikePrimitive(const std::string& spec) {
-  const std::size_t colon = spec.find(':');
-  if (colon == std::string::npos || colon == 0 || spec.find('=', colon) == std::string::npos) return false;
-  if (spec.compare(colon, 7, ":scale=") == 0) return false;
-  return std::all_of(spec.begin(), spec.begin() + static_cast<std::ptrdiff_t>(colon),
-                     [](unsigned char c) { return std::isalnum(c) != 0 || c == '_'; });
-}
-
 // A relative mesh path in a spec is taken from `base`; a spec that looks like a
 // mistyped primitive (and names no file there) is left for FromSpec to name.
 std::string ResolveSpec(const std::string& spec, const fs::path& base) {
-  if (IsPrimitive(spec) || spec.empty() || base.empty() || fs::path(spec).is_absolute()) return spec;
+  if (IsPrimitiveSpec(spec) || spec.empty() || base.empty() || fs::path(spec).is_absolute()) return spec;
   std::error_code ec;
-  if (LooksLikePrimitive(spec) && !fs::exists(base / spec, ec)) return spec;
+  if (LooksLikePrimitiveSpec(spec) && !fs::exists(base / spec, ec)) return spec;
   return (base / spec).string();
 }
 
@@ -276,7 +263,7 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
     }
     try {
       service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name),
-                        IsPrimitive(object.spec) ? object.spec : CatalogueSource(object.spec, root));
+                        IsPrimitiveSpec(object.spec) ? object.spec : CatalogueSource(object.spec, root));
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("object '" + object.name + "': " + e.what());
     } catch (const std::runtime_error& e) {

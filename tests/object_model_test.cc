@@ -1249,6 +1249,20 @@ TEST(ObjectModelConfinement, MessagesAboutMeshesFromMemoryDoNotNameAssimpsPlaceh
   EXPECT_GT(checked, 0);
 }
 
+// The spec grammar the service shares with FromSpec.
+TEST(ObjectModelSpec, PrimitiveSpecsAreToldFromMeshPaths) {
+  for (const char* spec : {"sphere:radius=1", "cylinder:radius=1,height=2", "box:x=1,y=1,z=1"}) {
+    EXPECT_TRUE(IsPrimitiveSpec(spec)) << spec;
+    EXPECT_TRUE(LooksLikePrimitiveSpec(spec)) << spec;
+  }
+  EXPECT_FALSE(IsPrimitiveSpec("torus:r=1"));
+  EXPECT_TRUE(LooksLikePrimitiveSpec("torus:r=1"));  // mistyped: FromSpec names it unknown
+  for (const char* spec : {"mesh.stl", "mesh.stl:scale=mm", "dir/mesh.obj", "1torus:r=1", "torus:r", ":x=1"}) {
+    EXPECT_FALSE(IsPrimitiveSpec(spec)) << spec;
+    EXPECT_FALSE(LooksLikePrimitiveSpec(spec)) << spec;
+  }
+}
+
 // Motion capture (a skeleton, no surface): assimp would make up a bone mesh.
 TEST(ObjectModelConfinement, SkeletonFormatsAreRefused) {
   for (const std::string file : {"BVH/01_01.bvh", "CSM/ThomasFechten.csm"}) {

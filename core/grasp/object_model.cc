@@ -856,6 +856,16 @@ bool IsPrimitiveName(const std::string& word) {
 
 }  // namespace
 
+bool IsPrimitiveSpec(const std::string& spec) {
+  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 || spec.rfind("box:", 0) == 0;
+}
+
+bool LooksLikePrimitiveSpec(const std::string& spec) {
+  const std::size_t colon = spec.find(':');
+  if (colon == std::string::npos || spec.compare(colon, 7, ":scale=") == 0) return false;
+  return IsPrimitiveName(spec.substr(0, colon)) && spec.find('=', colon) != std::string::npos;
+}
+
 // ---------------------------------------------------------------------------------
 LengthUnit ParseLengthUnit(const std::string& text) {
   if (text == "m") return LengthUnit::kMetre;
@@ -1382,9 +1392,8 @@ std::shared_ptr<const ObjectModel> ObjectModel::FromSpec(const std::string& spec
   constexpr const char* kScale = ":scale=";
   const std::size_t at = spec.rfind(kScale);
   // "torus:r=1" is a mistyped primitive, not a file (unless there is one so named).
-  const std::size_t colon = spec.find(':');
-  if (colon != std::string::npos && colon != at && IsPrimitiveName(spec.substr(0, colon)) &&
-      spec.find('=', colon) != std::string::npos) {
+  if (LooksLikePrimitiveSpec(spec)) {
+    const std::size_t colon = spec.find(':');
     std::error_code error;
     const std::string without_scale = at == std::string::npos ? spec : spec.substr(0, at);
     if (!std::filesystem::exists(without_scale, error)) {

@@ -99,6 +99,15 @@ struct MeshSoup {
 /// Upper bound on MeshSoup::warnings (a broken file can log thousands).
 inline constexpr std::size_t kMaxMeshSoupWarnings = 8;
 
+/// True when `spec` is a primitive FromSpec builds: it starts with "sphere:",
+/// "cylinder:" or "box:" (its parameters are checked by FromSpec).
+bool IsPrimitiveSpec(const std::string& spec);
+/// True when `spec` has a primitive's shape, NAME:key=value with NAME a letter
+/// then letters, digits or '_' (a mistyped primitive such as "torus:r=1" too),
+/// rather than a mesh path with an optional ":scale=UNIT". FromSpec refuses such
+/// a spec as an unknown primitive unless a file of that name exists.
+bool LooksLikePrimitiveSpec(const std::string& spec);
+
 /// True when LoadMesh reads files with this extension ("stl", ".STL", ...): assimp
 /// has a reader for it, and it is not a skeleton-only motion-capture format
 /// (BVH, CSM), which every loader refuses as having no surface.

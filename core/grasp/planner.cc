@@ -1169,8 +1169,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   input.start = start;
   input.search_start = classify_start;
   input.length = solver_options.characteristic_length;
-  const double min_separation = kDuplicateFraction * report.characteristic_length;
-  input.min_separation2 = min_separation * min_separation;
+  // Near-duplicate grasps (merged in the ranking) and coincident fingers (never
+  // drawn into a set) share one tolerance.
+  const double tolerance = kDuplicateFraction * report.characteristic_length;
+  input.min_separation2 = tolerance * tolerance;
   std::atomic<std::int64_t> next_chunk{0};
   SearchProgress progress;
   progress.threads = threads;
@@ -1200,7 +1202,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const auto over_budget = [&] {
     return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_rank_limit();
   };
-  const double tolerance = kDuplicateFraction * report.characteristic_length;
   int key_finger = 0;
   for (int f = 1; f < n; ++f) {
     if (candidates[static_cast<std::size_t>(f)].size() > candidates[static_cast<std::size_t>(key_finger)].size()) {
@@ -1329,7 +1330,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     const bool no_time_for_min_mu =
         request.hard_limit_ms > 0.0 &&
         MsSince(start) + static_cast<double>(kept.size() + evaluated.size() + 1) * kMinMuReserveMs >= request.hard_limit_ms;
-    const bool limit_spent = (budget_spent && over_rank_limit()) || no_time_for_min_mu;
+    const bool limit_spent = over_rank_limit() || no_time_for_min_mu;
     if (cancelled() || limit_spent ||
         (budget_spent && (kept.size() + evaluated.size() >= top_k || open_after_budget >= kChunkSets * threads))) {
       if (limit_spent && !cancelled()) stats.limit_cut = true;
