@@ -262,8 +262,19 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
                 << it->second << "' from the models folder\n";
     }
     try {
-      service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name),
-                        IsPrimitiveSpec(object.spec) ? object.spec : CatalogueSource(object.spec, root));
+      if (IsPrimitiveSpec(object.spec)) {
+        service.AddObject(object.name, ObjectModel::FromSpec(object.spec, sampling, object.name), object.spec);
+      } else {
+        // Meshes named explicitly are parsed in the sandbox too: a file that hangs
+        // assimp is stopped by its time limit or by one signal.
+        const MeshSpec mesh = ParseMeshSpec(object.spec);
+        service.AddObject(object.name,
+                          LoadMeshSandboxed(MeshSource::FromFile(mesh.path), mesh.unit, sampling, object.name,
+                                            config.service.mesh_sandbox, cancel),
+                          CatalogueSource(object.spec, root));
+      }
+    } catch (const MeshParseCancelled&) {
+      return;
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument("object '" + object.name + "': " + e.what());
     } catch (const std::runtime_error& e) {

@@ -1263,6 +1263,23 @@ TEST(ObjectModelSpec, PrimitiveSpecsAreToldFromMeshPaths) {
   }
 }
 
+// The split the service uses to parse a spec's mesh in its sandbox; FromSpec's
+// errors come from it, so they are the same.
+TEST(ObjectModelSpec, MeshSpecsSplitIntoFileAndUnit) {
+  const MeshSpec plain = ParseMeshSpec("dir/mesh.stl");
+  EXPECT_EQ(plain.path, "dir/mesh.stl");
+  EXPECT_EQ(plain.unit, LengthUnit::kMetre);
+  const MeshSpec in_mm = ParseMeshSpec("/a:b/mesh.obj:scale=mm");  // only the trailing scale is taken
+  EXPECT_EQ(in_mm.path, "/a:b/mesh.obj");
+  EXPECT_EQ(in_mm.unit, LengthUnit::kMillimetre);
+  EXPECT_EQ(ParseMeshSpec("m.ply:scale=cm").unit, LengthUnit::kCentimetre);
+  ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec("sphere:radius=1"); },
+                                         {"'sphere:radius=1' is a primitive"});
+  ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec("torus:r=1"); }, {"unknown primitive 'torus'"});
+  ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec("m.stl:scale=km"); }, {"bad scale=km"});
+  ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec(":scale=mm"); }, {"empty mesh path"});
+}
+
 // Motion capture (a skeleton, no surface): assimp would make up a bone mesh.
 TEST(ObjectModelConfinement, SkeletonFormatsAreRefused) {
   for (const std::string file : {"BVH/01_01.bvh", "CSM/ThomasFechten.csm"}) {

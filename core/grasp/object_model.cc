@@ -1368,6 +1368,39 @@ double ObjectModel::CalcDistanceToSurface(const Eigen::Vector3d& p_O) const {
   return std::sqrt(best);
 }
 
+MeshSpec ParseMeshSpec(const std::string& spec) {
+  if (IsPrimitiveSpec(spec)) {
+    throw std::invalid_argument("object spec '" + spec + "' is a primitive, not a mesh file");
+  }
+  MeshSpec mesh{spec, LengthUnit::kMetre};
+  constexpr const char* kScale = ":scale=";
+  const std::size_t at = spec.rfind(kScale);
+  // "torus:r=1" is a mistyped primitive, not a file (unless there is one so named).
+  if (LooksLikePrimitiveSpec(spec)) {
+    const std::size_t colon = spec.find(':');
+    std::error_code error;
+    const std::string without_scale = at == std::string::npos ? spec : spec.substr(0, at);
+    if (!std::filesystem::exists(without_scale, error)) {
+      throw std::invalid_argument("object spec '" + spec + "': unknown primitive '" + spec.substr(0, colon) +
+                                  "' (sphere, cylinder, box)");
+    }
+  }
+  if (at != std::string::npos) {
+    const std::string unit_text = spec.substr(at + std::strlen(kScale));
+    mesh.path = spec.substr(0, at);
+    try {
+      mesh.unit = ParseLengthUnit(unit_text);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("object spec '" + spec + "': bad scale=" + unit_text + ": " +
+                                  e.what());
+    }
+  }
+  if (mesh.path.empty()) {
+    throw std::invalid_argument("object spec '" + spec + "': empty mesh path");
+  }
+  return mesh;
+}
+
 // ---------------------------------------------------------------------------------
 std::shared_ptr<const ObjectModel> ObjectModel::FromSpec(const std::string& spec,
                                                          const SamplingOptions& sampling,
@@ -1387,34 +1420,8 @@ std::shared_ptr<const ObjectModel> ObjectModel::FromSpec(const std::string& spec
     const auto v = ParsePrimitiveParams(spec, "box", spec.substr(4), {"x", "y", "z"});
     return MakeBox(Eigen::Vector3d(v.at("x"), v.at("y"), v.at("z")), sampling, name);
   }
-  std::string path = spec;
-  LengthUnit unit = LengthUnit::kMetre;
-  constexpr const char* kScale = ":scale=";
-  const std::size_t at = spec.rfind(kScale);
-  // "torus:r=1" is a mistyped primitive, not a file (unless there is one so named).
-  if (LooksLikePrimitiveSpec(spec)) {
-    const std::size_t colon = spec.find(':');
-    std::error_code error;
-    const std::string without_scale = at == std::string::npos ? spec : spec.substr(0, at);
-    if (!std::filesystem::exists(without_scale, error)) {
-      throw std::invalid_argument("object spec '" + spec + "': unknown primitive '" + spec.substr(0, colon) +
-                                  "' (sphere, cylinder, box)");
-    }
-  }
-  if (at != std::string::npos) {
-    const std::string unit_text = spec.substr(at + std::strlen(kScale));
-    path = spec.substr(0, at);
-    try {
-      unit = ParseLengthUnit(unit_text);
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument("object spec '" + spec + "': bad scale=" + unit_text + ": " +
-                                  e.what());
-    }
-  }
-  if (path.empty()) {
-    throw std::invalid_argument("object spec '" + spec + "': empty mesh path");
-  }
-  return LoadMesh(path, unit, sampling, name);
+  const MeshSpec mesh = ParseMeshSpec(spec);
+  return LoadMesh(mesh.path, mesh.unit, sampling, name);
 }
 
 }  // namespace grasp

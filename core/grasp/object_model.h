@@ -108,6 +108,18 @@ bool IsPrimitiveSpec(const std::string& spec);
 /// a spec as an unknown primitive unless a file of that name exists.
 bool LooksLikePrimitiveSpec(const std::string& spec);
 
+/// A mesh spec "PATH[:scale=mm|cm|m]" split into its file and unit (metres when
+/// no scale is given).
+struct MeshSpec {
+  std::string path;
+  LengthUnit unit{LengthUnit::kMetre};
+};
+/// Splits a mesh spec as FromSpec does for anything that is not a primitive.
+/// @throws std::invalid_argument naming the spec for a primitive (IsPrimitiveSpec;
+///         FromSpec builds those), for a primitive's shape that names no file ("unknown primitive", see LooksLikePrimitiveSpec), a bad
+///         scale or an empty path. The file itself is not read.
+MeshSpec ParseMeshSpec(const std::string& spec);
+
 /// True when LoadMesh reads files with this extension ("stl", ".STL", ...): assimp
 /// has a reader for it, and it is not a skeleton-only motion-capture format
 /// (BVH, CSM), which every loader refuses as having no surface.

@@ -550,15 +550,12 @@ bool HasChildProcess(pid_t parent) {
   return false;
 }
 
-// A models folder is parsed before graspd serves; a signal meanwhile stops the
+// Start-up meshes are parsed before graspd serves; a signal meanwhile stops the
 // loads (the parse in the sandbox is killed) instead of waiting for them. The
 // parser here never answers, so without that graspd would wait out the
-// sandbox's 30 s wall limit.
-TEST_F(GraspdTest, SigtermDuringStartUpLoadsStopsAtOnce) {
-  TempDir dir;
-  std::filesystem::create_directories(dir.path() / "models");
-  dir.Write("models/cube.stl", CubeStl(0.1));
-  const auto graspd = WithStuckParser(dir, [&] { return StartGraspd(domain_, {"--models", (dir.path() / "models").string()}); });
+// sandbox's 30 s wall limit. `args` name a cube.stl in `dir`.
+void ExpectSigtermStopsStartUpParse(int domain, const TempDir& dir, const std::vector<std::string>& args) {
+  const auto graspd = WithStuckParser(dir, [&] { return StartGraspd(domain, args); });
   // Wait until graspd is parsing (its parser runs: a child of its own).
   const Clock::time_point start = Clock::now();
   bool parsing = false;
@@ -578,6 +575,21 @@ TEST_F(GraspdTest, SigtermDuringStartUpLoadsStopsAtOnce) {
   const std::string log = graspd->Log();
   EXPECT_NE(log.find("stopped during start-up"), std::string::npos) << log;
   EXPECT_EQ(log.find("serving on DDS domain"), std::string::npos) << log;
+}
+
+TEST_F(GraspdTest, SigtermDuringAModelsFolderParseStopsAtOnce) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "models");
+  dir.Write("models/cube.stl", CubeStl(0.1));
+  ExpectSigtermStopsStartUpParse(domain_, dir, {"--models", (dir.path() / "models").string()});
+}
+
+// A mesh named by --object goes through the sandbox too (it used to be parsed
+// in graspd, where a hanging file held start-up until a second signal).
+TEST_F(GraspdTest, SigtermDuringAnObjectOptionParseStopsAtOnce) {
+  TempDir dir;
+  const std::filesystem::path cube = dir.Write("cube.stl", CubeStl(0.1));
+  ExpectSigtermStopsStartUpParse(domain_, dir, {"--object", "cube=" + cube.string() + ":scale=mm"});
 }
 
 // With two workers the object lane has one: a load whose parse hangs holds it
