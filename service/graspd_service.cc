@@ -863,6 +863,7 @@ class ServiceImpl {
     info.workers = threads();
     info.queue_depth = pool_.queue_depth();
     info.queue_capacity = pool_.capacity() * WorkerPool::kLanes;  // as queue_depth, over both lanes (split evenly)
+    info.plan_queue_depth = pool_.queue_depth(kPlanLane);
     info.in_flight = pool_.in_flight();
     info.requests_served = served_;
     info.errors = errors_;

@@ -1,6 +1,7 @@
 #include "worker_pool.h"
 
 #include <algorithm>
+#include <cassert>
 #include <stdexcept>
 #include <string>
 
@@ -107,6 +108,12 @@ int WorkerPool::queue_depth() const {
   std::size_t depth = 0;
   for (const std::deque<Job>& queue : queues_) depth += queue.size();
   return static_cast<int>(depth);
+}
+
+int WorkerPool::queue_depth(int lane) const {
+  assert(lane >= 0 && lane < kLanes);
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(queues_[static_cast<std::size_t>(lane)].size());
 }
 
 int WorkerPool::in_flight() const {

@@ -105,6 +105,7 @@ struct ServiceInfo {
   std::string version;
   bool shutting_down{false};
   int objects{0}, workers{0}, queue_depth{0}, queue_capacity{0}, in_flight{0};
+  int plan_queue_depth{0};  ///< of queue_depth, plans (BUSY at queue_capacity / 2)
   std::uint64_t requests_served{0}, errors{0}, busy_rejections{0};
   double uptime_s{0}, lease_ms{0};
   ServiceLimits limits;

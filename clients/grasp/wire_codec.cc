@@ -460,6 +460,7 @@ graspd_ServiceStatus EncodeServiceStatus(const ServiceInfo& info) {
   s.workers = info.workers;
   s.queue_depth = info.queue_depth;
   s.queue_capacity = info.queue_capacity;
+  s.plan_queue_depth = info.plan_queue_depth;
   s.in_flight = info.in_flight;
   s.requests_served = info.requests_served;
   s.errors = info.errors;
@@ -487,6 +488,7 @@ ServiceInfo DecodeServiceStatus(const graspd_ServiceStatus& s) {
   info.workers = s.workers;
   info.queue_depth = s.queue_depth;
   info.queue_capacity = s.queue_capacity;
+  info.plan_queue_depth = s.plan_queue_depth;
   info.in_flight = s.in_flight;
   info.requests_served = s.requests_served;
   info.errors = s.errors;

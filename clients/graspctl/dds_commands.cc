@@ -417,6 +417,7 @@ int RunStatus(Args args) {
                       {"workers", s.workers},
                       {"queue_depth", s.queue_depth},
                       {"queue_capacity", s.queue_capacity},
+                      {"plan_queue_depth", s.plan_queue_depth},
                       {"in_flight", s.in_flight},
                       {"requests_served", s.requests_served},
                       {"errors", s.errors},
@@ -440,7 +441,8 @@ int RunStatus(Args args) {
     std::cout << "graspd " << s.version << " (" << grasp::dds::ToHex(s.service_id) << ") "
               << (s.shutting_down ? "shutting down" : "running") << ", up " << s.uptime_s << " s\n"
               << "  objects " << s.objects << ", workers " << s.workers << ", queue " << s.queue_depth << "/"
-              << s.queue_capacity << ", in flight " << s.in_flight << "\n"
+              << s.queue_capacity << " (plans " << s.plan_queue_depth << "/" << s.queue_capacity / 2
+              << "), in flight " << s.in_flight << "\n"
               << "  served " << s.requests_served << ", errors " << s.errors << " (busy " << s.busy_rejections
               << "), liveliness lease " << s.lease_ms << " ms\n"
               << "  limits: sets " << l.max_sets << ", time budget " << l.max_time_budget_ms << " ms, deadline "

@@ -72,6 +72,7 @@ TEST_F(GraspctlTest, StatusAndObjectsReadableAndJson) {
   EXPECT_EQ(text.exit_code, 0) << text.err;
   EXPECT_TRUE(Contains(text.out, "running")) << text.out;
   EXPECT_TRUE(Contains(text.out, "objects 2")) << text.out;
+  EXPECT_TRUE(Contains(text.out, "(plans 0/")) << text.out;
 
   const CommandResult status = Run({"status", "--json"});
   ASSERT_EQ(status.exit_code, 0) << status.err;
@@ -79,6 +80,7 @@ TEST_F(GraspctlTest, StatusAndObjectsReadableAndJson) {
   ASSERT_EQ(s["services"].size(), 1u) << status.out;
   EXPECT_EQ(s["services"][0]["objects"], 2);
   EXPECT_EQ(s["services"][0]["state"], "running");
+  EXPECT_EQ(s["services"][0]["plan_queue_depth"], 0);
   EXPECT_GT(s["services"][0]["limits"]["max_sets"].get<long long>(), 0);
 
   const CommandResult objects = Run({"objects", "--json"});

@@ -642,8 +642,10 @@ TEST_F(GraspdServiceTest, SlowLoadsLeaveAWorkerToPlansAndShutdownKillsThem) {
   std::future<ObjectReply> first = upload("slow1");
   std::future<ObjectReply> second = upload("slow2");
   // One load runs, the other waits for the object lane's only worker.
-  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 1 && s.queue_depth == 1; }))
-      << "the loads did not start and queue";
+  // The status tells the queued load from a queued plan.
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) {
+    return s.in_flight == 1 && s.queue_depth == 1 && s.plan_queue_depth == 0;
+  })) << "the loads did not start and queue";
   const PlanReply plan = client().Plan(SphereCall(), kCallTimeout);
   EXPECT_EQ(plan.status, ReplyStatus::kOk) << ToString(plan.status) << ": " << plan.message;
   StopService();
@@ -670,7 +672,7 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   for (int i = 0; i < 3; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
   // Until the three are queued (the status counts them), so that the queued
   // path is the one tested; requests arriving later are answered alike.
-  WaitForStatus(client(), [](const ServiceInfo& s) { return s.queue_depth >= 3; });
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.plan_queue_depth == 3 && s.queue_depth == 3; }));
   StopService();  // returns only after every reply is sent
   int shutting_down = 0, cancelled = 0;
   for (auto& f : replies) {
