@@ -261,7 +261,7 @@ TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
 TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
   ASSERT_NO_FATAL_FAILURE(StartService());
   std::vector<std::string> args = {GraspctlPath(), "plan", "--object", "cylinder", "--mu", "0.5",
-                                   "--candidates", "1000000", "--time-ms", "3000", "--timeout-ms", "60000",
+                                   "--candidates", "1000000", "--time-ms", "30000", "--timeout-ms", "60000",
                                    "--wait-through-restart", "--json", "--domain", std::to_string(domain_)};
   ChildProcess plan(args, "graspctl_plan");
   ASSERT_TRUE(PlanInFlight());

@@ -433,8 +433,10 @@ TEST_F(GraspdTest, ServiceKilledAndRestartedWhileTheClientRetries) {
   const std::vector<ServiceInfo> services = client.Services(kStartTimeout);
   ASSERT_FALSE(services.empty());
   PlanCall slow = SmallCall("cylinder");
-  slow.request.max_sets = services[0].limits.max_sets;  // no cap: runs for its budget
-  slow.request.time_budget_ms = 3000;  // in flight long enough to be seen and killed under it
+  slow.request.max_sets = services[0].limits.max_sets;  // no cap: the search takes 30 % of the budget
+  // In flight for at least 2.1 s, so that the status (published once a second)
+  // shows it before the kill; a shorter plan may end unseen on a busy machine.
+  slow.request.time_budget_ms = 7000;
   std::future<PlanReply> pending = client.PlanAsync(slow, kCallTimeout);
   ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   graspd->Signal(SIGKILL);

@@ -401,8 +401,10 @@ TEST_F(GraspdServiceTest, ClientsComingAndGoingAreServedAndForgotten) {
 TEST_F(GraspdServiceTest, RequestsWhoseInstanceIsDisposedOrUnregisteredAreAnswered) {
   StartService();
   RawClient raw(domain_);
-  PlanCall slow = SphereCall(100000);
-  slow.request.time_budget_ms = 200;  // running when the instance goes
+  // In flight for several status periods (the search alone takes 30 % of the
+  // budget), so that it is seen running before the instance goes.
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 1000;
   for (const std::uint64_t id : {1u, 2u}) {
     const wire::PlanRequestEncoder encoder(raw.id(), id, slow);
     raw.Send(encoder.sample());
@@ -448,7 +450,7 @@ TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
     auto raw = std::make_unique<RawClient>(domain_);
     departed.push_back(raw->id());
     PlanCall slow = SphereCall(1000000);
-    slow.request.time_budget_ms = 400;
+    slow.request.time_budget_ms = 1000;  // seen running (the status comes every 100 ms)
     const wire::PlanRequestEncoder encoder(raw->id(), 1, slow);
     raw->Send(encoder.sample());
     WaitForInFlight();
