@@ -410,10 +410,14 @@ class ServiceImpl {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
       // Still queued at its deadline: answered then, not once a worker frees up.
+      // (Not necessarily because every worker is busy: on a loaded machine a free
+      // worker may take longer than a tight deadline to be scheduled.)
       job.expire = [this, to, received, deadline] {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded,
                                             "deadline_ms " + Format(MsBetween(received, deadline)) +
-                                                " passed while the request waited in the queue (every plan worker busy)"));
+                                                " passed while the request waited in the queue for a plan "
+                                                "worker (" + Format(MsBetween(received, Clock::now())) +
+                                                " ms after receipt)"));
       };
       job.deadline = deadline;
       if (!pool_.TrySubmit(std::move(job), kPlanLane)) {
