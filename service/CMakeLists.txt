@@ -2,6 +2,7 @@
 add_library(graspd_service STATIC
   graspd_service.cc
   model_paths.cc
+  object_names.cc
   reply_cache.h
   service_config.cc
   worker_pool.cc)

@@ -21,6 +21,7 @@
 #include "grasp/graspd_topics.h"
 #include "grasp/wire_codec.h"
 #include "model_paths.h"
+#include "object_names.h"
 #include "reply_cache.h"
 #include "reply_instances.h"
 #include "worker_pool.h"
@@ -30,6 +31,8 @@
 #endif
 
 namespace grasp::service {
+
+static_assert(kMaxObjectNameBytes == static_cast<std::size_t>(graspd_MAX_NAME_LENGTH), "the IDL's bound");
 
 namespace {
 // Fewest surface samples an object may have: fewer cannot place five fingers
@@ -204,11 +207,7 @@ class ServiceImpl {
   void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model, const std::string& source,
                  bool replace = true) {
     if (!model) throw std::invalid_argument("object '" + name + "': no model");
-    if (name.empty()) throw std::invalid_argument("name: an object needs a non-empty name");
-    if (name.size() > static_cast<std::size_t>(graspd_MAX_NAME_LENGTH)) {
-      throw std::invalid_argument("name '" + name.substr(0, 32) + "...' is " + std::to_string(name.size()) +
-                                  " characters long, more than the limit of 128");
-    }
+    CheckObjectName(name);
     ObjectInfo info;
     info.service_id = participant_.guid();
     info.object_id = ObjectIdOf(info.service_id, name);
@@ -391,7 +390,7 @@ class ServiceImpl {
     }
     try {
       PlanCall call = wire::DecodePlanRequest(sample);
-      if (call.object.empty()) throw std::invalid_argument("object_name: empty object name");
+      CheckObjectName(call.object, "object_name");
       const double deadline_ms = CheckPlanLimits(call);
       std::shared_ptr<const ObjectModel> model = FindObject(call.object);
       if (!model) {
@@ -513,7 +512,7 @@ class ServiceImpl {
   }
 
   void CheckObjectCall(const ObjectCall& call) const {
-    if (call.name.empty()) throw std::invalid_argument("name: empty object name");
+    CheckObjectName(call.name);
     if (call.operation == ObjectCall::Operation::kUnload) return;
     if (call.sample_count != 0 && (call.sample_count < kMinSampleCount || call.sample_count > options_.max_sample_count)) {
       throw std::invalid_argument("sample_count " + std::to_string(call.sample_count) + " is not 0 (the default, " +

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "model_paths.h"
+#include "object_names.h"
 
 namespace grasp::service {
 namespace {
@@ -154,6 +155,7 @@ std::string NamedTwice(const StartupObject& first, const StartupObject& second) 
 void CheckObjectNames(const GraspdConfig& config) {
   std::map<std::string, const StartupObject*> seen;
   for (const StartupObject& object : config.objects) {
+    CheckObjectName(object.name, object.where.empty() ? "name" : object.where + ": name");
     const auto [it, inserted] = seen.emplace(object.name, &object);
     if (!inserted) throw std::invalid_argument(NamedTwice(*it->second, object));
   }

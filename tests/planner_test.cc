@@ -249,6 +249,26 @@ TEST(PlannerTest, PoseAndRegionsAreRespected) {
   ExpectValidGrasps(*sphere, request, result);
 }
 
+// Only the approach direction's direction matters, at any finite scale (a plain
+// norm overflows at 1e200 and underflows at 1e-200).
+TEST(PlannerTest, ApproachDirectionsOfAnyLengthAgree) {
+  const auto sphere = Sphere();
+  PlanRequest request = FourAnywhere(0.6, 2000);
+  request.fingers[0].has_approach = true;
+  request.fingers[0].approach_angle = 1.0;
+  request.fingers[0].approach_P = Vector3d(0, 0, -1);
+  const PlanResult reference = Plan(*sphere, request);
+  ASSERT_FALSE(reference.grasps.empty());
+  ExpectValidGrasps(*sphere, request, reference);
+  for (const double scale : {1e200, 1e-200, 1e-310}) {
+    SCOPED_TRACE("scale " + std::to_string(scale));
+    request.fingers[0].approach_P = Vector3d(0, 0, -scale);
+    const PlanResult scaled = Plan(*sphere, request);
+    ASSERT_EQ(scaled.grasps.size(), reference.grasps.size());
+    for (std::size_t g = 0; g < reference.grasps.size(); ++g) EXPECT_EQ(scaled.grasps[g].set, reference.grasps[g].set);
+  }
+}
+
 TEST(PlannerTest, SameSeedSameGraspsAcrossThreadCounts) {
   const auto sphere = Sphere();
   PlanRequest request = FourAnywhere(0.5, 10000);
@@ -370,6 +390,15 @@ TEST(PlannerTest, BadRequestsNameTheField) {
   r.fingers[3].shape = FingerRegion::Shape::kSphere;
   r.fingers[3].radius = -0.5;
   ExpectInvalid(plan(r), "finger 3 'ring': sphere radius -0.5");
+  // Squared distances would overflow: every sample would be "inside".
+  r.fingers[3].center_P = Vector3d(1e300, 0, 0);
+  r.fingers[3].radius = 1e200;
+  ExpectInvalid(plan(r), "finger 3 'ring': sphere center [1e+300, 0, 0] / radius 1e+200 has a value beyond 1e+06 m");
+  r.fingers[3].center_P = Vector3d::Zero();
+  r.fingers[3].radius = 2e6;
+  ExpectInvalid(plan(r), "has a value beyond 1e+06 m");
+  r.fingers[3].radius = 1e6;  // at the limit: accepted
+  EXPECT_NO_THROW(plan(r)());
   r = FourAnywhere();
   r.fingers[0].shape = FingerRegion::Shape::kBox;
   r.fingers[0].box_min_P = Vector3d(1, 0, 0);
@@ -681,6 +710,11 @@ TEST(PlannerTest, HardLimitReturnsOnlyWhatIsEvaluatedInTime) {
   EXPECT_GE(soft.grasps.size(), 10u);
   EXPECT_TRUE(hard.grasps.empty());
   EXPECT_TRUE(hard.stats.limit_cut);
+  // The near-duplicate count (seconds with 1e5 closed sets) is given up, not run
+  // past the limit or budget; it says so.
+  EXPECT_GT(hard.stats.force_closure, 0);
+  EXPECT_EQ(hard.stats.unique, -1);
+  EXPECT_EQ(soft.stats.unique, -1);
   request.time_budget_ms = 1e9;  // soft and roomy, under a spent limit
   const PlanResult both = Plan(*sphere, request);
   EXPECT_TRUE(both.grasps.empty());
@@ -690,6 +724,8 @@ TEST(PlannerTest, HardLimitReturnsOnlyWhatIsEvaluatedInTime) {
   request.hard_limit_ms = 1e9;
   const PlanResult roomy = Plan(*sphere, request);
   EXPECT_FALSE(roomy.stats.limit_cut);
+  EXPECT_GT(roomy.stats.unique, 0);
+  EXPECT_LE(roomy.stats.unique, roomy.stats.force_closure);
   request.hard_limit_ms = 0.0;
   const PlanResult reference = Plan(*sphere, request);
   ASSERT_EQ(roomy.grasps.size(), reference.grasps.size());

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include "plan_options.h"
 
@@ -63,12 +64,13 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
     }
   }
   const grasp::PlanStats& s = result.stats;
+  const std::string unique = s.unique < 0 ? "not counted (no time left)" : std::to_string(s.unique);
   std::printf("sets %lld: coplanar %lld, antipodal %lld, geometric yes %lld, cheap-rejected %lld, "
-              "unverified %lld, exact yes %lld, force closure %lld, unique %lld\n",
+              "unverified %lld, exact yes %lld, force closure %lld, unique %s\n",
               static_cast<long long>(s.sets), static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),
               static_cast<long long>(s.geometric), static_cast<long long>(s.cheap_rejected),
               static_cast<long long>(s.unverified), static_cast<long long>(s.exact),
-              static_cast<long long>(s.force_closure), static_cast<long long>(s.unique));
+              static_cast<long long>(s.force_closure), unique.c_str());
   std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f%s\n", s.sample_ms,
               s.classify_ms, s.rank_ms, s.total_ms, context.time_suffix.c_str());
   if (const std::string note = SearchStoppedNote(request, s); !note.empty()) std::printf("%s\n", note.c_str());

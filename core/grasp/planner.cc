@@ -163,14 +163,22 @@ void CheckFields(const PlanRequest& request) {
           throw std::invalid_argument(what + ": sphere radius " + FormatNumber(region.radius) +
                                       " is not finite and > 0");
         }
+        // Beyond, squared distances overflow and every sample would be "inside".
+        if (region.center_P.cwiseAbs().maxCoeff() > kMaxCoordinate || region.radius > kMaxCoordinate) {
+          throw std::invalid_argument(what + ": sphere center " + FormatVector(region.center_P) + " / radius " +
+                                      FormatNumber(region.radius) + " has a value beyond " +
+                                      FormatNumber(kMaxCoordinate) + " m");
+        }
         break;
       default:
         throw std::invalid_argument(what + ": unknown region shape " +
                                     std::to_string(static_cast<int>(region.shape)));
     }
     if (region.has_approach) {
-      const double length = region.approach_P.norm();
-      if (!region.approach_P.allFinite() || !(length > 0.0)) {
+      // stableNorm: huge or tiny (but finite, non-zero) directions neither
+      // overflow nor vanish.
+      const double length = region.approach_P.stableNorm();
+      if (!region.approach_P.allFinite() || !(length > 0.0) || !std::isfinite(length)) {
         throw std::invalid_argument(what + ": approach direction " +
                                     FormatVector(region.approach_P) +
                                     " is not a finite non-zero vector");
@@ -830,8 +838,8 @@ bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
       break;
   }
   if (region.has_approach) {
-    const double length = region.approach_P.norm();
-    if (n_P.dot(region.approach_P) < std::cos(region.approach_angle) * length) return false;
+    const Eigen::Vector3d u_P = region.approach_P / region.approach_P.stableNorm();
+    if (n_P.dot(u_P) < std::cos(region.approach_angle)) return false;
   }
   return true;
 }
@@ -1496,9 +1504,14 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // which needs no epsilon.
     const std::size_t closed = static_cast<std::size_t>(
         std::count_if(found.begin(), found.end(), [](const Found& g) { return g.verdict == Found::Verdict::kClosed; }));
+    // With hundreds of thousands of closed sets this takes seconds: a statistic
+    // must not hold the answer past its budget or limit, so it is given up then.
     DuplicateIndex index(found, samples, n, key_finger, tolerance, closed);
     for (std::size_t r = 0; r < found.size(); ++r) {
-      if (r % kCancelCheckPeriod == 0 && cancelled()) break;
+      if (r % kCancelCheckPeriod == 0 && (cancelled() || over_budget())) {
+        stats.unique = -1;
+        break;
+      }
       if (found[r].verdict != Found::Verdict::kClosed) continue;
       if (!index.IsNearKept(static_cast<int>(r))) {
         index.Keep(static_cast<int>(r));

@@ -74,8 +74,10 @@ struct FingerRegion {
   Shape shape{Shape::kAnywhere};
   Eigen::Vector3d box_min_P{Eigen::Vector3d::Zero()};  ///< kBox corners, metres (closed box)
   Eigen::Vector3d box_max_P{Eigen::Vector3d::Zero()};
-  Eigen::Vector3d center_P{Eigen::Vector3d::Zero()};   ///< kSphere centre, metres
-  double radius{0.0};                                  ///< kSphere radius, metres (closed ball)
+  /// kSphere centre and radius (closed ball), metres, each coordinate and the
+  /// radius at most kMaxCoordinate.
+  Eigen::Vector3d center_P{Eigen::Vector3d::Zero()};
+  double radius{0.0};
   /// Optional approach cone, used iff has_approach: the contact's inward normal
   /// (in P) must lie within approach_angle (radians, in [0, pi]) of approach_P
   /// (any non-zero vector; only its direction matters).
@@ -187,7 +189,8 @@ struct PlanStats {
   std::int64_t force_closure{0};  ///< geometric + exact
   /// Known force-closure sets left after merging near-duplicates, counted in
   /// draw order (the returned grasps are merged in quality order; the counts
-  /// agree up to the order-dependence of greedy merging).
+  /// agree up to the order-dependence of greedy merging). -1: not counted, as
+  /// the time budget or the hard limit ran out first (or Plan() was cancelled).
   std::int64_t unique{0};
   /// Epsilon searches run on force-closure sets: only for sets whose cheap upper
   /// bound could still rank; those that prove a set below the current top_k stop

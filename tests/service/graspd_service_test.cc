@@ -300,7 +300,9 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   }
   call = SphereCall();
   call.object = "";
-  expect(call, ReplyStatus::kBadRequest, "object_name: empty object name");
+  expect(call, ReplyStatus::kBadRequest, "object_name \"\": an object needs a non-empty name");
+  call.object = "ball\n";
+  expect(call, ReplyStatus::kBadRequest, "object_name \"ball\\x0a\": control character U+000A at byte 4");
   call = SphereCall();  // the planning frame far from everything
   call.request.X_PO.translation() = Eigen::Vector3d(1e300, 0, 0);
   expect(call, ReplyStatus::kBadRequest, "X_PO translation");
@@ -789,6 +791,13 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
   const ObjectReply too_few = client().Object(sparse, kCallTimeout);
   EXPECT_EQ(too_few.status, ReplyStatus::kBadRequest);
   EXPECT_NE(too_few.message.find("sample_count 3 is not 0 (the default"), std::string::npos) << too_few.message;
+
+  // A name that would forge a log line or drive a terminal is refused, not published.
+  const ObjectReply forged = client().LoadPrimitive("a\ngraspd: stopped\x1b[2J", "sphere:radius=0.1", kCallTimeout);
+  EXPECT_EQ(forged.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(forged.message.find("name \"a\\x0agraspd: stopped\\x1b[2J\": control character U+000A at byte 1"),
+            std::string::npos)
+      << forged.message;
 
   const ObjectReply refused = client().LoadPrimitive("evil", "/etc/passwd", kCallTimeout);
   EXPECT_EQ(refused.status, ReplyStatus::kBadRequest);

@@ -15,6 +15,7 @@
 
 #include "grasp/dds_entities.h"
 #include "model_paths.h"
+#include "object_names.h"
 #include "reply_cache.h"
 #include "reply_instances.h"
 #include "service_config.h"
@@ -420,6 +421,39 @@ TEST(GraspdConfigTest, ObjectNamedTwiceSaysWhereEachIs) {
                 .find("named twice on the command line ('sphere:radius=0.1' and 'sphere:radius=0.2')"),
             std::string::npos);
   fs::remove_all(dir);
+}
+
+// Names are published, logged and printed: nothing that forges a log line,
+// drives a terminal or is not text. Messages show the name escaped.
+TEST(ObjectNameTest, ReadableNamesOnly) {
+  const std::string good_names[] = {"mug", "Tasse \xc3\x9c-2", "a b", "\xe6\x9d\xaf", std::string(128, 'x')};
+  for (const std::string& good : good_names) {
+    EXPECT_NO_THROW(CheckObjectName(good)) << good;
+  }
+  const struct {
+    std::string name, message;
+  } bad[] = {
+      {"", "name \"\": an object needs a non-empty name"},
+      {std::string(129, 'x'), "129 bytes long, more than the limit of 128"},
+      {"line1\nline2", "name \"line1\\x0aline2\": control character U+000A at byte 5"},
+      {"x\x1b[2J", "control character U+001B at byte 1"},
+      {std::string("a\0b", 3), "control character U+0000 at byte 1"},
+      {"\xc2\x85", "control character U+0085 at byte 0"},  // NEL, a C1 control
+      {"caf\xe9", "not valid UTF-8 at byte 3"},             // Latin-1
+      {"\xc0\xaf", "not valid UTF-8 at byte 0"},           // overlong '/'
+      {"\xed\xa0\x80", "not valid UTF-8 at byte 0"},      // a surrogate
+      {" mug", "begins or ends with a space"},
+      {"   ", "begins or ends with a space"},
+  };
+  for (const auto& b : bad) {
+    const std::string error = ErrorOf([&] { CheckObjectName(b.name); });
+    EXPECT_NE(error.find(b.message), std::string::npos) << EscapeName(b.name) << ": " << error;
+  }
+  EXPECT_NE(ErrorOf([] { CheckObjectName("", "object_name"); }).find("object_name \"\""), std::string::npos);
+  EXPECT_EQ(EscapeName(std::string(70, 'a')), std::string(64, 'a') + "...");
+  // At start-up too, naming the entry.
+  const std::string on_line = ErrorOf([] { ParseGraspdArgs({"--object", "bad\tname=sphere:radius=0.1"}); });
+  EXPECT_NE(on_line.find("name \"bad\\x09name\": control character U+0009"), std::string::npos) << on_line;
 }
 
 // deploy/graspd.example.json, as shipped, is what the README points new users

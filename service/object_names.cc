@@ -1,0 +1,82 @@
+#include "object_names.h"
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <stdexcept>
+
+namespace grasp::service {
+namespace {
+
+// The code point starting at name[*at] (advancing *at), or -1 for a byte that
+// does not start a valid UTF-8 sequence (overlong forms and surrogates included).
+std::int32_t NextCodePoint(std::string_view name, std::size_t* at) {
+  const auto byte = [&](std::size_t i) { return static_cast<std::uint8_t>(name[i]); };
+  const std::uint8_t lead = byte(*at);
+  int length = 0;
+  std::int32_t code = 0;
+  std::int32_t min = 0;
+  if (lead < 0x80) {
+    ++*at;
+    return lead;
+  } else if ((lead & 0xe0) == 0xc0) {
+    length = 2, code = lead & 0x1f, min = 0x80;
+  } else if ((lead & 0xf0) == 0xe0) {
+    length = 3, code = lead & 0x0f, min = 0x800;
+  } else if ((lead & 0xf8) == 0xf0) {
+    length = 4, code = lead & 0x07, min = 0x10000;
+  } else {
+    return -1;
+  }
+  if (*at + static_cast<std::size_t>(length) > name.size()) return -1;
+  for (int k = 1; k < length; ++k) {
+    const std::uint8_t next = byte(*at + static_cast<std::size_t>(k));
+    if ((next & 0xc0) != 0x80) return -1;
+    code = (code << 6) | (next & 0x3f);
+  }
+  if (code < min || code > 0x10ffff || (code >= 0xd800 && code <= 0xdfff)) return -1;
+  *at += static_cast<std::size_t>(length);
+  return code;
+}
+
+}  // namespace
+
+std::string EscapeName(std::string_view name, std::size_t max_bytes) {
+  std::string out;
+  const std::size_t shown = std::min(name.size(), max_bytes);
+  for (std::size_t i = 0; i < shown; ++i) {
+    const auto c = static_cast<unsigned char>(name[i]);
+    if (c >= 0x20 && c < 0x7f && c != '"' && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      char hex[5];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    }
+  }
+  if (shown < name.size()) out += "...";
+  return out;
+}
+
+void CheckObjectName(std::string_view name, const std::string& field) {
+  const auto fail = [&](const std::string& why) {
+    throw std::invalid_argument(field + " \"" + EscapeName(name) + "\": " + why);
+  };
+  if (name.empty()) fail("an object needs a non-empty name");
+  if (name.size() > kMaxObjectNameBytes) {
+    fail(std::to_string(name.size()) + " bytes long, more than the limit of " + std::to_string(kMaxObjectNameBytes));
+  }
+  if (name.front() == ' ' || name.back() == ' ') fail("begins or ends with a space");
+  for (std::size_t at = 0; at < name.size();) {
+    const std::size_t start = at;
+    const std::int32_t code = NextCodePoint(name, &at);
+    if (code < 0) fail("not valid UTF-8 at byte " + std::to_string(start));
+    if (code < 0x20 || (code >= 0x7f && code <= 0x9f)) {
+      char hex[16];
+      std::snprintf(hex, sizeof hex, "U+%04X", static_cast<unsigned>(code));
+      fail(std::string("control character ") + hex + " at byte " + std::to_string(start));
+    }
+  }
+}
+
+}  // namespace grasp::service
