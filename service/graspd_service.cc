@@ -412,11 +412,14 @@ class ServiceImpl {
       // (Not necessarily because every worker is busy: on a loaded machine a free
       // worker may take longer than a tight deadline to be scheduled.)
       job.expire = [this, to, received, deadline] {
-        FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded,
-                                            "deadline_ms " + Format(MsBetween(received, deadline)) +
-                                                " passed while the request waited in the queue for a plan "
-                                                "worker (" + Format(MsBetween(received, Clock::now())) +
-                                                " ms after receipt)"));
+        const double waited_ms = MsBetween(received, Clock::now());
+        PlanReply expired = MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded,
+                                                 "deadline_ms " + Format(MsBetween(received, deadline)) +
+                                                     " passed while the request waited in the queue for a plan "
+                                                     "worker (" + Format(waited_ms) + " ms after receipt)");
+        expired.queue_ms = waited_ms;
+        expired.service_ms = waited_ms;
+        FinishPlan(to, std::move(expired));
       };
       job.deadline = deadline;
       if (!pool_.TrySubmit(std::move(job), kPlanLane)) {

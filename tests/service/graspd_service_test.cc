@@ -558,6 +558,8 @@ TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
   const PlanReply late = client().Plan(hurried, kCallTimeout);
   EXPECT_EQ(late.status, ReplyStatus::kDeadlineExceeded) << late.message;
   EXPECT_NE(late.message.find("in the queue"), std::string::npos) << late.message;
+  EXPECT_GE(late.queue_ms, hurried.deadline_ms);  // it waited till its deadline, and says so
+  EXPECT_EQ(late.service_ms, late.queue_ms);
   // Answered at its deadline, not once the worker was free.
   EXPECT_EQ(first.wait_for(std::chrono::milliseconds(0)), std::future_status::timeout);
   EXPECT_EQ(first.get().status, ReplyStatus::kOk);
