@@ -67,8 +67,10 @@ int main(int argc, char** argv) {
   // ~150 faults per 4,000-set plan, which made graspd's plans 1.5-3x slower
   // than the same plan in a benchmark's loop on a virtual machine). 32 MiB is the
   // largest mmap threshold every glibc accepts; the trim threshold is set only
-  // if it is, since alone it would freeze the mmap threshold at 128 KiB.
-  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) == 0 || mallopt(M_TRIM_THRESHOLD, 256 << 20) == 0) {
+  // if it is, since alone it would freeze the mmap threshold at 128 KiB. 64 MiB
+  // per arena keeps a small plan's blocks (a few MB) while an idle graspd gives
+  // back most of what plans of a million sets (~200 MB each) took.
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) == 0 || mallopt(M_TRIM_THRESHOLD, 64 << 20) == 0) {
     std::cerr << "graspd: warning: mallopt refused; plans may page-fault their scratch in afresh\n";
   }
   using grasp::service::GraspdConfig;

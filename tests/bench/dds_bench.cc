@@ -208,7 +208,7 @@ int ArgInt(int argc, char** argv, const char* name, int fallback) {
 int main(int argc, char** argv) {
   // The in-process side keeps freed memory as graspd does (see graspd_main.cc),
   // so that both plan without page-faulting their scratch in afresh.
-  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 0) mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 0) mallopt(M_TRIM_THRESHOLD, 64 << 20);
   try {
     for (int i = 1; i < argc; ++i) {
       if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
