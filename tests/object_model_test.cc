@@ -49,6 +49,12 @@ bool Contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
 
+std::string AllWarnings(const ObjectReport& report) {
+  std::string all;
+  for (const std::string& w : report.warnings) all += w + "; ";
+  return all;
+}
+
 bool HasWarning(const ObjectReport& report, const std::string& part) {
   return std::any_of(report.warnings.begin(), report.warnings.end(),
                      [&](const std::string& w) { return Contains(w, part); });
@@ -1278,6 +1284,32 @@ TEST(ObjectModelSpec, MeshSpecsSplitIntoFileAndUnit) {
   ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec("torus:r=1"); }, {"unknown primitive 'torus'"});
   ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec("m.stl:scale=km"); }, {"bad scale=km"});
   ExpectThrowWith<std::invalid_argument>([] { ParseMeshSpec(":scale=mm"); }, {"empty mesh path"});
+}
+
+// Two cubes a hand apart are not one object to grasp: said, not silently planned.
+TEST(ObjectModelWarnings, SeparatePiecesAreCounted) {
+  const auto one = ObjectModel::LoadMeshFromMemory(CubeObj(0.05), "obj", LengthUnit::kMetre);
+  EXPECT_FALSE(HasWarning(one->report(), "separate pieces")) << AllWarnings(one->report());
+  // A second cube 0.2 m along x (its vertices 9..16).
+  std::ostringstream second;
+  for (int i = 0; i < 8; ++i) {
+    second << "v " << (0.2 + ((i & 1) ? 0.05 : -0.05)) << " " << ((i & 2) ? 0.05 : -0.05) << " "
+           << ((i & 4) ? 0.05 : -0.05) << "\n";
+  }
+  const std::string faces = "f 9 11 12 10\nf 13 14 16 15\nf 9 10 14 13\nf 11 15 16 12\nf 9 13 15 11\nf 10 12 16 14\n";
+  const auto two = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, second.str(), faces), "obj", LengthUnit::kMetre);
+  EXPECT_TRUE(HasWarning(two->report(), "mesh has 2 separate pieces")) << AllWarnings(two->report());
+  EXPECT_TRUE(two->report().watertight);
+}
+
+// A file in millimetres loaded as metres makes a building-sized object.
+TEST(ObjectModelWarnings, ObjectsLargerThanAnyHandSuggestAUnit) {
+  const auto mm_as_m = ObjectModel::LoadMeshFromMemory(CubeObj(20.0), "obj", LengthUnit::kMetre);
+  EXPECT_TRUE(HasWarning(mm_as_m->report(), "the surface reaches 34.6 m from the centroid: if the file is in "
+                                            "millimetres or centimetres, give its unit (scale=mm or cm)"))
+      << AllWarnings(mm_as_m->report());
+  const auto in_mm = ObjectModel::LoadMeshFromMemory(CubeObj(20.0), "obj", LengthUnit::kMillimetre);
+  EXPECT_TRUE(in_mm->report().warnings.empty()) << AllWarnings(in_mm->report());
 }
 
 // Motion capture (a skeleton, no surface): assimp would make up a bone mesh.

@@ -373,6 +373,26 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
   if (!out.flipped) {
     for (Eigen::Vector3i& t : triangles) Rewind(&t);
   }
+
+  // 6. Pieces (union-find over the vertices, all used by now).
+  std::vector<int> parent(vertices.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+  const auto root = [&parent](int v) {
+    while (parent[static_cast<std::size_t>(v)] != v) {
+      parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+      v = parent[static_cast<std::size_t>(v)];
+    }
+    return v;
+  };
+  for (const Eigen::Vector3i& t : triangles) {
+    for (int j = 1; j < 3; ++j) {
+      const int a = root(t[0]), b = root(t[j]);
+      if (a != b) parent[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+    }
+  }
+  for (std::size_t i = 0; i < parent.size(); ++i) {
+    if (root(static_cast<int>(i)) == static_cast<int>(i)) ++out.components;
+  }
   return out;
 }
 

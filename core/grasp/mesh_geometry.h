@@ -18,6 +18,7 @@ struct MeshAnalysis {
   std::int64_t orientation_conflicts{0};  ///< two-triangle edges left wound alike
   std::int64_t rewound_triangles{0};      ///< re-wound to agree with their neighbours
   bool flipped{false};  ///< the (made consistent) winding was inward-facing
+  std::int64_t components{0};  ///< pieces: triangles connected through shared vertices
   double area{0.0};
   double volume{0.0};   ///< |signed volume|; meaningful for closed meshes only
   Eigen::Vector3d p_OAreaCentroid{Eigen::Vector3d::Zero()};

@@ -55,6 +55,8 @@ constexpr double kWeldRelTolerance = 1e-9;
 // A "closed" mesh whose enclosed volume is below this fraction of its bounding-box
 // diagonal cubed (a doubly covered sheet, say) has no usable volume centroid.
 constexpr double kMinRelVolume = 1e-12;
+// Larger than any hand grasps: most likely a file in mm or cm loaded as metres.
+constexpr double kLargeObjectWarningLength = 10.0;
 // What the pre-parse checks read of a file's start: a PLY header (with its
 // comments) must end within it.
 constexpr std::size_t kHeadBytes = 64 * 1024;
@@ -972,6 +974,12 @@ struct ObjectModelBuilder {
     if (analysis.flipped) {
       report.warnings.push_back("winding was inward-facing; flipped");
     }
+    if (analysis.components > 1) {
+      // Two cubes a hand apart would get a "grasp" with fingers on both.
+      report.warnings.push_back("mesh has " + std::to_string(analysis.components) +
+                                " separate pieces (no shared vertex between them); they are planned as one "
+                                "rigid body, centroid and L of the whole");
+    }
     if (closed) {
       report.volume = analysis.volume;
       report.centroid_kind = "volume";
@@ -988,6 +996,13 @@ struct ObjectModelBuilder {
     // The farthest surface point from any point is a vertex (distance is convex).
     report.characteristic_length = max_distance;
     CheckObjectSize(max_distance, source);
+    if (max_distance > kLargeObjectWarningLength) {
+      char length[32];
+      std::snprintf(length, sizeof length, "%.3g", max_distance);
+      report.warnings.push_back(std::string("the surface reaches ") + length +
+                                " m from the centroid: if the file is in millimetres or centimetres, give "
+                                "its unit (scale=mm or cm)");
+    }
 
     model->vertices_ = std::move(gathered.vertices);
     model->triangles_ = std::move(gathered.triangles);
