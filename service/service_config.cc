@@ -61,11 +61,13 @@ void CheckKeys(const json& object, const std::vector<std::string>& allowed, cons
 }  // namespace
 
 const char* GraspdUsage() {
-  return "usage: graspd [--config FILE] [--models DIR] [--object NAME=SPEC]... [--domain ID] [--threads N]\n"
+  return "usage: graspd [--config FILE] [--models DIR] [--models-unit mm|cm|m] [--object NAME=SPEC]...\n"
+         "              [--domain ID] [--threads N]\n"
          "  --config FILE       JSON configuration: objects, limits, model root (see the README)\n"
          "  --models DIR        load every file in DIR that assimp reads (name = file stem; of\n"
          "                      files sharing a stem, the first in sorted order); DIR becomes the\n"
          "                      model root for load requests unless the configuration sets one\n"
+         "  --models-unit U     unit of the models folders' files (default m, or the config's)\n"
          "  --object NAME=SPEC  load an object: PATH[:scale=mm|cm|m], sphere:radius=R,\n"
          "                      cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
          "  --domain ID         DDS domain id (default 0)\n"
@@ -189,6 +191,13 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
       const fs::path dir(value());
       config.model_folders.push_back(dir);
       if (!root_from_config && config.service.model_root.empty()) config.service.model_root = dir;
+    } else if (arg == "--models-unit") {
+      const std::string& unit = value();
+      try {
+        config.models_unit = ParseLengthUnit(unit);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument("--models-unit: " + std::string(e.what()));
+      }
     } else if (arg == "--object") {
       const std::string& v = value();
       const std::size_t eq = v.find('=');

@@ -344,6 +344,9 @@ TEST(GraspdConfigTest, CommandLine) {
             std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--domain", "999"}); }).find("domain 999"), std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--bogus"}); }).find("unknown option '--bogus'"), std::string::npos);
+  EXPECT_EQ(ParseGraspdArgs({"--models", "m"}).models_unit, LengthUnit::kMetre);
+  EXPECT_EQ(ParseGraspdArgs({"--models", "m", "--models-unit", "mm"}).models_unit, LengthUnit::kMillimetre);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--models-unit", "inch"}); }).find("--models-unit: "), std::string::npos);
 }
 
 TEST(GraspdConfigTest, JsonFileResolvesRelativePathsAndLimits) {
