@@ -228,6 +228,18 @@ class ServiceImpl {
       catalogue_[name] = Entry{std::move(model), info};
     }
     Log("loaded '" + name + "' (" + info.report.kind + ", " + std::to_string(info.sample_count) + " samples)");
+    // Warnings may quote the file (assimp's): control bytes are shown, not written.
+    for (const std::string& warning : info.report.warnings) {
+      std::string shown;
+      for (const char c : warning) {
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+          shown += EscapeName(std::string_view(&c, 1));
+        } else {
+          shown += c;
+        }
+      }
+      Log("warning: object '" + name + "': " + shown);
+    }
     PublishStatus();
   }
 
