@@ -81,11 +81,6 @@ TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {
   const FakePlan complete = MakeFakePlan(0.1, kAsked, kAsked);
   EXPECT_EQ(SearchStoppedNote(complete.request, complete.result.stats), "");
   EXPECT_EQ(PrintedTable(complete).find("note:"), std::string::npos);
-  // A time budget alone asks for "unlimited" sets: no "of M".
-  const FakePlan unlimited = MakeFakePlan(0.1, kDrawn, kUnlimitedSets);
-  EXPECT_EQ(SearchStoppedNote(unlimited.request, unlimited.result.stats),
-            "note: the time budget or deadline stopped the search after 1024 sets; grasps depend on the "
-            "machine's speed");
   FakePlan cancelled = MakeFakePlan(0.1, kDrawn, kAsked);
   cancelled.result.stats.cancelled = true;
   EXPECT_EQ(SearchStoppedNote(cancelled.request, cancelled.result.stats),

@@ -202,6 +202,18 @@ TEST(PlanCommandTest, LocalJsonOnASphere) {
   }
 }
 
+// A time budget alone draws at most graspd's default limit of sets, not without
+// bound (memory grew past 1 GB in 30 s); --candidates still sets the count.
+TEST(PlanCommandTest, ATimeBudgetAloneDrawsBoundedSets) {
+  const std::string base = "plan --local --object sphere:radius=0.5 --mu 0.5 --samples 500 --threads 1 --json";
+  const CommandRun alone = RunGraspctl(base + " --time-ms 1");
+  ASSERT_EQ(alone.status, 0) << alone.err;
+  EXPECT_EQ(json::parse(alone.out).at("request").at("max_sets"), 1000000);
+  const CommandRun both = RunGraspctl(base + " --time-ms 1 --candidates 300");
+  ASSERT_EQ(both.status, 0) << both.err;
+  EXPECT_EQ(json::parse(both.out).at("request").at("max_sets"), 300);
+}
+
 // --classify-all gives every set the exact test: complete counts, the same grasps.
 TEST(PlanCommandTest, ClassifyAllCountsEverySetAndKeepsTheGrasps) {
   const std::string base =
@@ -306,6 +318,8 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 1", "option --fingers must be in 2..5, got 1"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 6", "option --fingers must be in 2..5, got 6"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --time-ms -5", "option --time-ms must be > 0"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --candidates 100000001",
+       "option --candidates must be in 1..100000000, got 100000001"},
       // Cut inside its header (on which assimp spins for good): refused before parsing.
       {"plan --local --object '" + cut_ply.string() + "' --mu 0.5", "PLY header is incomplete (no end_header line)"},
       {"plan --local --object torus:r=1 --mu 0.5", "unknown primitive 'torus' (sphere, cylinder, box)"},

@@ -38,7 +38,8 @@ constexpr const char* kPlanLocalHelp =
     "                  cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
     "  --scale U       unit of the mesh file (same as :scale=U)\n"
     "  --mu X          friction coefficient (required)\n"
-    "  --candidates N  contact sets drawn (default 10000; unlimited when only --time-ms)\n"
+    "  --candidates N  contact sets drawn, at most 100000000 (default 10000; 1000000 when\n"
+    "                  only --time-ms)\n"
     "  --time-ms T     wall-time budget of the search and ranking together, ms, > 0\n"
     "                  (results then depend on speed)\n"
     "  --top K         grasps reported (default 10)\n"
@@ -73,11 +74,6 @@ std::int64_t PositiveInt(const ArgParser& parser, const char* name, std::int64_t
   return *value;
 }
 
-bool IsPrimitiveSpec(const std::string& spec) {
-  return spec.rfind("sphere:", 0) == 0 || spec.rfind("cylinder:", 0) == 0 ||
-         spec.rfind("box:", 0) == 0;
-}
-
 int RunPlanLocal(Args args) {
   const ArgParser parser(args,
                          {"object", "scale", "mu", "candidates", "time-ms", "top", "seed", "method",
@@ -88,7 +84,7 @@ int RunPlanLocal(Args args) {
   const std::optional<double> mu = parser.Double("mu");
   if (!mu) throw UsageError{"option --mu X is required"};
   if (const std::optional<std::string> scale = parser.String("scale")) {
-    if (IsPrimitiveSpec(*spec)) {
+    if (grasp::IsPrimitiveSpec(*spec)) {
       throw UsageError{"option --scale applies to mesh files; primitive dimensions are metres"};
     }
     if (spec->find(":scale=") != std::string::npos) {
@@ -101,13 +97,13 @@ int RunPlanLocal(Args args) {
   grasp::PlanRequest request;
   request.mu = *mu;
   const bool has_sets = parser.Has("candidates");
-  request.max_sets = PositiveInt(parser, "candidates", kDefaultSets, kUnlimitedSets);
+  request.max_sets = PositiveInt(parser, "candidates", kDefaultSets, kMaxLocalSets);
   if (const std::optional<double> time_ms = parser.Double("time-ms")) {
     if (!(*time_ms > 0.0)) {
       throw UsageError{"option --time-ms must be > 0, got " + std::to_string(*time_ms)};
     }
     request.time_budget_ms = *time_ms;
-    if (!has_sets) request.max_sets = kUnlimitedSets;
+    if (!has_sets) request.max_sets = kTimeOnlySets;
   }
   request.top_k = static_cast<int>(PositiveInt(parser, "top", request.top_k));
   request.classify_all = parser.Has("classify-all");

@@ -10,8 +10,11 @@
 
 namespace graspctl {
 
-/// "Unlimited" sets: plan --local with only a time budget.
-inline constexpr std::int64_t kUnlimitedSets = std::numeric_limits<std::int64_t>::max() / 2;
+/// plan --local's sets with only a time budget: as many as graspd's default limit
+/// (a budget alone used to draw without bound, ~120 bytes kept per set drawn).
+inline constexpr std::int64_t kTimeOnlySets = 1000000;
+/// The most sets plan --local draws (about 12 GB of found sets at worst).
+inline constexpr std::int64_t kMaxLocalSets = 100000000;
 
 /// Options of plan on graspd that plan --local refuses, each with why (the
 /// ArgParser "elsewhere" map).

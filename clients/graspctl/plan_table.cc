@@ -22,9 +22,8 @@ std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::Pl
     return "note: the search was cancelled after " + drawn + " of " + std::to_string(request.max_sets) +
            " sets; counts and grasps may be partial";
   }
-  // A time budget alone asks for as many sets as it allows: no "of M" then.
-  const std::string of = request.max_sets >= kUnlimitedSets ? "" : " of " + std::to_string(request.max_sets);
-  return "note: the time budget or deadline stopped the search after " + drawn + of +
+  return "note: the time budget or deadline stopped the search after " + drawn + " of " +
+         std::to_string(request.max_sets) +
          " sets; grasps depend on the machine's speed";
 }
 
