@@ -228,17 +228,9 @@ class ServiceImpl {
       catalogue_[name] = Entry{std::move(model), info};
     }
     Log("loaded '" + name + "' (" + info.report.kind + ", " + std::to_string(info.sample_count) + " samples)");
-    // Warnings may quote the file (assimp's): control bytes are shown, not written.
+    // Warnings may quote the file (assimp's): control characters are shown, not written.
     for (const std::string& warning : info.report.warnings) {
-      std::string shown;
-      for (const char c : warning) {
-        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
-          shown += EscapeName(std::string_view(&c, 1));
-        } else {
-          shown += c;
-        }
-      }
-      Log("warning: object '" + name + "': " + shown);
+      Log("warning: object '" + name + "': " + EscapeControls(warning));
     }
     PublishStatus();
   }
@@ -879,9 +871,11 @@ class ServiceImpl {
       info.objects = static_cast<int>(catalogue_.size());
     }
     info.workers = threads();
-    info.queue_depth = pool_.queue_depth();
+    // Both lanes read at once, so that the plan lane's depth never exceeds the sum.
+    const std::array<int, WorkerPool::kLanes> depths = pool_.lane_depths();
+    info.queue_depth = depths[kPlanLane] + depths[kObjectLane];
     info.queue_capacity = pool_.capacity() * WorkerPool::kLanes;  // as queue_depth, over both lanes (split evenly)
-    info.plan_queue_depth = pool_.queue_depth(kPlanLane);
+    info.plan_queue_depth = depths[kPlanLane];
     info.in_flight = pool_.in_flight();
     info.requests_served = served_;
     info.errors = errors_;

@@ -64,8 +64,8 @@ class Service {
   /// start-up objects. A load request never replaces one (BAD_REQUEST "object
   /// 'NAME' is already loaded; unload it first"). `source`, if not empty,
   /// overrides the report's source in the catalogue (e.g. a path relative to the
-  /// model root). @throws std::invalid_argument when the name is
-  /// empty or over 128 characters, or the catalogue is full.
+  /// model root). @throws std::invalid_argument when the name breaks the
+  /// rule of CheckObjectName (object_names.h), or the catalogue is full.
   void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model,
                  const std::string& source = "");
 

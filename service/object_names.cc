@@ -39,23 +39,40 @@ std::int32_t NextCodePoint(std::string_view name, std::size_t* at) {
   return code;
 }
 
-}  // namespace
+bool IsControl(std::int32_t code) { return code < 0x20 || (code >= 0x7f && code <= 0x9f); }
 
-std::string EscapeName(std::string_view name, std::size_t max_bytes) {
+void AppendHex(std::string_view bytes, std::string* out) {
+  for (const char c : bytes) {
+    char hex[5];
+    std::snprintf(hex, sizeof hex, "\\x%02x", static_cast<unsigned char>(c));
+    *out += hex;
+  }
+}
+
+std::string Escape(std::string_view text, bool quotes) {
   std::string out;
-  const std::size_t shown = std::min(name.size(), max_bytes);
-  for (std::size_t i = 0; i < shown; ++i) {
-    const auto c = static_cast<unsigned char>(name[i]);
-    if (c >= 0x20 && c < 0x7f && c != '"' && c != '\\') {
-      out += static_cast<char>(c);
+  for (std::size_t at = 0; at < text.size();) {
+    const std::size_t start = at;
+    const std::int32_t code = NextCodePoint(text, &at);
+    if (code < 0) {
+      at = start + 1;  // one bad byte
+      AppendHex(text.substr(start, 1), &out);
+    } else if (IsControl(code) || (quotes && (code == '"' || code == '\\'))) {
+      AppendHex(text.substr(start, at - start), &out);
     } else {
-      char hex[5];
-      std::snprintf(hex, sizeof hex, "\\x%02x", c);
-      out += hex;
+      out += text.substr(start, at - start);
     }
   }
-  if (shown < name.size()) out += "...";
   return out;
+}
+
+}  // namespace
+
+std::string EscapeControls(std::string_view text) { return Escape(text, false); }
+
+std::string EscapeName(std::string_view name, std::size_t max_bytes) {
+  if (name.size() <= max_bytes) return Escape(name, true);
+  return Escape(name.substr(0, max_bytes), true) + "...";
 }
 
 void CheckObjectName(std::string_view name, const std::string& field) {
@@ -71,7 +88,7 @@ void CheckObjectName(std::string_view name, const std::string& field) {
     const std::size_t start = at;
     const std::int32_t code = NextCodePoint(name, &at);
     if (code < 0) fail("not valid UTF-8 at byte " + std::to_string(start));
-    if (code < 0x20 || (code >= 0x7f && code <= 0x9f)) {
+    if (IsControl(code)) {
       char hex[16];
       std::snprintf(hex, sizeof hex, "U+%04X", static_cast<unsigned>(code));
       fail(std::string("control character ") + hex + " at byte " + std::to_string(start));

@@ -17,9 +17,12 @@ inline constexpr std::size_t kMaxObjectNameBytes = 128;
 ///         U+007F-U+009F) that neither begins nor ends with a space.
 void CheckObjectName(std::string_view name, const std::string& field = "name");
 
-/// `name` with every byte outside printable ASCII, and '"' and '\', written as
-/// \xNN (so also a name's UTF-8 letters: the form is for error messages only),
-/// at most `max_bytes` of it followed by "..." when longer.
+/// `text` safe to log or print: control characters (C0, DEL, C1) and bytes that
+/// are not valid UTF-8 written as \xNN (per byte), other text as it is.
+std::string EscapeControls(std::string_view text);
+
+/// A name for an error message: EscapeControls of at most its first `max_bytes`
+/// (then "..."), with '"' and '\' escaped too, so that it can be shown in quotes.
 std::string EscapeName(std::string_view name, std::size_t max_bytes = 64);
 
 }  // namespace grasp::service

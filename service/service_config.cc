@@ -141,7 +141,7 @@ std::string NamedTwice(const StartupObject& first, const StartupObject& second) 
     return origin == ObjectOrigin::kConfigFile ? "in the configuration file" : "on the command line";
   };
   const auto entry = [](const StartupObject& object) {
-    return object.where.empty() ? "'" + object.spec + "'" : object.where;
+    return EscapeControls(object.where.empty() ? "'" + object.spec + "'" : object.where);
   };
   std::string message = "object '" + first.name + "' is named ";
   if (first.origin == second.origin) {
@@ -157,7 +157,7 @@ std::string NamedTwice(const StartupObject& first, const StartupObject& second) 
 void CheckObjectNames(const GraspdConfig& config) {
   std::map<std::string, const StartupObject*> seen;
   for (const StartupObject& object : config.objects) {
-    CheckObjectName(object.name, object.where.empty() ? "name" : object.where + ": name");
+    CheckObjectName(object.name, object.where.empty() ? "name" : EscapeControls(object.where) + ": name");
     const auto [it, inserted] = seen.emplace(object.name, &object);
     if (!inserted) throw std::invalid_argument(NamedTwice(*it->second, object));
   }
@@ -243,16 +243,18 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
   std::map<std::string, std::string> from_folders;  // name -> file
   for (const fs::path& folder : config.model_folders) {
     const ModelFolder listing = ListModelFolder(folder);
-    for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << line << "\n";
+    // File names are anyone's: control characters in them are shown, not written.
+    for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << EscapeControls(line) << "\n";
     for (const fs::path& file : listing.meshes) {
       if (cancelled()) return;
       const std::string name = file.stem().string();
       if (const auto it = from_folders.find(name); it != from_folders.end()) {
-        std::cerr << "graspd: warning: skipped '" << file.string() << "': object '" << name
-                  << "' is already loaded from '" << it->second << "'\n";
+        std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': object '"
+                  << EscapeControls(name) << "' is already loaded from '" << EscapeControls(it->second) << "'\n";
         continue;
       }
       try {
+        CheckObjectName(name);  // before the parse, which a bad name would waste
         // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
         service.AddObject(name,
                           LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
@@ -262,7 +264,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
       } catch (const MeshParseCancelled&) {
         return;
       } catch (const std::exception& e) {
-        std::cerr << "graspd: warning: skipped '" << file.string() << "': " << e.what() << "\n";
+        std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': " << EscapeControls(e.what())
+                  << "\n";
       }
     }
   }

@@ -56,15 +56,17 @@ struct GraspdConfig {
 const char* GraspdUsage();
 
 /// Parses the command line (argv[0] excluded), reading --config's file.
-/// @throws std::invalid_argument naming the option, key or value at fault, or
-/// an object name given twice (CheckObjectNames).
+/// @throws std::invalid_argument naming the option, key or value at fault, an
+/// object name that breaks the name rule or is given twice (CheckObjectNames).
 GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args);
 
 /// Applies a configuration document to `config`; `base` is the folder relative
 /// paths are resolved from. @throws std::invalid_argument naming the key.
 void ApplyConfigJson(const std::string& text, const std::filesystem::path& base, GraspdConfig& config);
 
-/// @throws std::invalid_argument when two of config.objects share a name: "object
+/// @throws std::invalid_argument naming the entry when an object's name breaks
+/// the rule of CheckObjectName (object_names.h), or when two of config.objects
+/// share a name: "object
 /// 'a' is named twice in the configuration file (config.objects[0] and
 /// config.objects[1])", "... twice on the command line (--object a=... and
 /// --object a=...)" or "... both in the configuration file (...) and on the
@@ -72,14 +74,17 @@ void ApplyConfigJson(const std::string& text, const std::filesystem::path& base,
 void CheckObjectNames(const GraspdConfig& config);
 
 /// Loads the start-up objects (folders, then the file's and --object's) into
-/// `service`. Two explicit objects of one name are an error (CheckObjectNames),
-/// raised before anything is loaded. A folder's unreadable mesh, a file of a
-/// stem already taken and a file of no mesh format are skipped with a warning
-/// on stderr naming it; an explicit object that fails to load is an error. Once `*cancel` is set (a
-/// signal during start-up) it returns early: a folder's mesh being parsed in the
-/// sandbox is killed, and the objects not yet loaded are left out (an explicit
-/// mesh, parsed in process, finishes first).
-/// @throws std::invalid_argument or std::runtime_error naming the object.
+/// `service`; every mesh is parsed in the mesh sandbox, under its limits. Two
+/// explicit objects of one name are an error (CheckObjectNames), raised before
+/// anything is loaded. A folder's unreadable mesh, a file whose stem breaks the
+/// name rule or is already taken and a file of no mesh format are skipped with a
+/// warning on stderr naming it (control characters escaped); an explicit object
+/// that fails to load is an error. Once `*cancel` is set (a signal during
+/// start-up) it returns early: the mesh being parsed is killed, and the objects
+/// not yet loaded are left out.
+/// @throws std::invalid_argument or std::runtime_error naming the object;
+///         MeshSandboxUnavailable when an explicit mesh cannot be parsed at all
+///         (no parser executable).
 void LoadStartupObjects(const GraspdConfig& config, Service& service,
                         const std::atomic<bool>* cancel = nullptr);
 

@@ -1,7 +1,6 @@
 #include "worker_pool.h"
 
 #include <algorithm>
-#include <cassert>
 #include <stdexcept>
 #include <string>
 
@@ -110,10 +109,11 @@ int WorkerPool::queue_depth() const {
   return static_cast<int>(depth);
 }
 
-int WorkerPool::queue_depth(int lane) const {
-  assert(lane >= 0 && lane < kLanes);
+std::array<int, WorkerPool::kLanes> WorkerPool::lane_depths() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  return static_cast<int>(queues_[static_cast<std::size_t>(lane)].size());
+  std::array<int, kLanes> depths{};
+  for (std::size_t lane = 0; lane < depths.size(); ++lane) depths[lane] = static_cast<int>(queues_[lane].size());
+  return depths;
 }
 
 int WorkerPool::in_flight() const {

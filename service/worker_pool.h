@@ -61,7 +61,8 @@ class WorkerPool {
   int threads() const { return static_cast<int>(workers_.size()); }
   int capacity() const { return capacity_; }  ///< per lane
   int queue_depth() const;                     ///< all lanes
-  int queue_depth(int lane) const;             ///< jobs waiting in `lane`
+  /// Jobs waiting in each lane, read together. @throws nothing.
+  std::array<int, kLanes> lane_depths() const;
   int in_flight() const;
   /// The most workers `lane` may use at once (threads() when not limited).
   int lane_workers(int lane) const;

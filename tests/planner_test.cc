@@ -267,6 +267,14 @@ TEST(PlannerTest, ApproachDirectionsOfAnyLengthAgree) {
     ASSERT_EQ(scaled.grasps.size(), reference.grasps.size());
     for (std::size_t g = 0; g < reference.grasps.size(); ++g) EXPECT_EQ(scaled.grasps[g].set, reference.grasps[g].set);
   }
+  // Even where the length itself exceeds the largest double.
+  request.fingers[0].approach_P = Vector3d(0, -1, -1);
+  const PlanResult diagonal = Plan(*sphere, request);
+  request.fingers[0].approach_P = Vector3d(0, -1.5e308, -1.5e308);
+  const PlanResult huge = Plan(*sphere, request);
+  ASSERT_FALSE(diagonal.grasps.empty());
+  ASSERT_EQ(huge.grasps.size(), diagonal.grasps.size());
+  for (std::size_t g = 0; g < diagonal.grasps.size(); ++g) EXPECT_EQ(huge.grasps[g].set, diagonal.grasps[g].set);
 }
 
 TEST(PlannerTest, SameSeedSameGraspsAcrossThreadCounts) {

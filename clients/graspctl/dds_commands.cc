@@ -42,7 +42,7 @@ namespace {
 using nlohmann::json;
 using std::chrono::milliseconds;
 
-constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's default 30 s deadline
+constexpr std::int64_t kDefaultPlanTimeoutMs = 60000;  // above graspd's longest deadline (60 s by default)
 constexpr std::int64_t kDefaultTimeoutMs = 10000;
 // A mesh load may take up to graspd's mesh sandbox wall limit (30 s) before
 // graspd answers with the parser's error; wait past it to show that error.

@@ -63,7 +63,7 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
     }
   }
   const grasp::PlanStats& s = result.stats;
-  const std::string unique = s.unique < 0 ? "not counted (no time left)" : std::to_string(s.unique);
+  const std::string unique = s.unique < 0 ? "not counted (no time left, or cancelled)" : std::to_string(s.unique);
   std::printf("sets %lld: coplanar %lld, antipodal %lld, geometric yes %lld, cheap-rejected %lld, "
               "unverified %lld, exact yes %lld, force closure %lld, unique %s\n",
               static_cast<long long>(s.sets), static_cast<long long>(s.coplanar), static_cast<long long>(s.antipodal),

@@ -175,10 +175,9 @@ void CheckFields(const PlanRequest& request) {
                                     std::to_string(static_cast<int>(region.shape)));
     }
     if (region.has_approach) {
-      // stableNorm: huge or tiny (but finite, non-zero) directions neither
-      // overflow nor vanish.
-      const double length = region.approach_P.stableNorm();
-      if (!region.approach_P.allFinite() || !(length > 0.0) || !std::isfinite(length)) {
+      // Scaled by its largest component first: any finite non-zero direction,
+      // however long or short, has a unit direction (see RegionContains).
+      if (!region.approach_P.allFinite() || !(region.approach_P.cwiseAbs().maxCoeff() > 0.0)) {
         throw std::invalid_argument(what + ": approach direction " +
                                     FormatVector(region.approach_P) +
                                     " is not a finite non-zero vector");
@@ -838,8 +837,11 @@ bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
       break;
   }
   if (region.has_approach) {
-    const Eigen::Vector3d u_P = region.approach_P / region.approach_P.stableNorm();
-    if (n_P.dot(u_P) < std::cos(region.approach_angle)) return false;
+    // Scaled to a largest component of 1 before normalising, so that neither
+    // 1e300 overflows nor 1e-300 underflows (and cheaper than stableNorm, as this
+    // runs for every sample and finger).
+    const Eigen::Vector3d scaled_P = region.approach_P / region.approach_P.cwiseAbs().maxCoeff();
+    if (n_P.dot(scaled_P.normalized()) < std::cos(region.approach_angle)) return false;
   }
   return true;
 }
@@ -1499,7 +1501,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     }
     result.grasps.push_back(std::move(planned));
   }
-  {
+  if (cancelled() || over_budget()) {
+    stats.unique = -1;  // no time for the count below (nor for building its index)
+  } else {
     // unique: the same merging in draw order over the sets known to close,
     // which needs no epsilon.
     const std::size_t closed = static_cast<std::size_t>(

@@ -137,10 +137,13 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
     region.has_approach = true;
     region.approach_P = Numbers<3>(Require(approach, "direction", where, "approach.direction"),
                                    where, "approach.direction");
-    if (!(region.approach_P.stableNorm() > 0.0)) {
+    const double largest = region.approach_P.cwiseAbs().maxCoeff();
+    if (!(largest > 0.0)) {
       Fail(where, "approach.direction must be a non-zero vector");
     }
-    region.approach_P.stableNormalize();  // huge components would overflow normalize()
+    // Scaled first: huge components would overflow normalize(), tiny ones vanish.
+    region.approach_P /= largest;
+    region.approach_P.normalize();
     const double degrees = Number(Require(approach, "angle_deg", where, "approach.angle_deg"),
                                   where, "approach.angle_deg");
     if (degrees < 0.0 || degrees > 180.0) {

@@ -586,6 +586,31 @@ TEST_F(GraspdTest, SigtermDuringAModelsFolderParseStopsAtOnce) {
   ExpectSigtermStopsStartUpParse(domain_, dir, {"--models", (dir.path() / "models").string()});
 }
 
+// A models folder's file names are anyone's: one that would forge a log line
+// is skipped (before its parse) and shown escaped; the others load.
+TEST_F(GraspdTest, AModelsFileWhoseNameForgesALogLineIsSkippedAndShownEscaped) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "models");
+  dir.Write("models/cube.stl", CubeStl(0.1));
+  dir.Write("models/evil\ngraspd: forged.stl", CubeStl(0.1));
+  const auto graspd = StartGraspd(domain_, {"--models", (dir.path() / "models").string()});
+  Client client(OptionsFor(domain_));
+  const std::vector<ObjectInfo> objects = WaitForObjects(client, {"cube"}, kStartTimeout);
+  ASSERT_NE(Find(objects, "cube"), nullptr) << graspd->Log();
+  // Start-up loads are done once it serves.
+  std::string log = graspd->Log();
+  for (const Clock::time_point start = Clock::now();
+       log.find("serving on DDS domain") == std::string::npos && Clock::now() - start < kStartTimeout;
+       log = graspd->Log()) {
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  EXPECT_EQ(client.Objects(kCallTimeout).size(), 1u);
+  EXPECT_NE(log.find("evil\\x0agraspd: forged.stl': name \"evil\\x0agraspd: forged\": control character U+000A"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(log.find("\ngraspd: forged"), std::string::npos) << log;
+}
+
 // A mesh named by --object goes through the sandbox too (it used to be parsed
 // in graspd, where a hanging file held start-up until a second signal).
 TEST_F(GraspdTest, SigtermDuringAnObjectOptionParseStopsAtOnce) {

@@ -251,8 +251,8 @@ TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
   EXPECT_TRUE(pool.TrySubmit(job('o'), 1)) << "a full plan lane must not refuse an object request";
   EXPECT_TRUE(pool.TrySubmit(job('o'), 1));
   EXPECT_EQ(pool.queue_depth(), 5);
-  EXPECT_EQ(pool.queue_depth(0), 3);
-  EXPECT_EQ(pool.queue_depth(1), 2);
+  EXPECT_EQ(pool.lane_depths()[0], 3);
+  EXPECT_EQ(pool.lane_depths()[1], 2);
   EXPECT_THROW(pool.TrySubmit(job('x'), 2), std::invalid_argument);
   held.Release();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
