@@ -58,7 +58,10 @@ void ValidateServiceOptions(const ServiceOptions& o) {
     fail("limits.max_deadline_ms", std::to_string(l.max_deadline_ms), "must be finite and > 0");
   }
   if (!(l.default_deadline_ms > 0) || l.default_deadline_ms > l.max_deadline_ms) {
-    fail("limits.default_deadline_ms", std::to_string(l.default_deadline_ms), "must be in (0, max_deadline_ms]");
+    std::ostringstream max;
+    max << l.max_deadline_ms;
+    fail("limits.default_deadline_ms", std::to_string(l.default_deadline_ms),
+         "must be in (0, " + max.str() + "] (max_deadline_ms)");
   }
   if (l.max_top_k < 1 || l.max_top_k > graspd_MAX_GRASPS) {
     fail("limits.max_top_k", std::to_string(l.max_top_k), "must be in 1..64");
@@ -75,7 +78,8 @@ void ValidateServiceOptions(const ServiceOptions& o) {
   }
   if (o.default_sample_count < kMinSampleCount || o.default_sample_count > o.max_sample_count) {
     fail("sample_count", std::to_string(o.default_sample_count),
-         "must be in " + std::to_string(kMinSampleCount) + "..max_sample_count");
+         "must be in " + std::to_string(kMinSampleCount) + ".." + std::to_string(o.max_sample_count) +
+             " (max_sample_count)");
   }
   if (o.reply_cache_per_client < 1) fail("reply_cache_per_client", std::to_string(o.reply_cache_per_client), "must be >= 1");
   if (o.reply_cache_clients < 1) fail("reply_cache_clients", std::to_string(o.reply_cache_clients), "must be >= 1");

@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -40,12 +44,50 @@ std::string ResolveSpec(const std::string& spec, const fs::path& base) {
   return (base / spec).string();
 }
 
+// The value of `key`, checked for its type (and an integer's range) first: the
+// JSON library's own messages are cryptic, and a double such as 1e30 converted
+// to an integer is not the value the user wrote.
 template <typename T>
 T Get(const json& object, const char* key, const std::string& where) {
-  try {
-    return object.at(key).get<T>();
-  } catch (const json::exception& e) {
-    throw std::invalid_argument(where + "." + key + ": " + e.what());
+  const std::string field = where + "." + key;
+  if (!object.contains(key)) throw std::invalid_argument(field + ": missing");
+  const json& v = object.at(key);
+  const auto fail = [&](const std::string& kind) {
+    throw std::invalid_argument(field + ": " + v.dump() + " is not " + kind);
+  };
+  if constexpr (std::is_same_v<T, bool>) {
+    if (!v.is_boolean()) fail("true or false");
+    return v.get<bool>();
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    if (!v.is_string()) fail("a string");
+    return v.get<std::string>();
+  } else if constexpr (std::is_integral_v<T>) {
+    const std::string range = "an integer in " + std::to_string(std::numeric_limits<T>::min()) + ".." +
+                              std::to_string(std::numeric_limits<T>::max());
+    if (v.is_number_unsigned()) {
+      if (v.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<T>::max())) fail(range);
+    } else if (v.is_number_integer()) {
+      const std::int64_t i = v.get<std::int64_t>();
+      if (i < static_cast<std::int64_t>(std::numeric_limits<T>::min()) ||
+          i > static_cast<std::int64_t>(std::numeric_limits<T>::max())) {
+        fail(range);
+      }
+    } else if (v.is_number_float()) {
+      // 1e6 is an integer written as a double; 1e30 and 0.5 are not.
+      const double d = v.get<double>();
+      if (!(d == std::floor(d)) || !(d >= static_cast<double>(std::numeric_limits<T>::min())) ||
+          !(d < -2.0 * static_cast<double>(std::numeric_limits<T>::min()))) {
+        fail(range);
+      }
+      return static_cast<T>(d);
+    } else {
+      fail(range);
+    }
+    return v.get<T>();
+  } else {
+    static_assert(std::is_floating_point_v<T>);
+    if (!v.is_number()) fail("a number");
+    return v.get<T>();
   }
 }
 

@@ -388,6 +388,34 @@ TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
   EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"objects": [{"name": "", "spec": "x"}]})", "/", config); })
                 .find("config.objects[0].name is empty"),
             std::string::npos);
+  // The value as written and what it should be, not the JSON library's words
+  // (nor 1e30 turned into -9223372036854775808).
+  const struct {
+    const char* json;
+    const char* message;
+  } cases[] = {
+      {R"({"limits": {"max_sets": 1e30}})",
+       "config.limits.max_sets: 1e+30 is not an integer in -9223372036854775808..9223372036854775807"},
+      {R"({"limits": {"max_sets": 2.5}})", "config.limits.max_sets: 2.5 is not an integer"},
+      {R"({"threads": "four"})", "config.threads: \"four\" is not an integer in -2147483648..2147483647"},
+      {R"({"threads": 3000000000})", "config.threads: 3000000000 is not an integer in"},
+      {R"({"load_model_root": 1})", "config.load_model_root: 1 is not true or false"},
+      {R"({"limits": {"max_time_budget_ms": "soon"}})", "config.limits.max_time_budget_ms: \"soon\" is not a number"},
+      {R"({"objects": [{"name": "a"}]})", "config.objects[0].spec: missing"},
+  };
+  for (const auto& c : cases) {
+    GraspdConfig fresh;
+    const std::string error = ErrorOf([&] { ApplyConfigJson(c.json, "/", fresh); });
+    EXPECT_NE(error.find(c.message), std::string::npos) << c.json << ": " << error;
+  }
+  GraspdConfig integral;
+  ApplyConfigJson(R"({"limits": {"max_sets": 1e6}})", "/", integral);  // an integer written as a double
+  EXPECT_EQ(integral.service.limits.max_sets, 1000000);
+  ServiceOptions few;
+  few.default_sample_count = 3;
+  EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(few); }).find("sample_count 3 must be in 16..200000 (max_sample_count)"),
+            std::string::npos)
+      << ErrorOf([&] { ValidateServiceOptions(few); });
 }
 
 // A name given twice is refused, and the message says where each one is.
