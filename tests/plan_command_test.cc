@@ -96,7 +96,7 @@ TEST(WorkspaceJsonTest, ErrorsNameTheFingerAndTheField) {
   EXPECT_NEAR(X_PO.linear()(2, 1), 1.0, 1e-12);  // 90 degrees about x
   ExpectInvalid(parse(R"({"pose": {"position": [0, 0]}})"), "pose.position must be an array of 3");
   ExpectInvalid(parse(R"({"pose": {"positon": [0, 0, 0]}})"), "unknown key 'positon'");
-  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}]})"), "fingers has 1 entries");
+  ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}]})"), "fingers has 1 entry; 2 to 5 are supported");
   ExpectInvalid(parse(R"({"fingers": [{"name": "a"}, {"name": "b"}, {"name": "c"}, {"name": "d"},
                                        {"name": "e"}, {"name": "f"}]})"),
                 "fingers has 6 entries");

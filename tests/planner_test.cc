@@ -340,6 +340,14 @@ TEST(PlannerTest, EmptyRegionNamesTheFinger) {
   ExpectInvalid([&] { Plan(*sphere, request); }, "finger 'middle' region contains no surface sample");
   ExpectInvalid([&] { Plan(*sphere, request); },
                 "lie in its region but none has its inward normal within 0 deg of the approach direction");
+  // The top cap's inward normals point down: none within 30 deg of up (said as 30,
+  // not as 29.999999999999996).
+  request.fingers[2].shape = FingerRegion::Shape::kBox;
+  request.fingers[2].box_min_P = Vector3d(-1, -1, 0.45);
+  request.fingers[2].box_max_P = Vector3d(1, 1, 1);
+  request.fingers[2].approach_angle = 30.0 * kPi / 180.0;
+  ExpectInvalid([&] { Plan(*sphere, request); },
+                "lie in its box but none has its inward normal within 30 deg of the approach direction");
   // A box far from the object says nothing of the approach.
   request.fingers[2].shape = FingerRegion::Shape::kBox;
   request.fingers[2].box_min_P = Vector3d(5, 5, 5);

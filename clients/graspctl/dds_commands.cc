@@ -129,24 +129,34 @@ grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
   return options;
 }
 
-int TimedOut(const char* verb, milliseconds timeout, int domain) {
-  std::cerr << "graspctl " << verb << ": no reply from graspd within " << timeout.count()
-            << " ms (DDS domain " << domain << ")\n";
-  return 1;
+// A failure: the message on stderr and, with --json, {"status", "message"} on
+// stdout, so that scripts reading stdout see every outcome.
+int Fail(const char* verb, const std::string& status, const std::string& message, bool as_json, int exit_code) {
+  std::cerr << "graspctl " << verb << ": " << message << "\n";
+  if (as_json) std::cout << json{{"status", status}, {"message", message}}.dump(2) << "\n";
+  return exit_code;
+}
+
+int TimedOut(const char* verb, milliseconds timeout, int domain, bool as_json) {
+  return Fail(verb, "TIMEOUT",
+              "no reply from graspd within " + std::to_string(timeout.count()) + " ms (DDS domain " +
+                  std::to_string(domain) + ")",
+              as_json, 1);
 }
 
 /// The service died (or hangs) while serving the request: as a timeout, exit 1.
-int Lost(const char* verb, const grasp::ServiceLostError& e) {
-  std::cerr << "graspctl " << verb << ": " << e.what() << "\n";
-  return 1;
+int Lost(const char* verb, const grasp::ServiceLostError& e, bool as_json) {
+  return Fail(verb, "SERVICE_LOST", e.what(), as_json, 1);
 }
 
-/// A refusal: status name and the service's message, on stderr and, with --json, stdout.
+/// A refusal: status name and the service's message. Exit 2 when the request
+/// itself is at fault (BAD_REQUEST, UNKNOWN_OBJECT: the same request will fail
+/// again), 1 when it may succeed later (BUSY, DEADLINE_EXCEEDED, SHUTTING_DOWN,
+/// INTERNAL_ERROR).
 int Refused(const char* verb, grasp::ReplyStatus status, const std::string& message, bool as_json) {
   const std::string name(grasp::ToString(status));
-  std::cerr << "graspctl " << verb << ": graspd answered " << name << ": " << message << "\n";
-  if (as_json) std::cout << json{{"status", name}, {"message", message}}.dump(2) << "\n";
-  return 1;
+  const bool bad_input = status == grasp::ReplyStatus::kBadRequest || status == grasp::ReplyStatus::kUnknownObject;
+  return Fail(verb, name, "graspd answered " + name + ": " + message, as_json, bad_input ? 2 : 1);
 }
 
 json ObjectInfoToJson(const grasp::ObjectInfo& info) {
@@ -199,7 +209,7 @@ int RunPlanOnline(Args args) {
   grasp::PlanCall call;
   call.object = *object;
   grasp::PlanRequest& r = call.request;
-  // Values are the service's to judge (and name, exit 1); only what cannot be
+  // Values are the service's to judge (and name, exit 2); only what cannot be
   // represented on the wire is a usage error here.
   r.mu = *mu;
   r.max_sets = parser.Int("candidates").value_or(kDefaultSets);
@@ -243,16 +253,16 @@ int RunPlanOnline(Args args) {
     // As plan --local, a time budget alone means "as many sets as time allows":
     // here as many as the service accepts.
     const std::vector<grasp::ServiceInfo> services = client.Services(left());
-    if (services.empty()) return TimedOut("plan", timeout, options.domain_id);
+    if (services.empty()) return TimedOut("plan", timeout, options.domain_id, parser.Has("json"));
     r.max_sets = services.front().limits.max_sets;
   }
   grasp::PlanReply reply;
   try {
     reply = client.Plan(call, left());
   } catch (const grasp::ServiceLostError& e) {
-    return Lost("plan", e);
+    return Lost("plan", e, parser.Has("json"));
   } catch (const grasp::TimeoutError&) {
-    return TimedOut("plan", timeout, options.domain_id);
+    return TimedOut("plan", timeout, options.domain_id, parser.Has("json"));
   }
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
 
@@ -287,7 +297,7 @@ int RunObjects(Args args) {
   grasp::Client client(options);
   const auto start = std::chrono::steady_clock::now();
   // A live service is needed to tell "no objects" from "nobody there".
-  if (!client.WaitForService(timeout)) return TimedOut("objects", timeout, options.domain_id);
+  if (!client.WaitForService(timeout)) return TimedOut("objects", timeout, options.domain_id, parser.Has("json"));
   const milliseconds left = std::max(milliseconds(1), timeout - std::chrono::duration_cast<milliseconds>(
                                                                     std::chrono::steady_clock::now() - start));
   const std::vector<grasp::ObjectInfo> objects = client.Objects(left);
@@ -350,9 +360,9 @@ int RunLoad(Args args) {
   try {
     reply = client.Object(call, timeout);
   } catch (const grasp::ServiceLostError& e) {
-    return Lost("load", e);
+    return Lost("load", e, parser.Has("json"));
   } catch (const grasp::TimeoutError&) {
-    return TimedOut("load", timeout, options.domain_id);
+    return TimedOut("load", timeout, options.domain_id, parser.Has("json"));
   }
   const bool as_json = parser.Has("json");
   if (reply.status != grasp::ReplyStatus::kOk) {
@@ -384,9 +394,9 @@ int RunUnload(Args args) {
   try {
     reply = client.Unload(*name, timeout);
   } catch (const grasp::ServiceLostError& e) {
-    return Lost("unload", e);
+    return Lost("unload", e, parser.Has("json"));
   } catch (const grasp::TimeoutError&) {
-    return TimedOut("unload", timeout, options.domain_id);
+    return TimedOut("unload", timeout, options.domain_id, parser.Has("json"));
   }
   const bool as_json = parser.Has("json");
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("unload", reply.status, reply.message, as_json);
@@ -405,7 +415,7 @@ int RunStatus(Args args) {
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);
   const std::vector<grasp::ServiceInfo> services = client.Services(timeout);
-  if (services.empty()) return TimedOut("status", timeout, options.domain_id);
+  if (services.empty()) return TimedOut("status", timeout, options.domain_id, parser.Has("json"));
   if (parser.Has("json")) {
     json list = json::array();
     for (const grasp::ServiceInfo& s : services) {

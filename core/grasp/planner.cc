@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cassert>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <limits>
 #include <memory>
@@ -100,6 +101,15 @@ double MsSince(Clock::time_point start) {
 
 using internal::FormatVector;
 using internal::FormatNumber;
+
+// Degrees from radians for messages: 6 digits, so that the 30 deg a user wrote
+// does not come back as 29.999999999999996.
+std::string FormatDegrees(double radians) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", radians * 180.0 / std::numbers::pi);
+  return text;
+}
+
 
 std::string FingerWhat(const FingerRegion& region, std::size_t index) {
   return "finger " + std::to_string(index) + " '" + region.finger + "'";
@@ -294,8 +304,7 @@ std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const P
                 (region.shape == FingerRegion::Shape::kAnywhere ? std::string("region")
                  : region.shape == FingerRegion::Shape::kBox   ? std::string("box")
                                                                : std::string("sphere")) +
-                " but none has its inward normal within " +
-                internal::FormatNumber(region.approach_angle * 180.0 / std::numbers::pi) +
+                " but none has its inward normal within " + FormatDegrees(region.approach_angle) +
                 " deg of the approach direction";
         }
       }

@@ -173,7 +173,7 @@ Workspace ParseWorkspace(const json& document) {
   if (!fingers.is_array()) Fail("", "fingers must be an array, got " + fingers.dump());
   if (fingers.size() < static_cast<std::size_t>(kMinFingers) ||
       fingers.size() > static_cast<std::size_t>(kMaxFingers)) {
-    Fail("", "fingers has " + std::to_string(fingers.size()) + " entries; " +
+    Fail("", "fingers has " + std::to_string(fingers.size()) + (fingers.size() == 1 ? " entry; " : " entries; ") +
                  std::to_string(kMinFingers) + " to " + std::to_string(kMaxFingers) +
                  " are supported (thumb first)");
   }

@@ -121,21 +121,22 @@ TEST_F(GraspctlTest, LoadAndUnloadVerbs) {
   EXPECT_EQ(unload.exit_code, 0) << unload.err;
   EXPECT_TRUE(Contains(unload.out, "unloaded box")) << unload.out;
 
-  // Unloading it again is refused by the service: exit 1, status name and message.
+  // Unloading it again is refused by the service: exit 2 (the same request fails
+  // again), status name and message.
   const CommandResult again = Run({"unload", "--name", "box", "--json"});
-  EXPECT_EQ(again.exit_code, 1);
+  EXPECT_EQ(again.exit_code, 2);
   EXPECT_TRUE(Contains(again.err, "UNKNOWN_OBJECT")) << again.err;
   EXPECT_TRUE(Contains(again.err, "box")) << again.err;
   EXPECT_EQ(ParseJson(again)["status"], "UNKNOWN_OBJECT");
 
   // A file path when the service has no model root (or outside it) is refused.
   const CommandResult file = Run({"load", "--name", "x", "--file", "/etc/passwd"});
-  EXPECT_EQ(file.exit_code, 1);
+  EXPECT_EQ(file.exit_code, 2);
   EXPECT_TRUE(Contains(file.err, "BAD_REQUEST")) << file.err;
 
   // A loaded name is not replaced: the cylinder stays.
   const CommandResult taken = Run({"load", "--name", "cylinder", "--primitive", "sphere:radius=0.1"});
-  EXPECT_EQ(taken.exit_code, 1);
+  EXPECT_EQ(taken.exit_code, 2);
   EXPECT_TRUE(Contains(taken.err, "BAD_REQUEST: object 'cylinder' is already loaded; unload it first")) << taken.err;
   for (const json& object : ParseJson(Run({"objects", "--json"}))["objects"]) {
     if (object["name"] == "cylinder") {
@@ -205,12 +206,12 @@ TEST_F(GraspctlTest, PlanPrintsTheRankedTableAndJson) {
 TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
   ASSERT_NO_FATAL_FAILURE(StartService());
   const CommandResult unknown = Run({"plan", "--object", "teapot", "--mu", "0.5", "--candidates", "100"});
-  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_EQ(unknown.exit_code, 2);
   EXPECT_TRUE(Contains(unknown.err, "UNKNOWN_OBJECT")) << unknown.err;
   EXPECT_TRUE(Contains(unknown.err, "teapot")) << unknown.err;
 
   const CommandResult bad_mu = Run({"plan", "--object", "cylinder", "--mu", "-1", "--json"});
-  EXPECT_EQ(bad_mu.exit_code, 1);
+  EXPECT_EQ(bad_mu.exit_code, 2);
   EXPECT_TRUE(Contains(bad_mu.err, "BAD_REQUEST")) << bad_mu.err;
   EXPECT_EQ(ParseJson(bad_mu)["status"], "BAD_REQUEST");
 
@@ -311,6 +312,11 @@ TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
     const CommandResult r = Run(args);
     EXPECT_EQ(r.exit_code, 1) << verb[0] << ": " << r.err;
     EXPECT_TRUE(Contains(r.err, "no reply from graspd within 300 ms")) << verb[0] << ": " << r.err;
+    // Scripts reading --json's stdout see the failure too.
+    args.push_back("--json");
+    const CommandResult j = Run(args);
+    EXPECT_EQ(j.exit_code, 1) << verb[0] << ": " << j.err;
+    EXPECT_EQ(ParseJson(j)["status"], "TIMEOUT") << verb[0] << ": " << j.out;
   }
 }
 
