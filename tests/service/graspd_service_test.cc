@@ -77,9 +77,12 @@ class GraspdServiceTest : public ::testing::Test {
   }
   void TearDown() override { StopService(); }
   // Waits until the service's status shows a request being planned.
-  void WaitForInFlight() {
-    ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight > 0; }))
-        << "no request started";
+  // Until a request runs; with `served` >= 0, as seen by a status published after
+  // that many replies (not a stale one from before the previous request ended).
+  void WaitForInFlight(std::int64_t served = -1) {
+    ASSERT_TRUE(WaitForStatus(client(), [served](const ServiceInfo& s) {
+      return s.in_flight > 0 && (served < 0 || s.requests_served == static_cast<std::uint64_t>(served));
+    })) << "no request started";
   }
   Client& client() {
     if (!client_) {
@@ -410,7 +413,7 @@ TEST_F(GraspdServiceTest, RequestsWhoseInstanceIsDisposedOrUnregisteredAreAnswer
   for (const std::uint64_t id : {1u, 2u}) {
     const wire::PlanRequestEncoder encoder(raw.id(), id, slow);
     raw.Send(encoder.sample());
-    WaitForInFlight();
+    WaitForInFlight(static_cast<std::int64_t>(id) - 1);
     id == 1 ? raw.Dispose(encoder.sample()) : raw.Unregister(encoder.sample());
     const PlanReply reply = raw.Receive(id);
     EXPECT_EQ(reply.status, ReplyStatus::kOk) << "request " << id << ": " << reply.message;
@@ -455,7 +458,7 @@ TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
     slow.request.time_budget_ms = 1000;  // seen running (the status comes every 100 ms)
     const wire::PlanRequestEncoder encoder(raw->id(), 1, slow);
     raw->Send(encoder.sample());
-    WaitForInFlight();
+    WaitForInFlight(round);
     raw.reset();  // leaves while its plan runs
     ASSERT_TRUE(WaitForStatus(client(), [&](const ServiceInfo& s) {
       return s.requests_served >= static_cast<std::uint64_t>(round + 1);
