@@ -730,8 +730,33 @@ class ServiceImpl {
     }
   }
 
+  // Refusals are logged, so that an operator sees why clients fail, but at most
+  // kMaxLoggedRefusals a second: a flood of bad requests must not fill the log.
+  void LogRefusal(const char* kind, const Requester& to, ReplyStatus status, const std::string& message) {
+    if (status == ReplyStatus::kOk) return;
+    std::lock_guard<std::mutex> lock(refusal_log_mutex_);
+    const Clock::time_point now = Clock::now();
+    if (now - refusal_window_start_ >= std::chrono::seconds(1)) {
+      if (refusals_not_logged_ > 0) {
+        Log(std::to_string(refusals_not_logged_) + " more refusals not logged (at most " +
+            std::to_string(kMaxLoggedRefusals) + " a second)");
+      }
+      refusal_window_start_ = now;
+      refusals_logged_ = 0;
+      refusals_not_logged_ = 0;
+    }
+    if (refusals_logged_ == kMaxLoggedRefusals) {
+      ++refusals_not_logged_;
+      return;
+    }
+    ++refusals_logged_;
+    Log(std::string("refused ") + kind + " request " + std::to_string(to.id) + " of client " + dds::ToHex(to.client) +
+        ": " + std::string(ToString(status)) + ": " + EscapeControls(message));
+  }
+
   void FinishPlan(const Requester& to, PlanReply reply) {
     Count(reply.status);
+    LogRefusal("plan", to, reply.status, reply.message);
     auto shared = std::make_shared<const PlanReply>(std::move(reply));
     if (shared->status == ReplyStatus::kBusy) {
       plan_cache_.Forget(to.client, to.id);  // a retry after BUSY is tried afresh
@@ -743,6 +768,7 @@ class ServiceImpl {
 
   void FinishObject(const Requester& to, ObjectReply reply) {
     Count(reply.status);
+    LogRefusal("object", to, reply.status, reply.message);
     auto shared = std::make_shared<const ObjectReply>(std::move(reply));
     if (shared->status == ReplyStatus::kBusy) {
       object_cache_.Forget(to.client, to.id);
@@ -924,6 +950,11 @@ class ServiceImpl {
   std::atomic<bool> cancel_plans_{false};  // PlanRequest::cancel of every plan
   std::atomic<bool> cancel_loads_{false};  // kills the mesh parser of every load
   std::atomic<std::uint64_t> served_{0}, errors_{0}, busy_{0};
+  static constexpr int kMaxLoggedRefusals = 10;
+  std::mutex refusal_log_mutex_;
+  Clock::time_point refusal_window_start_{};
+  int refusals_logged_{0};
+  std::int64_t refusals_not_logged_{0};
 
   std::mutex outbox_mutex_;
   std::condition_variable outbox_ready_;

@@ -344,6 +344,36 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   EXPECT_FALSE(good.result.grasps.empty());
 }
 
+// Refusals are logged with the reason, at most 10 a second: a flood of bad
+// requests neither goes unseen nor fills the log.
+TEST_F(GraspdServiceTest, RefusalsAreLoggedAtMostTenASecond) {
+  StartService();
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  PlanCall bad = SphereCall();
+  bad.request.mu = -1.0;
+  ::testing::internal::CaptureStderr();
+  const auto started = std::chrono::steady_clock::now();
+  for (int i = 0; i < 15; ++i) ASSERT_EQ(client().Plan(bad, kCallTimeout).status, ReplyStatus::kBadRequest);
+  const bool within_a_second = std::chrono::steady_clock::now() - started < std::chrono::milliseconds(900);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // the next window
+  ASSERT_EQ(client().Plan(bad, kCallTimeout).status, ReplyStatus::kBadRequest);
+  const std::string log = ::testing::internal::GetCapturedStderr();
+  std::size_t lines = 0;
+  for (std::size_t at = log.find("refused plan request"); at != std::string::npos;
+       at = log.find("refused plan request", at + 1)) {
+    ++lines;
+  }
+  EXPECT_NE(log.find("of client " + grasp::dds::ToHex(client().client_id()) +
+                     ": BAD_REQUEST: "),
+            std::string::npos)
+      << log;
+  EXPECT_GE(lines, 11u) << log;  // ten, then the one of the next window
+  if (within_a_second) {
+    EXPECT_EQ(lines, 11u) << log;
+    EXPECT_NE(log.find("5 more refusals not logged (at most 10 a second)"), std::string::npos) << log;
+  }
+}
+
 TEST_F(GraspdServiceTest, RetriedRequestIdGetsTheSameReplyWithoutPlanningAgain) {
   StartService();
   RawClient raw(domain_);
