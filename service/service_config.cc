@@ -127,7 +127,7 @@ void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig
   }
   CheckKeys(doc,
             {"domain", "threads", "queue_capacity", "model_root", "load_model_root", "models_unit", "sample_count",
-             "objects", "limits"},
+             "objects", "limits", "mesh_sandbox"},
             "config");
   ServiceOptions& s = config.service;
   if (doc.contains("domain")) s.domain_id = Get<int>(doc, "domain", "config");
@@ -157,6 +157,17 @@ void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig
       config.objects.push_back(
           {name, ResolveSpec(spec, s.model_root.empty() ? base : s.model_root), ObjectOrigin::kConfigFile, where});
     }
+  }
+  if (doc.contains("mesh_sandbox")) {
+    // Raised for large trusted meshes (every mesh, named or not, is parsed there).
+    const json& m = doc.at("mesh_sandbox");
+    const std::string w = "config.mesh_sandbox";
+    CheckKeys(m, {"address_space_bytes", "cpu_seconds", "wall_seconds", "max_output_bytes"}, w);
+    MeshSandboxLimits& sandbox = s.mesh_sandbox;
+    if (m.contains("address_space_bytes")) sandbox.address_space_bytes = Get<std::int64_t>(m, "address_space_bytes", w);
+    if (m.contains("cpu_seconds")) sandbox.cpu_seconds = Get<int>(m, "cpu_seconds", w);
+    if (m.contains("wall_seconds")) sandbox.wall_seconds = Get<double>(m, "wall_seconds", w);
+    if (m.contains("max_output_bytes")) sandbox.max_output_bytes = Get<std::int64_t>(m, "max_output_bytes", w);
   }
   if (doc.contains("limits")) {
     const json& l = doc.at("limits");

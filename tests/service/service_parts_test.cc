@@ -411,6 +411,24 @@ TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
   GraspdConfig integral;
   ApplyConfigJson(R"({"limits": {"max_sets": 1e6}})", "/", integral);  // an integer written as a double
   EXPECT_EQ(integral.service.limits.max_sets, 1000000);
+  // The mesh sandbox's limits, raised for large trusted meshes, and checked.
+  GraspdConfig roomy;
+  ApplyConfigJson(R"({"mesh_sandbox": {"address_space_bytes": 17179869184, "cpu_seconds": 120,
+                                       "wall_seconds": 180, "max_output_bytes": 1073741824}})",
+                  "/", roomy);
+  EXPECT_EQ(roomy.service.mesh_sandbox.address_space_bytes, std::int64_t{16} << 30);
+  EXPECT_EQ(roomy.service.mesh_sandbox.cpu_seconds, 120);
+  EXPECT_EQ(roomy.service.mesh_sandbox.wall_seconds, 180.0);
+  EXPECT_EQ(roomy.service.mesh_sandbox.max_output_bytes, std::int64_t{1} << 30);
+  EXPECT_NO_THROW(ValidateServiceOptions(roomy.service));
+  GraspdConfig typo;
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"mesh_sandbox": {"cpu": 5}})", "/", typo); })
+                .find("config.mesh_sandbox: unknown key 'cpu'"),
+            std::string::npos);
+  GraspdConfig zero;
+  ApplyConfigJson(R"({"mesh_sandbox": {"cpu_seconds": 0}})", "/", zero);
+  EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(zero.service); }).find("cpu_seconds 0 must be in 1..86400"),
+            std::string::npos);
   ServiceOptions few;
   few.default_sample_count = 3;
   EXPECT_NE(ErrorOf([&] { ValidateServiceOptions(few); }).find("sample_count 3 must be in 16..200000 (max_sample_count)"),
