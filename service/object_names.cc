@@ -75,6 +75,29 @@ std::string EscapeName(std::string_view name, std::size_t max_bytes) {
   return Escape(name.substr(0, max_bytes), true) + "...";
 }
 
+namespace {
+
+// Invisible characters that change how text around them looks (Unicode's format
+// characters and separators): two names that differ only in them look alike.
+bool IsInvisibleFormat(std::int32_t code) {
+  return code == 0x00ad || code == 0x061c || code == 0x180e || (code >= 0x200b && code <= 0x200f) ||
+         (code >= 0x2028 && code <= 0x202e) || (code >= 0x2060 && code <= 0x206f) || code == 0xfeff ||
+         (code >= 0xfff9 && code <= 0xfffb);
+}
+
+bool IsSpace(std::int32_t code) {
+  return code == 0x20 || code == 0xa0 || code == 0x1680 || (code >= 0x2000 && code <= 0x200a) || code == 0x202f ||
+         code == 0x205f || code == 0x3000;
+}
+
+std::string CodeName(std::int32_t code) {
+  char hex[16];
+  std::snprintf(hex, sizeof hex, "U+%04X", static_cast<unsigned>(code));
+  return hex;
+}
+
+}  // namespace
+
 void CheckObjectName(std::string_view name, const std::string& field) {
   const auto fail = [&](const std::string& why) {
     throw std::invalid_argument(field + " \"" + EscapeName(name) + "\": " + why);
@@ -83,17 +106,19 @@ void CheckObjectName(std::string_view name, const std::string& field) {
   if (name.size() > kMaxObjectNameBytes) {
     fail(std::to_string(name.size()) + " bytes long, more than the limit of " + std::to_string(kMaxObjectNameBytes));
   }
-  if (name.front() == ' ' || name.back() == ' ') fail("begins or ends with a space");
+  std::int32_t first = -1, last = -1;
   for (std::size_t at = 0; at < name.size();) {
     const std::size_t start = at;
     const std::int32_t code = NextCodePoint(name, &at);
     if (code < 0) fail("not valid UTF-8 at byte " + std::to_string(start));
-    if (IsControl(code)) {
-      char hex[16];
-      std::snprintf(hex, sizeof hex, "U+%04X", static_cast<unsigned>(code));
-      fail(std::string("control character ") + hex + " at byte " + std::to_string(start));
+    if (IsControl(code)) fail("control character " + CodeName(code) + " at byte " + std::to_string(start));
+    if (IsInvisibleFormat(code)) {
+      fail("invisible format character " + CodeName(code) + " at byte " + std::to_string(start));
     }
+    if (first < 0) first = code;
+    last = code;
   }
+  if (IsSpace(first) || IsSpace(last)) fail("begins or ends with a space");
 }
 
 }  // namespace grasp::service

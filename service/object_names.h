@@ -14,7 +14,9 @@ inline constexpr std::size_t kMaxObjectNameBytes = 128;
 /// @throws std::invalid_argument "FIELD: ..." naming the fault and showing the
 ///         name escaped (EscapeName) unless `name` is 1 to kMaxObjectNameBytes
 ///         bytes of valid UTF-8 with no control character (U+0000-U+001F,
-///         U+007F-U+009F) that neither begins nor ends with a space.
+///         U+007F-U+009F) and no invisible format character (bidirectional
+///         overrides, zero-width characters, line separators, BOM), that neither
+///         begins nor ends with a space (of any width).
 void CheckObjectName(std::string_view name, const std::string& field = "name");
 
 /// `text` safe to log or print: control characters (C0, DEL, C1) and bytes that

@@ -493,6 +493,11 @@ TEST(ObjectNameTest, ReadableNamesOnly) {
       {"\xed\xa0\x80", "not valid UTF-8 at byte 0"},      // a surrogate
       {" mug", "begins or ends with a space"},
       {"   ", "begins or ends with a space"},
+      {"mug\xc2\xa0", "begins or ends with a space"},                    // NBSP
+      {"gum\xe2\x80\xae" "exe.stl", "invisible format character U+202E at byte 3"},  // RTL override
+      {"mug\xe2\x80\x8b", "invisible format character U+200B at byte 3"},      // zero-width space
+      {"a\xe2\x80\xa8" "b", "invisible format character U+2028 at byte 1"},      // line separator
+      {"\xef\xbb\xbfmug", "invisible format character U+FEFF at byte 0"},      // BOM
   };
   for (const auto& b : bad) {
     const std::string error = ErrorOf([&] { CheckObjectName(b.name); });
