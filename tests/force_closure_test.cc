@@ -435,6 +435,56 @@ TEST(ForceClosurePropertyTest, SymmetricAntipodalPairsCloseAtEveryLength) {
   EXPECT_EQ(cases, 4 * 2 * 4 * 4);
 }
 
+// Two antipodal pairs, one of them offset along z: deep in closure (its
+// three-contact subset alone closes), but with circular cones the points near
+// the origin where the verdict tests containment lie on continuous families of
+// hyperplanes spanned by primitive wrenches, and in most poses the verdict used
+// to stall there and answer "no" (258 of 300 random rotations at mu 0.6, and with 16- and 32-edge pyramids too).
+TEST(ForceClosurePropertyTest, OffsetAntipodalPairsCloseInEveryPose) {
+  constexpr int kPoses = 100;
+  constexpr int kQhullEvery = 50;  // the reference hull of 128 edges costs ~0.3 s
+  constexpr double kExactRelTol = 5e-3;
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const std::array<Eigen::Vector3d, 4> p = {Eigen::Vector3d(0.3, 0, 0), Eigen::Vector3d(-0.3, 0, 0),
+                                            Eigen::Vector3d(0, 0.3, 0), Eigen::Vector3d(0, -0.3, 0.2)};
+  const std::array<Eigen::Vector3d, 4> n = {Eigen::Vector3d(-1, 0, 0), Eigen::Vector3d(1, 0, 0),
+                                            Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 1, 0)};
+  constexpr double kLength = 0.5;
+  ForceClosureSolver solver(ForceClosureOptions{.cone_edges = 0, .characteristic_length = kLength});
+  int closed = 0;
+  for (const double mu : {0.6, 1.0}) {
+    for (int pose = 0; pose < kPoses; ++pose) {
+      const Eigen::Quaterniond q =
+          pose == 0 ? Eigen::Quaterniond::Identity()
+                    : Eigen::Quaterniond(gauss(rng), gauss(rng), gauss(rng), gauss(rng)).normalized();
+      const Eigen::Matrix3d R = q.toRotationMatrix();
+      std::vector<Contact> contacts;
+      for (std::size_t i = 0; i < p.size(); ++i) contacts.push_back(C(R * p[i], R * n[i], mu));
+      const Grasp g = MakeGrasp(contacts);
+      SCOPED_TRACE(::testing::Message() << "mu " << mu << " pose " << pose);
+      const Grasp subset = MakeGrasp({contacts[0], contacts[1], contacts[2]});
+      ASSERT_TRUE(solver.CalcForceClosure(subset));
+      const bool four = solver.CalcForceClosure(g);
+      EXPECT_TRUE(four) << "a grasp holding a force-closure subset is force closure";
+      closed += four ? 1 : 0;
+      const double epsilon = solver.CalcEpsilon(g);
+      EXPECT_GT(epsilon, 0.05);
+      if (pose % kQhullEvery == 0) {
+        // Between the inscribed 32-edge pyramids' epsilon (a lower bound, by Qhull)
+        // and that plus 1 % (the circle lies within 1 - cos(pi/32) = 0.5 % of them).
+        constexpr int kBracketEdges = 32;
+        constexpr double kPyramidGap = 1e-2;
+        const double inner =
+            testing::QhullEpsilon(testing::EdgeWrenches(g, kBracketEdges, testing::ReferenceLength(g, kLength)));
+        EXPECT_GE(epsilon, inner * (1.0 - kExactRelTol));
+        EXPECT_LE(epsilon, inner * (1.0 + kPyramidGap));
+      }
+    }
+  }
+  EXPECT_EQ(closed, 2 * kPoses);
+}
+
 TEST(ForceClosurePropertyTest, ExactContainsLinearisedAndIsBracketedBy64Edges) {
   constexpr int kEdges = 64;
   constexpr int kMaxBoundaryCases = 3;  // of 2000

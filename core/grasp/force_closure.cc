@@ -47,12 +47,15 @@ constexpr int kMaxEscapes = 2;
 // on the line through q and the origin, and the origin lies in many hyperplanes
 // spanned by primitive wrenches (two contacts' wrench subspaces share a line), so
 // with c in the corral q too often falls on a 5-simplex and the iteration stalls.
+// *in_hull (if not null) is set when q itself was found in the convex hull of
+// points of W without a full simplex around it (GjkScratch::in_hull).
 Containment ContainWithEscape(internal::ForceClosureScratch* s, const Vector6d& q,
-                              const Vector6d& c, int depth) {
+                              const Vector6d& c, int depth, bool* in_hull = nullptr) {
   Vector6d start;
   internal::CalcSupport(s->ws, q - c, &start);
   const Containment result =
       internal::CalcContainment(s->ws, q, start, kMaxVerdictIterations, &s->gjk);
+  if (in_hull != nullptr) *in_hull = result == Containment::kUndecided && s->gjk.in_hull;
   if (result != Containment::kUndecided || !s->gjk.has_escape || depth >= kMaxEscapes) {
     return result;
   }
@@ -68,7 +71,8 @@ Containment ContainWithEscape(internal::ForceClosureScratch* s, const Vector6d& 
   return Containment::kInside;
 }
 
-Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q) {
+// *in_hull (if not null) as ContainWithEscape's for the q returned.
+Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q, bool* in_hull = nullptr) {
   const Vector6d c = internal::CalcPrimitiveCentroid(s->ws);
   const double c_norm = c.norm();
   Vector6d start;
@@ -80,12 +84,12 @@ Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q) {
     // linearised cones: then points along a direction off all such hyperplanes.
     internal::CalcSupport(s->ws, Vector6d::Unit(0), &start);
     *q = -kVerdictMargin * start;
-    Containment around = ContainWithEscape(s, *q, c, 0);
+    Containment around = ContainWithEscape(s, *q, c, 0, in_hull);
     const Vector6d generic = Vector6d(1.0, 0.618, 0.382, 0.236, 0.146, 0.09).normalized();
     for (const double scale : {1e-6, 1e-3}) {
       if (around == Containment::kInside) break;
       *q = scale * generic;
-      around = ContainWithEscape(s, *q, c, 0);
+      around = ContainWithEscape(s, *q, c, 0, in_hull);
     }
     return around;
   }
@@ -94,7 +98,45 @@ Containment ContainNearOrigin(internal::ForceClosureScratch* s, Vector6d* q) {
   // c ~ 1e-9, and q = -kVerdictMargin * c would sit at rounding level, where the
   // iteration stalls and answers "no" for grasps deep in closure.
   *q = -(kVerdictMargin * std::max(c_norm, kMarginFloor) / c_norm) * c;
-  return ContainWithEscape(s, *q, c, 0);
+  return ContainWithEscape(s, *q, c, 0, in_hull);
+}
+
+// Seven affinely independent points of W (a full-dimensional W has them among
+// its support points in +-e_i and a few generic directions), for an epsilon
+// search whose verdict found q in W without a simplex around it.
+bool BuildSimplex(const internal::WrenchSpace& ws, std::array<Vector6d, 7>* simplex) {
+  std::array<Vector6d, 6> basis;  // orthonormal, of the differences to the first point
+  int points = 0;
+  Vector6d candidate;
+  const auto consider = [&](const Vector6d& direction) {
+    if (points == 7) return;
+    internal::CalcSupport(ws, direction, &candidate);
+    if (points == 0) {
+      (*simplex)[0] = candidate;
+      points = 1;
+      return;
+    }
+    Vector6d d = candidate - (*simplex)[0];
+    const double length = d.norm();
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int j = 0; j < points - 1; ++j) d -= basis[static_cast<std::size_t>(j)].dot(d) * basis[static_cast<std::size_t>(j)];
+    }
+    const double off = d.norm();
+    if (!(off > 1e-6 * length) || !(off > 1e-12)) return;
+    basis[static_cast<std::size_t>(points - 1)] = d / off;
+    (*simplex)[static_cast<std::size_t>(points++)] = candidate;
+  };
+  for (int i = 0; i < 6 && points < 7; ++i) {
+    consider(Vector6d::Unit(i));
+    consider(-Vector6d::Unit(i));
+  }
+  // Directions off the axes, should the axes' support points be degenerate.
+  for (int k = 1; k <= 12 && points < 7; ++k) {
+    Vector6d generic;
+    for (int i = 0; i < 6; ++i) generic[i] = std::sin(1.7 * k * (i + 1) + 0.3 * k);
+    consider(generic);
+  }
+  return points == 7;
 }
 
 // The verdict on an already built wrench space.
@@ -105,9 +147,15 @@ bool DecideForceClosure(internal::ForceClosureScratch* s) {
   // The origin is the centroid, interior since W is full-dimensional.
   if (c.norm() <= kCentroidAtOrigin) return true;
   Vector6d q;
-  const Containment result = ContainNearOrigin(s, &q);
-  if (result == Containment::kUndecided) ++s->stats.undecided;
-  return result == Containment::kInside;
+  bool in_hull = false;
+  const Containment result = ContainNearOrigin(s, &q, &in_hull);
+  // q in the hull of points of W is q in W, which is what the verdict asks (see
+  // force_closure.h): c is interior, so the origin, strictly between c and q, is.
+  // The iteration stalls so near the origin when symmetric grasps (antipodal
+  // pairs) put q in the relative interior of a flat simplex of primitive
+  // wrenches, escapes or not: such grasps deep in closure were answered "no".
+  if (result == Containment::kUndecided && !in_hull) ++s->stats.undecided;
+  return result == Containment::kInside || in_hull;
 }
 
 double LargestFriction(const Grasp& grasp) {
@@ -225,13 +273,17 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   // origin often has it on a facet. The verdict's simplex serves (rerun here: the
   // centroid shortcut may have skipped it).
   Vector6d q;
-  if (ContainNearOrigin(s, &q) != Containment::kInside) {
+  bool in_hull = false;
+  std::array<Vector6d, 7> simplex;
+  if (ContainNearOrigin(s, &q, &in_hull) == Containment::kInside) {
+    // (After an escape the simplex is around a point near q: gjk.target.)
+    for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + s->gjk.target;
+  } else if (!in_hull || !BuildSimplex(s->ws, &simplex)) {
     ++s->stats.epsilon_capped;
     return 0.0;
   }
-  std::array<Vector6d, 7> simplex;
-  // (After an escape the simplex is around a point near q: gjk.target.)
-  for (std::size_t i = 0; i < 7; ++i) simplex[i] = s->gjk.y[i] + s->gjk.target;
+  // (With a simplex of support points the polytope need not cover the origin
+  // at first: its first expansions pull it over.)
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
   internal::EpaResult epa =

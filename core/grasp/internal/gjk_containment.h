@@ -32,6 +32,10 @@ struct GjkScratch {
   // along +-escape leaves the structured hyperplane of primitive wrenches it fell in.
   bool has_escape{false};
   Vector6d escape{Vector6d::Zero()};
+  // Set on kUndecided when the iteration stalled with q within rounding
+  // (1e-12 of the points' scale) of the corral's convex hull: q is then in W,
+  // though no full simplex around it was found.
+  bool in_hull{false};
   // Gram-Schmidt factors of the differences y_j - y_0; the first `factored`
   // columns are current (appending a point keeps them, removing one may not).
   std::array<Vector6d, kMaxPoints - 1> q_cols;
@@ -152,6 +156,7 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
   g->factored = 0;
   g->target = q;
   g->has_escape = false;
+  g->in_hull = false;
   g->y[0] = start - q;
   g->lambda[0] = 1.0;
   Vector6d x = g->y[0];
@@ -167,9 +172,8 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
     // No progress possible: x is (numerically) the closest point yet x.y_new <= 0,
     // so q is within rounding of W's boundary.
     if (xx - xy <= 1e-15 * (xx + y_new.squaredNorm()) || xx == 0.0) {
-      if (g->size < GjkScratch::kMaxPoints && xx <= 1e-24 * y_new.squaredNorm()) {
-        g->has_escape = gjk_detail::FindEscape(g);
-      }
+      g->in_hull = xx <= 1e-24 * y_new.squaredNorm();
+      if (g->size < GjkScratch::kMaxPoints && g->in_hull) g->has_escape = gjk_detail::FindEscape(g);
       return Containment::kUndecided;
     }
     if (g->size == GjkScratch::kMaxPoints) return Containment::kUndecided;  // not reached
