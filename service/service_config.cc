@@ -16,6 +16,7 @@
 
 #include "model_paths.h"
 #include "object_names.h"
+#include "grasp/workspace_json.h"
 
 namespace grasp::service {
 namespace {
@@ -53,7 +54,7 @@ T Get(const json& object, const char* key, const std::string& where) {
   if (!object.contains(key)) throw std::invalid_argument(field + ": missing");
   const json& v = object.at(key);
   const auto fail = [&](const std::string& kind) {
-    throw std::invalid_argument(field + ": " + v.dump() + " is not " + kind);
+    throw std::invalid_argument(field + ": " + grasp::internal::DescribeJson(v) + " is not " + kind);
   };
   if constexpr (std::is_same_v<T, bool>) {
     if (!v.is_boolean()) fail("true or false");
@@ -76,7 +77,7 @@ T Get(const json& object, const char* key, const std::string& where) {
       // 1e6 is an integer written as a double; 1e30 and 0.5 are not.
       const double d = v.get<double>();
       if (!(d == std::floor(d)) || !(d >= static_cast<double>(std::numeric_limits<T>::min())) ||
-          !(d < -2.0 * static_cast<double>(std::numeric_limits<T>::min()))) {
+          !(d < -static_cast<double>(std::numeric_limits<T>::min()))) {  // 2^31 or 2^63: exact
         fail(range);
       }
       return static_cast<T>(d);

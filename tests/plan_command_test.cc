@@ -97,6 +97,11 @@ TEST(WorkspaceJsonTest, ErrorsNameTheFingerAndTheField) {
   ExpectInvalid(parse(R"({"pose": {"position": [0, 0]}})"), "pose.position must be an array of 3");
   ExpectInvalid(parse(R"({"pose": {"positon": [0, 0, 0]}})"), "unknown key 'positon'");
   ExpectInvalid(parse(R"({"fingers": [{"name": "thumb"}]})"), "fingers has 1 entry; 2 to 5 are supported");
+  // Wrong values are shown by their kind, not printed whole: a 100,000-deep
+  // array used to exhaust the stack while being reported.
+  const std::string nested = std::string(100000, '[') + std::string(100000, ']');
+  ExpectInvalid(parse("{\"fingers\": [{\"name\": " + nested + "}, {\"name\": \"b\"}]}"),
+                "name must be a non-empty string, got an array of 1");
   ExpectInvalid(parse(R"({"fingers": [{"name": "a"}, {"name": "b"}, {"name": "c"}, {"name": "d"},
                                        {"name": "e"}, {"name": "f"}]})"),
                 "fingers has 6 entries");

@@ -20,6 +20,7 @@
 #include "commands.h"
 #include "input_files.h"
 #include "grasp/evaluation.h"
+#include "grasp/workspace_json.h"
 
 namespace graspctl {
 namespace {
@@ -45,7 +46,7 @@ Eigen::Vector3d ReadVector(const json& contact, const char* field, const std::st
     const json& x = (*it)[static_cast<std::size_t>(k)];
     if (!x.is_number()) {
       throw std::invalid_argument(what + ": \"" + field + "\"[" + std::to_string(k) +
-                                  "] is not a number: " + x.dump());
+                                  "] is not a number: " + grasp::internal::DescribeJson(x));
     }
     v[k] = x.get<double>();
   }
@@ -223,7 +224,7 @@ int RunEvaluate(Args args) {
       {"threads", options.threads},
   };
   const json out = {{"grasps", std::move(out_grasps)}, {"summary", std::move(summary)}};
-  std::cout << out.dump() << "\n";
+  std::cout << out.dump(-1, ' ', false, json::error_handler_t::replace) << "\n";
   return 0;
 }
 

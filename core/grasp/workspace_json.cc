@@ -9,6 +9,17 @@
 #include <stdexcept>
 
 namespace grasp {
+
+std::string internal::DescribeJson(const nlohmann::json& value) {
+  if (value.is_array()) return "an array of " + std::to_string(value.size());
+  if (value.is_object()) return "an object of " + std::to_string(value.size()) + " keys";
+  constexpr std::size_t kMaxShown = 64;
+  // replace: invalid UTF-8 in a string is shown, not thrown.
+  std::string text = value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (text.size() > kMaxShown) text = text.substr(0, kMaxShown) + "...";
+  return text;
+}
+
 namespace {
 
 using nlohmann::json;
@@ -20,7 +31,7 @@ using internal::FormatNumber;
 }
 
 void CheckObject(const json& value, const std::string& where, const std::string& field) {
-  if (!value.is_object()) Fail(where, field + " must be a JSON object, got " + value.dump());
+  if (!value.is_object()) Fail(where, field + " must be a JSON object, got " + internal::DescribeJson(value));
 }
 
 void CheckKeys(const json& object, const std::string& where, const std::string& field,
@@ -45,7 +56,7 @@ const json& Require(const json& object, const char* key, const std::string& wher
 }
 
 double Number(const json& value, const std::string& where, const std::string& field) {
-  if (!value.is_number()) Fail(where, field + " must be a number, got " + value.dump());
+  if (!value.is_number()) Fail(where, field + " must be a number, got " + internal::DescribeJson(value));
   const double x = value.get<double>();
   if (!std::isfinite(x)) Fail(where, field + " must be finite, got " + FormatNumber(x));
   return x;
@@ -56,7 +67,7 @@ Eigen::Matrix<double, N, 1> Numbers(const json& value, const std::string& where,
                                     const std::string& field) {
   if (!value.is_array() || value.size() != static_cast<std::size_t>(N)) {
     Fail(where, field + " must be an array of " + std::to_string(N) + " numbers, got " +
-                    value.dump());
+                    internal::DescribeJson(value));
   }
   Eigen::Matrix<double, N, 1> out;
   for (int i = 0; i < N; ++i) {
@@ -95,7 +106,7 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
   FingerRegion region;
   const json& name = Require(finger, "name", where, "name");
   if (!name.is_string() || name.get<std::string>().empty()) {
-    Fail(where, "name must be a non-empty string, got " + name.dump());
+    Fail(where, "name must be a non-empty string, got " + internal::DescribeJson(name));
   }
   region.finger = name.get<std::string>();
   where = "fingers[" + std::to_string(index) + "] '" + region.finger + "': ";
@@ -170,7 +181,7 @@ Workspace ParseWorkspace(const json& document) {
     return workspace;
   }
   const json& fingers = document["fingers"];
-  if (!fingers.is_array()) Fail("", "fingers must be an array, got " + fingers.dump());
+  if (!fingers.is_array()) Fail("", "fingers must be an array, got " + internal::DescribeJson(fingers));
   if (fingers.size() < static_cast<std::size_t>(kMinFingers) ||
       fingers.size() > static_cast<std::size_t>(kMaxFingers)) {
     Fail("", "fingers has " + std::to_string(fingers.size()) + (fingers.size() == 1 ? " entry; " : " entries; ") +

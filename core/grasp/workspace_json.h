@@ -71,4 +71,11 @@ nlohmann::json PlanStatsToJson(const PlanStats& stats);
 /// {"object": ObjectReportToJson, "grasps": [...], "stats": PlanStatsToJson}.
 nlohmann::json PlanResultToJson(const PlanResult& result, const ObjectReport& report);
 
+namespace internal {
+/// A JSON value for an error message: a scalar as JSON (cut to 64 characters),
+/// an array or object by its kind and size. Never recursive, so that deeply
+/// nested input (100,000 levels) cannot exhaust the stack while being reported.
+std::string DescribeJson(const nlohmann::json& value);
+}  // namespace internal
+
 }  // namespace grasp

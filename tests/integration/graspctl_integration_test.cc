@@ -214,6 +214,11 @@ TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
   EXPECT_EQ(bad_mu.exit_code, 2);
   EXPECT_TRUE(Contains(bad_mu.err, "BAD_REQUEST")) << bad_mu.err;
   EXPECT_EQ(ParseJson(bad_mu)["status"], "BAD_REQUEST");
+  // graspd's message repeats the request's bytes (here not UTF-8): --json still
+  // prints a JSON document (such bytes replaced), rather than failing on it.
+  const CommandResult bad_bytes = Run({"load", "--name", "x", "--primitive", "sphere:radius=\xff", "--json"});
+  EXPECT_EQ(bad_bytes.exit_code, 2) << bad_bytes.err;
+  EXPECT_EQ(ParseJson(bad_bytes)["status"], "BAD_REQUEST") << bad_bytes.out;
 
   TempDir dir;
   const std::string quat = dir.Write("quat.json", R"({"pose": {"position": [0, 0, 0],

@@ -402,12 +402,25 @@ TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
       {R"({"load_model_root": 1})", "config.load_model_root: 1 is not true or false"},
       {R"({"limits": {"max_time_budget_ms": "soon"}})", "config.limits.max_time_budget_ms: \"soon\" is not a number"},
       {R"({"objects": [{"name": "a"}]})", "config.objects[0].spec: missing"},
+      {R"({"threads": 2147483648.0})", "config.threads: 2147483648.0 is not an integer in -2147483648..2147483647"},
+      {R"({"limits": {"max_sets": 1e19}})", "config.limits.max_sets: 1e+19 is not an integer"},
+      {R"({"threads": [1, 2]})", "config.threads: an array of 2 is not an integer"},
+      // Long values are cut: the message names the key and the start of the value.
+      {R"({"threads": "four four four four four four four four four four four four four four"})",
+       "config.threads: \"four four four four four four four four four four four four fou... is not"},
   };
   for (const auto& c : cases) {
     GraspdConfig fresh;
     const std::string error = ErrorOf([&] { ApplyConfigJson(c.json, "/", fresh); });
     EXPECT_NE(error.find(c.message), std::string::npos) << c.json << ": " << error;
   }
+  // A deeply nested value is reported by its kind, not printed (which recursed
+  // until the stack ran out).
+  GraspdConfig deep;
+  const std::string nested = std::string(100000, '[') + std::string(100000, ']');
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson("{\"threads\": " + nested + "}", "/", deep); })
+                .find("config.threads: an array of 1 is not an integer"),
+            std::string::npos);
   GraspdConfig integral;
   ApplyConfigJson(R"({"limits": {"max_sets": 1e6}})", "/", integral);  // an integer written as a double
   EXPECT_EQ(integral.service.limits.max_sets, 1000000);
