@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -116,7 +117,12 @@ int DomainOf(const ArgParser& parser) {
 
 milliseconds TimeoutOf(const ArgParser& parser, std::int64_t default_ms) {
   const std::int64_t ms = parser.Int("timeout-ms").value_or(default_ms);
-  if (ms <= 0) throw UsageError{"option --timeout-ms must be > 0, got " + std::to_string(ms)};
+  // A week at most: beyond, the deadline's clock arithmetic would overflow (and
+  // 9223372036854775807 ms gave up at once).
+  constexpr std::int64_t kMaxTimeoutMs = std::int64_t{7} * 24 * 3600 * 1000;
+  if (ms <= 0 || ms > kMaxTimeoutMs) {
+    throw UsageError{"option --timeout-ms must be in 1.." + std::to_string(kMaxTimeoutMs) + ", got " + std::to_string(ms)};
+  }
   return milliseconds(ms);
 }
 
@@ -218,14 +224,24 @@ int RunPlanOnline(Args args) {
     if (!(*time_ms > 0.0)) throw UsageError{"option --time-ms must be > 0, got " + std::to_string(*time_ms)};
     r.time_budget_ms = *time_ms;
   }
-  r.top_k = static_cast<int>(parser.Int("top").value_or(r.top_k));
+  // Values that do not fit the wire's 32-bit fields are refused here, not wrapped
+  // (--top 4294967297 became 1).
+  const auto int32_option = [&parser](const char* name, int fallback) {
+    const std::optional<std::int64_t> value = parser.Int(name);
+    if (!value) return fallback;
+    if (*value < std::numeric_limits<std::int32_t>::min() || *value > std::numeric_limits<std::int32_t>::max()) {
+      throw UsageError{"option --" + std::string(name) + " " + std::to_string(*value) + " does not fit 32 bits"};
+    }
+    return static_cast<int>(*value);
+  };
+  r.top_k = int32_option("top", r.top_k);
   r.classify_all = parser.Has("classify-all");
   if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
     if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
     r.seed = static_cast<std::uint64_t>(*seed);
   }
   if (const std::optional<std::string> method = parser.String("method")) r.method = grasp::ParseMethod(*method);
-  r.exact.cone_edges = static_cast<int>(parser.Int("cone-edges").value_or(0));
+  r.exact.cone_edges = int32_option("cone-edges", 0);
   call.deadline_ms = parser.Double("deadline-ms").value_or(0.0);
   if (const std::optional<std::string> path = parser.String("workspace")) {
     if (parser.Has("fingers")) {

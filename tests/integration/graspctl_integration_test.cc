@@ -231,6 +231,13 @@ TEST_F(GraspctlTest, PlanErrorsAndExitCodes) {
   EXPECT_EQ(Run({"plan", "--object", "cylinder"}).exit_code, 2);                  // no --mu
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "nan"}).exit_code, 2);   // not a finite number
   EXPECT_EQ(Run({"plan", "--object", "cylinder", "--mu", "0.5", "--bogus", "1"}).exit_code, 2);
+  // Not wrapped into the wire's 32 bits (4294967297 used to become top 1).
+  const CommandResult huge_top = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--top", "4294967297"});
+  EXPECT_EQ(huge_top.exit_code, 2);
+  EXPECT_TRUE(Contains(huge_top.err, "option --top 4294967297 does not fit 32 bits")) << huge_top.err;
+  const CommandResult huge_timeout = Run({"status", "--timeout-ms", "9223372036854775807"});
+  EXPECT_EQ(huge_timeout.exit_code, 2);
+  EXPECT_TRUE(Contains(huge_timeout.err, "option --timeout-ms must be in 1..604800000")) << huge_timeout.err;
   // A time budget must be > 0, as with --local (0 would mean none on the wire).
   for (const char* time_ms : {"-5", "0"}) {
     const CommandResult bad_time = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--time-ms", time_ms});
