@@ -136,7 +136,12 @@ void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig
   if (doc.contains("queue_capacity")) s.queue_capacity = Get<int>(doc, "queue_capacity", "config");
   if (doc.contains("sample_count")) s.default_sample_count = Get<int>(doc, "sample_count", "config");
   if (doc.contains("models_unit")) {
-    config.models_unit = ParseLengthUnit(Get<std::string>(doc, "models_unit", "config"));
+    try {
+      config.models_unit = ParseLengthUnit(Get<std::string>(doc, "models_unit", "config"));
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      throw std::invalid_argument(what.rfind("config.", 0) == 0 ? what : "config.models_unit: " + what);
+    }
   }
   if (doc.contains("model_root")) {
     const fs::path root(Get<std::string>(doc, "model_root", "config"));

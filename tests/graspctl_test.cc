@@ -81,6 +81,15 @@ TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {
   const FakePlan complete = MakeFakePlan(0.1, kAsked, kAsked);
   EXPECT_EQ(SearchStoppedNote(complete.request, complete.result.stats), "");
   EXPECT_EQ(PrintedTable(complete).find("note:"), std::string::npos);
+  // A deadline that cut the ranking of a complete search is noted too.
+  FakePlan ranking_cut = MakeFakePlan(0.1, kAsked, kAsked);
+  ranking_cut.result.stats.limit_cut = true;
+  EXPECT_EQ(SearchStoppedNote(ranking_cut.request, ranking_cut.result.stats),
+            "note: the deadline cut the ranking: grasps may be missing, and min_mu is nan where no time was left");
+  ranking_cut.result.stats.sets = kDrawn;
+  EXPECT_EQ(SearchStoppedNote(ranking_cut.request, ranking_cut.result.stats),
+            "note: the deadline stopped the search after 1024 of 100000 sets and cut the ranking: grasps may be "
+            "missing, and min_mu is nan where no time was left");
   FakePlan cancelled = MakeFakePlan(0.1, kDrawn, kAsked);
   cancelled.result.stats.cancelled = true;
   EXPECT_EQ(SearchStoppedNote(cancelled.request, cancelled.result.stats),

@@ -14,7 +14,7 @@ template <std::size_t N>
 void CopyName(const std::string& text, char (&out)[N], const char* field) {
   if (text.size() >= N) {
     throw std::invalid_argument(std::string(field) + " is " + std::to_string(text.size()) +
-                                " characters long, more than the limit of " + std::to_string(N - 1));
+                                " bytes long, more than the limit of " + std::to_string(N - 1));
   }
   if (text.find('\0') != std::string::npos) {
     throw std::invalid_argument(std::string(field) + " contains a NUL character");

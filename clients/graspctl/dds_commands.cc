@@ -1,11 +1,13 @@
 // graspctl's online verbs: plan (without --local), objects, load, unload and
 // status, all over DDS through grasp::Client (clients/grasp/client.h).
 //
-// Exit codes (commands.h): 0 done; 1 the service refused the request (the status
-// name and the service's message are printed) or no reply came in time; 2 bad
-// usage or bad local input (an unreadable workspace or mesh file).
-// With --json, the result (or {"status", "message"} on a refusal) is one JSON
-// object on stdout; human-readable text otherwise. Errors always go to stderr too.
+// Exit codes (commands.h): 0 done; 1 the request may succeed later (BUSY, a
+// deadline, a shutdown, an internal error, no reply in time, graspd lost); 2 bad
+// usage, bad local input (an unreadable workspace or mesh file) or a request
+// graspd refused as such (BAD_REQUEST, UNKNOWN_OBJECT).
+// With --json, the result (or {"status", "message"} once a request was sent and
+// failed) is one JSON object on stdout; human-readable text otherwise. Errors
+// always go to stderr too; usage errors only there.
 #include <algorithm>
 #include <chrono>
 #include <cmath>

@@ -13,7 +13,8 @@ constexpr const char* kUsage =
     "verbs:\n"
     "  evaluate --input FILE|- [--mu X] [--method geometric|exact|all] [--cone-edges N]\n"
     "           [--length L] [--threads N] [--no-quality]\n"
-    "  plan     --local|--domain ID --object SPEC --mu X [--candidates N] [--time-ms T] [--top K]\n"
+    "  plan     --local --object SPEC | [--domain ID] --object NAME   --mu X [--candidates N]\n"
+    "           [--time-ms T] [--top K]\n"
     "           [--seed S] [--method geometric|exact] [--workspace FILE.json] [--threads N] [--json]\n"
     "  objects | load | unload | status   (online verbs, see README.md)\n"
     "run 'graspctl VERB --help' for a verb's options\n";

@@ -16,7 +16,17 @@ std::string FormatEpsilon(double epsilon) {
 }
 
 std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::PlanStats& stats) {
-  if (stats.sets >= request.max_sets) return "";
+  // A deadline may cut the ranking after a complete search: say that too.
+  const std::string ranking_cut =
+      stats.limit_cut ? "note: the deadline cut the ranking: grasps may be missing, and min_mu is nan where no "
+                        "time was left"
+                      : "";
+  if (stats.sets >= request.max_sets) return ranking_cut;
+  if (!ranking_cut.empty()) {
+    return "note: the deadline stopped the search after " + std::to_string(stats.sets) + " of " +
+           std::to_string(request.max_sets) + " sets and cut the ranking: grasps may be missing, and min_mu is "
+           "nan where no time was left";
+  }
   const std::string drawn = std::to_string(stats.sets);
   if (stats.cancelled) {
     return "note: the search was cancelled after " + drawn + " of " + std::to_string(request.max_sets) +

@@ -25,7 +25,9 @@ std::string FormatEpsilon(double epsilon);
 /// The note that the search drew fewer sets than the request's max_sets (a time
 /// budget, a deadline or a cancel stopped it, so the grasps depend on the
 /// machine's speed): "note: the time budget or deadline stopped the search after
-/// N of M sets; grasps depend on the machine's speed". Empty when it drew them all.
+/// N of M sets; grasps depend on the machine's speed"; or that a deadline cut the
+/// ranking (PlanStats::limit_cut), with or without the search. Empty when the
+/// search drew every set and the ranking was not cut.
 std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::PlanStats& stats);
 
 struct PlanTableContext {

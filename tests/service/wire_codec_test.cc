@@ -174,7 +174,7 @@ TEST(WireCodec, EncoderRefusesNamesOverTheirBound) {
     const PlanRequestEncoder encoder(SomeId(0), 1, call);
     FAIL() << "no exception";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("object_name is 129 characters long, more than the limit of 128"),
+    EXPECT_NE(std::string(e.what()).find("object_name is 129 bytes long, more than the limit of 128"),
               std::string::npos)
         << e.what();
   }
