@@ -24,6 +24,9 @@ using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
 constexpr milliseconds kMatchPoll{10};
+// How long Services() waits, after the first status, for those of the other
+// matched services.
+constexpr milliseconds kStatusSettle{300};
 constexpr milliseconds kRetryPoll{50};
 // How long a call waits for a matched service's status before sending to any service.
 constexpr milliseconds kStatusWait{500};
@@ -148,7 +151,12 @@ class ClientImpl {
     const Clock::time_point deadline = Clock::now() + timeout;
     WaitForWriter(status_reader_, deadline);
     std::vector<ServiceInfo> out;
+    // Once one status is in, the others of the matched services follow soon:
+    // wait for them a little (each service's status arrives on its own), so that
+    // several graspd on a domain are listed together.
+    std::optional<Clock::time_point> settle;
     for (;;) {
+      out.clear();
       status_reader_.PurgeNotAlive();
       const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
       for (int i = 0; i < samples.size(); ++i) {
@@ -158,7 +166,10 @@ class ClientImpl {
         } catch (const std::invalid_argument&) {
         }
       }
-      if (!out.empty() || Clock::now() >= deadline) return out;
+      const Clock::time_point now = Clock::now();
+      if (!out.empty() && !settle) settle = std::min(deadline, now + kStatusSettle);
+      const bool all = !out.empty() && static_cast<int>(out.size()) >= status_reader_.MatchedWriters();
+      if (all || (settle && now >= *settle) || now >= deadline) return out;
       std::this_thread::sleep_for(kMatchPoll);
     }
   }

@@ -757,6 +757,14 @@ TEST_F(GraspdServiceTest, SeveralServicesKeepTheirOwnCatalogueEntries) {
     std::this_thread::sleep_for(milliseconds(20));
   }
   ASSERT_EQ(client().Services(kCallTimeout).size(), 2u);
+  // A client that has just joined lists both at its first call, not only the
+  // service whose status arrived first.
+  for (int round = 0; round < 3; ++round) {
+    ClientOptions fresh_options;
+    fresh_options.domain_id = domain_;
+    Client fresh(fresh_options);
+    EXPECT_EQ(fresh.Services(kCallTimeout).size(), 2u) << "round " << round;
+  }
   const auto balls = [&] {
     std::vector<Id16> holders;
     for (const ObjectInfo& info : client().Objects(kCallTimeout)) {
