@@ -215,6 +215,10 @@ TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
   const testing::CommandRun missing = RunGraspctl("evaluate --input /nonexistent/grasps.json");
   EXPECT_EQ(missing.status, 2);
   EXPECT_NE(missing.err.find("/nonexistent/grasps.json"), std::string::npos) << missing.err;
+  // A device would be read without end (a FIFO would block): refused.
+  const testing::CommandRun device = RunGraspctl("evaluate --input /dev/zero");
+  EXPECT_EQ(device.status, 2);
+  EXPECT_NE(device.err.find("input file '/dev/zero' is not a regular file"), std::string::npos) << device.err;
   const testing::CommandRun no_input = RunGraspctl("evaluate");
   EXPECT_EQ(no_input.status, 2);
   EXPECT_NE(no_input.err.find("--input"), std::string::npos) << no_input.err;

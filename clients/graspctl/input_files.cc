@@ -1,6 +1,7 @@
 #include "input_files.h"
 
 #include <cctype>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <iterator>
@@ -9,11 +10,33 @@
 
 namespace graspctl {
 
+namespace {
+// At most kMaxInputFileBytes of `in`: /dev/zero or an endless pipe must end in
+// an error, not in all of memory.
+std::string ReadBounded(std::istream& in, const char* what, const std::string& path) {
+  std::string out;
+  char buffer[1 << 16];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    out.append(buffer, static_cast<std::size_t>(in.gcount()));
+    if (out.size() > kMaxInputFileBytes) {
+      throw std::invalid_argument(std::string(what) + " '" + path + "' is larger than " +
+                                  std::to_string(kMaxInputFileBytes) + " bytes");
+    }
+  }
+  return out;
+}
+}  // namespace
+
 std::string ReadFile(const std::string& path, const char* what, bool stdin_dash) {
-  if (stdin_dash && path == "-") return std::string(std::istreambuf_iterator<char>(std::cin), {});
+  if (stdin_dash && path == "-") return ReadBounded(std::cin, what, path);
+  // Only regular files: a FIFO would block and a device never end.
+  std::error_code error;
+  if (std::filesystem::exists(path, error) && !std::filesystem::is_regular_file(path, error)) {
+    throw std::invalid_argument(std::string(what) + " '" + path + "' is not a regular file");
+  }
   std::ifstream file(path, std::ios::binary);
   if (!file) throw std::invalid_argument(std::string("cannot open ") + what + " '" + path + "'");
-  return std::string(std::istreambuf_iterator<char>(file), {});
+  return ReadBounded(file, what, path);
 }
 
 std::string NameUploadedFile(const std::string& message, const std::string& path) {
