@@ -4,13 +4,13 @@
 #include <cctype>
 #include <cmath>
 #include <cstdint>
-#include <limits>
-#include <type_traits>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include <nlohmann/json.hpp>
 
@@ -120,12 +120,7 @@ const char* GraspdUsage() {
 }
 
 void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig& config) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw std::invalid_argument(std::string("config: malformed JSON: ") + e.what());
-  }
+  const json doc = grasp::internal::ParseJsonWithoutDuplicateKeys(text, "config");
   CheckKeys(doc,
             {"domain", "threads", "queue_capacity", "model_root", "load_model_root", "models_unit", "sample_count",
              "objects", "limits", "mesh_sandbox"},

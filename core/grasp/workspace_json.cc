@@ -201,7 +201,7 @@ Workspace ParseWorkspace(const json& document) {
   return workspace;
 }
 
-Workspace ParseWorkspaceText(const std::string& text, const std::string& source) {
+nlohmann::json internal::ParseJsonWithoutDuplicateKeys(const std::string& text, const std::string& what) {
   json document;
   // JSON leaves duplicate keys to the reader and nlohmann keeps the last: a
   // workspace with two "pose" entries would silently lose one, so refuse it.
@@ -219,12 +219,16 @@ Workspace ParseWorkspaceText(const std::string& text, const std::string& source)
   try {
     document = json::parse(text, check_keys);
   } catch (const json::exception& e) {  // syntax errors and number overflow (1e400)
-    throw std::invalid_argument("workspace: " + source + " is not valid JSON: " + e.what());
+    throw std::invalid_argument(what + " is not valid JSON: " + e.what());
   }
   if (!duplicate.empty()) {
-    throw std::invalid_argument("workspace: " + source + " has the key '" + duplicate + "' twice in one object");
+    throw std::invalid_argument(what + " has the key '" + duplicate + "' twice in one object");
   }
-  return ParseWorkspace(document);
+  return document;
+}
+
+Workspace ParseWorkspaceText(const std::string& text, const std::string& source) {
+  return ParseWorkspace(internal::ParseJsonWithoutDuplicateKeys(text, "workspace: " + source));
 }
 
 json WorkspaceToJson(const Workspace& workspace) {

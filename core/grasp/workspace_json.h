@@ -76,6 +76,10 @@ namespace internal {
 /// an array or object by its kind and size. Never recursive, so that deeply
 /// nested input (100,000 levels) cannot exhaust the stack while being reported.
 std::string DescribeJson(const nlohmann::json& value);
+/// `text` parsed as JSON. @throws std::invalid_argument "WHAT is not valid JSON:
+/// ..." (syntax, numbers beyond a double) or "WHAT has the key 'K' twice in one
+/// object" (which JSON readers otherwise resolve silently, keeping one).
+nlohmann::json ParseJsonWithoutDuplicateKeys(const std::string& text, const std::string& what);
 }  // namespace internal
 
 }  // namespace grasp

@@ -384,7 +384,14 @@ TEST(GraspdConfigTest, JsonErrorsNameTheKey) {
   EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"limits": {"max_sets": "many"}})", "/", config); })
                 .find("config.limits.max_sets"),
             std::string::npos);
-  EXPECT_NE(ErrorOf([&] { ApplyConfigJson("{", "/", config); }).find("malformed JSON"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson("{", "/", config); }).find("config is not valid JSON"), std::string::npos);
+  // Two values of one key: refused, not one of them silently kept.
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"threads": 300, "threads": 1})", "/", config); })
+                .find("config has the key 'threads' twice in one object"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"limits": {"max_sets": 1e400}})", "/", config); })
+                .find("config is not valid JSON"),
+            std::string::npos);
   EXPECT_NE(ErrorOf([&] { ApplyConfigJson(R"({"objects": [{"name": "", "spec": "x"}]})", "/", config); })
                 .find("config.objects[0].name is empty"),
             std::string::npos);
