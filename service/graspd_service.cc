@@ -117,7 +117,6 @@ Reply MakeError(ReplyStatus status, std::string message) {
   return reply;
 }
 
-
 // One reply waiting to be sent.
 // Who asked: the request's key and id, and the participant of the writer that
 // sent it (zero if unknown), whose reply reader a reply may wait for when the

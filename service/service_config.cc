@@ -36,6 +36,15 @@ int ParseInt(const std::string& text, const std::string& option) {
   }
 }
 
+// ParseLengthUnit, its message prefixed with the field (config key or option).
+LengthUnit ParseUnitField(const std::string& text, const std::string& field) {
+  try {
+    return ParseLengthUnit(text);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(field + ": " + e.what());
+  }
+}
+
 // A relative mesh path in a spec is taken from `base`; a spec that looks like a
 // mistyped primitive (and names no file there) is left for FromSpec to name.
 std::string ResolveSpec(const std::string& spec, const fs::path& base) {
@@ -131,12 +140,7 @@ void ApplyConfigJson(const std::string& text, const fs::path& base, GraspdConfig
   if (doc.contains("queue_capacity")) s.queue_capacity = Get<int>(doc, "queue_capacity", "config");
   if (doc.contains("sample_count")) s.default_sample_count = Get<int>(doc, "sample_count", "config");
   if (doc.contains("models_unit")) {
-    try {
-      config.models_unit = ParseLengthUnit(Get<std::string>(doc, "models_unit", "config"));
-    } catch (const std::invalid_argument& e) {
-      const std::string what = e.what();
-      throw std::invalid_argument(what.rfind("config.", 0) == 0 ? what : "config.models_unit: " + what);
-    }
+    config.models_unit = ParseUnitField(Get<std::string>(doc, "models_unit", "config"), "config.models_unit");
   }
   if (doc.contains("model_root")) {
     const fs::path root(Get<std::string>(doc, "model_root", "config"));
@@ -246,12 +250,7 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
       config.model_folders.push_back(dir);
       if (!root_from_config && config.service.model_root.empty()) config.service.model_root = dir;
     } else if (arg == "--models-unit") {
-      const std::string& unit = value();
-      try {
-        config.models_unit = ParseLengthUnit(unit);
-      } catch (const std::invalid_argument& e) {
-        throw std::invalid_argument("--models-unit: " + std::string(e.what()));
-      }
+      config.models_unit = ParseUnitField(value(), "--models-unit");
     } else if (arg == "--object") {
       const std::string& v = value();
       const std::size_t eq = v.find('=');

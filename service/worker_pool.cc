@@ -1,6 +1,7 @@
 #include "worker_pool.h"
 
 #include <algorithm>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -103,10 +104,8 @@ void WorkerPool::Shutdown() {
 }
 
 int WorkerPool::queue_depth() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  std::size_t depth = 0;
-  for (const std::deque<Job>& queue : queues_) depth += queue.size();
-  return static_cast<int>(depth);
+  const std::array<int, kLanes> depths = lane_depths();
+  return std::accumulate(depths.begin(), depths.end(), 0);
 }
 
 std::array<int, WorkerPool::kLanes> WorkerPool::lane_depths() const {

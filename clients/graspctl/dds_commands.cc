@@ -141,7 +141,7 @@ grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
 // stdout, so that scripts reading stdout see every outcome.
 int Fail(const char* verb, const std::string& status, const std::string& message, bool as_json, int exit_code) {
   std::cerr << "graspctl " << verb << ": " << message << "\n";
-  if (as_json) std::cout << json{{"status", status}, {"message", message}}.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+  if (as_json) std::cout << grasp::internal::DumpJson(json{{"status", status}, {"message", message}}, 2) << "\n";
   return exit_code;
 }
 
@@ -296,7 +296,7 @@ int RunPlanOnline(Args args) {
     out["request"]["deadline_ms"] = call.deadline_ms;
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
                       {"domain", options.domain_id}};
-    std::cout << out.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+    std::cout << grasp::internal::DumpJson(out, 2) << "\n";
   } else {
     // graspd's own times close the line.
     char times[96];
@@ -322,7 +322,7 @@ int RunObjects(Args args) {
   if (parser.Has("json")) {
     json list = json::array();
     for (const grasp::ObjectInfo& info : objects) list.push_back(ObjectInfoToJson(info));
-    std::cout << json{{"objects", list}}.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+    std::cout << grasp::internal::DumpJson(json{{"objects", list}}, 2) << "\n";
     return 0;
   }
   if (objects.empty()) std::cout << "no objects loaded\n";
@@ -392,7 +392,7 @@ int RunLoad(Args args) {
     return Refused("load", reply.status, message, as_json);
   }
   if (as_json) {
-    std::cout << json{{"status", "OK"}, {"object", ObjectInfoToJson(reply.object)}}.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+    std::cout << grasp::internal::DumpJson(json{{"status", "OK"}, {"object", ObjectInfoToJson(reply.object)}}, 2) << "\n";
   } else {
     std::cout << "loaded ";
     PrintObject(reply.object, false);
@@ -419,7 +419,7 @@ int RunUnload(Args args) {
   const bool as_json = parser.Has("json");
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("unload", reply.status, reply.message, as_json);
   if (as_json) {
-    std::cout << json{{"status", "OK"}, {"name", *name}, {"object_id", grasp::dds::ToHex(reply.object.object_id)}}.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+    std::cout << grasp::internal::DumpJson(json{{"status", "OK"}, {"name", *name}, {"object_id", grasp::dds::ToHex(reply.object.object_id)}}, 2) << "\n";
   } else {
     std::cout << "unloaded " << *name << "\n";
   }
@@ -461,7 +461,7 @@ int RunStatus(Args args) {
                         {"max_mesh_bytes", l.max_mesh_bytes},
                         {"max_objects", l.max_objects}}}});
     }
-    std::cout << json{{"services", list}}.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+    std::cout << grasp::internal::DumpJson(json{{"services", list}}, 2) << "\n";
     return 0;
   }
   for (const grasp::ServiceInfo& s : services) {

@@ -224,7 +224,7 @@ int RunEvaluate(Args args) {
       {"threads", options.threads},
   };
   const json out = {{"grasps", std::move(out_grasps)}, {"summary", std::move(summary)}};
-  std::cout << out.dump(-1, ' ', false, json::error_handler_t::replace) << "\n";
+  std::cout << grasp::internal::DumpJson(out) << "\n";
   return 0;
 }
 

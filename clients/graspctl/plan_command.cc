@@ -157,7 +157,7 @@ int RunPlanLocal(Args args) {
     out["request"] = PlanRequestToJson(request);
     out["request"]["threads"] = request.threads;
     out["request"]["samples"] = sampling.count;
-    std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+    std::cout << grasp::internal::DumpJson(out, 2) << "\n";
   } else {
     PrintPlanTable(object->report(), request, result, {"threads " + std::to_string(request.threads), ""});
   }

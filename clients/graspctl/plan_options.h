@@ -4,7 +4,6 @@
 // named as such rather than as unknown.
 
 #include <cstdint>
-#include <limits>
 #include <map>
 #include <string>
 

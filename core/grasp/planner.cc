@@ -110,7 +110,6 @@ std::string FormatDegrees(double radians) {
   return text;
 }
 
-
 std::string FingerWhat(const FingerRegion& region, std::size_t index) {
   return "finger " + std::to_string(index) + " '" + region.finger + "'";
 }

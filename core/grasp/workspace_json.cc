@@ -10,12 +10,15 @@
 
 namespace grasp {
 
+std::string internal::DumpJson(const nlohmann::json& value, int indent) {
+  return value.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 std::string internal::DescribeJson(const nlohmann::json& value) {
   if (value.is_array()) return "an array of " + std::to_string(value.size());
   if (value.is_object()) return "an object of " + std::to_string(value.size()) + " keys";
   constexpr std::size_t kMaxShown = 64;
-  // replace: invalid UTF-8 in a string is shown, not thrown.
-  std::string text = value.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  std::string text = DumpJson(value);
   if (text.size() > kMaxShown) text = text.substr(0, kMaxShown) + "...";
   return text;
 }

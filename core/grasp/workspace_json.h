@@ -76,6 +76,9 @@ namespace internal {
 /// an array or object by its kind and size. Never recursive, so that deeply
 /// nested input (100,000 levels) cannot exhaust the stack while being reported.
 std::string DescribeJson(const nlohmann::json& value);
+/// `value` as JSON text (`indent` as nlohmann's dump), bytes that are not UTF-8
+/// replaced rather than thrown on: messages may carry a request's raw bytes.
+std::string DumpJson(const nlohmann::json& value, int indent = -1);
 /// `text` parsed as JSON. @throws std::invalid_argument "WHAT is not valid JSON:
 /// ..." (syntax, numbers beyond a double) or "WHAT has the key 'K' twice in one
 /// object" (which JSON readers otherwise resolve silently, keeping one).
