@@ -616,13 +616,15 @@ class ServiceImpl {
           reply.status = ReplyStatus::kDeadlineExceeded;
           reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " left no time to rank the " +
                           std::to_string(reply.result.stats.sets) + " sets drawn";
-        } else if (deadline_bound && reply.result.grasps.empty() && reply.result.stats.sets < request.max_sets) {
+        } else if (deadline_bound && reply.result.grasps.empty() && reply.result.stats.search_cut) {
           // The deadline, not the request's budgets, ended a search that found
           // nothing: say so rather than answer OK with no grasps.
           reply.status = ReplyStatus::kDeadlineExceeded;
           reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " stopped the search after " +
-                          std::to_string(reply.result.stats.sets) + " of " + std::to_string(request.max_sets) +
-                          " sets with no force-closure grasp found";
+                          std::to_string(reply.result.stats.sets) +
+                          (reply.result.stats.exhaustive ? " of the regions' distinct sets"
+                                                         : " of " + std::to_string(request.max_sets) + " sets") +
+                          " with no force-closure grasp found";
         } else {
           reply.status = ReplyStatus::kOk;
         }

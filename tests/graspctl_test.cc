@@ -45,6 +45,7 @@ FakePlan MakeFakePlan(double epsilon, std::int64_t sets, std::int64_t max_sets) 
   }
   plan.result.grasps.push_back(g);
   plan.result.stats.sets = sets;
+  plan.result.stats.search_cut = sets < max_sets;
   return plan;
 }
 
@@ -87,6 +88,7 @@ TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {
   EXPECT_EQ(SearchStoppedNote(ranking_cut.request, ranking_cut.result.stats),
             "note: the deadline cut the ranking: grasps may be missing, and min_mu is nan where no time was left");
   ranking_cut.result.stats.sets = kDrawn;
+  ranking_cut.result.stats.search_cut = true;
   EXPECT_EQ(SearchStoppedNote(ranking_cut.request, ranking_cut.result.stats),
             "note: the deadline stopped the search after 1024 of 100000 sets and cut the ranking: grasps may be "
             "missing, and min_mu is nan where no time was left");
@@ -94,6 +96,26 @@ TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {
   cancelled.result.stats.cancelled = true;
   EXPECT_EQ(SearchStoppedNote(cancelled.request, cancelled.result.stats),
             "note: the search was cancelled after 1024 of 100000 sets; counts and grasps may be partial");
+}
+
+// Regions that allow fewer distinct sets than max_sets are searched exhaustively:
+// fewer sets than asked is then no cut, and a cut is told without max_sets.
+TEST(PlanTableTest, ExhaustiveSearchIsToldApart) {
+  constexpr std::int64_t kAsked = 100000;
+  FakePlan exhaustive = MakeFakePlan(0.1, 24, kAsked);
+  exhaustive.result.stats.exhaustive = true;
+  exhaustive.result.stats.search_cut = false;
+  EXPECT_EQ(SearchStoppedNote(exhaustive.request, exhaustive.result.stats), "");
+  const std::string table = PrintedTable(exhaustive);
+  EXPECT_NE(table.find("the regions allow only 24 distinct sets: each was drawn once, not 100000 at random\n"),
+            std::string::npos)
+      << table;
+  EXPECT_EQ(table.find("note:"), std::string::npos) << table;
+  exhaustive.result.stats.search_cut = true;
+  EXPECT_EQ(SearchStoppedNote(exhaustive.request, exhaustive.result.stats),
+            "note: the time budget or deadline stopped the search after 24 of the regions' distinct sets; grasps "
+            "depend on the machine's speed");
+  EXPECT_EQ(PrintedTable(exhaustive).find("distinct sets: each"), std::string::npos);
 }
 
 TEST(UploadMessageTest, NamesTheFileSent) {

@@ -574,6 +574,8 @@ TEST(PlannerTest, TimeBudgetStopsTheSearch) {
   request.threads = 2;
   const PlanResult result = Plan(*sphere, request);
   EXPECT_LT(result.stats.sets, request.max_sets);
+  EXPECT_TRUE(result.stats.search_cut);
+  EXPECT_FALSE(result.stats.exhaustive);
   ExpectValidGrasps(*sphere, request, result);
 }
 
@@ -585,6 +587,7 @@ TEST(PlannerTest, CancelBeforeStartDrawsNothing) {
   const PlanResult result = Plan(*sphere, request);
   EXPECT_TRUE(result.stats.cancelled);
   EXPECT_EQ(result.stats.sets, 0);
+  EXPECT_TRUE(result.stats.search_cut);
   EXPECT_TRUE(result.grasps.empty());
 }
 
@@ -616,6 +619,139 @@ TEST(PlannerTest, UncancelledPlanSaysSo) {
   const PlanResult result = Plan(*sphere, request);
   EXPECT_FALSE(result.stats.cancelled);
   EXPECT_EQ(result.stats.sets, 500);
+  EXPECT_FALSE(result.stats.search_cut);
+  EXPECT_FALSE(result.stats.exhaustive);
+}
+
+// The samples of each finger's region (the planner's own region test, checked
+// against its definition by RegionContainsMatchesItsDefinition); X_PO identity.
+std::vector<std::vector<int>> CandidatesOf(const ObjectModel& object, const PlanRequest& request) {
+  std::vector<std::vector<int>> candidates(request.fingers.size());
+  for (std::size_t f = 0; f < request.fingers.size(); ++f) {
+    for (std::size_t s = 0; s < object.samples().size(); ++s) {
+      const SurfaceSample& sample = object.samples()[s];
+      if (RegionContains(request.fingers[f], sample.p_OS, sample.n_O)) candidates[f].push_back(static_cast<int>(s));
+    }
+  }
+  return candidates;
+}
+
+// Regions that allow fewer distinct sets than max_sets: each is drawn once,
+// whatever the seed and the thread count. So the counts and the best grasp are
+// those of a brute force over every combination; max_sets random draws would
+// repeat sets and miss about a third of them.
+TEST(PlannerTest, SmallRegionsAreSearchedExhaustively) {
+  const auto sphere = Sphere(4000);
+  const ObjectReport& report = sphere->report();
+  // Four regions around the circle of latitude atan(mu): the inward normals
+  // there tilt down by the friction angle, so whether the cones can push the
+  // sphere up depends on each contact's latitude (about half the sets close).
+  constexpr double kMu = 0.3;
+  PlanRequest request = FourAnywhere(kMu, 0);
+  std::vector<Vector3d> corners;
+  for (const Vector3d& corner : {Vector3d(1, 0, kMu), Vector3d(-1, 0, kMu), Vector3d(0, 1, kMu), Vector3d(0, -1, kMu)}) {
+    corners.push_back(0.5 * corner.normalized());
+  }
+  for (std::size_t f = 0; f < 4; ++f) {
+    request.fingers[f].shape = FingerRegion::Shape::kSphere;
+    request.fingers[f].center_P = corners[f];
+    request.fingers[f].radius = 0.04;
+  }
+  const std::vector<std::vector<int>> candidates = CandidatesOf(*sphere, request);
+  std::int64_t distinct = 1;
+  for (const std::vector<int>& list : candidates) {
+    ASSERT_GE(list.size(), 2u);
+    ASSERT_LE(list.size(), 12u);
+    distinct *= static_cast<std::int64_t>(list.size());
+  }
+  request.max_sets = 3 * distinct;
+  request.top_k = 1;
+  request.classify_all = true;  // every set's verdict, to count them
+
+  // Brute force over every combination, with the planner's rules: two fingers
+  // on one spot are no grasp; the paper's test or the exact test closes it.
+  ForceClosureOptions options = request.exact;
+  options.characteristic_length = report.characteristic_length;
+  ForceClosureSolver solver(options);
+  const double separation = kDuplicateFraction * report.characteristic_length;
+  std::int64_t closed = 0;
+  double best_epsilon = 0.0;
+  std::array<std::size_t, 4> at{};
+  for (std::int64_t combination = 0; combination < distinct; ++combination) {
+    std::int64_t rest = combination;
+    std::vector<Contact> contacts;
+    for (std::size_t f = 0; f < 4; ++f) {
+      at[f] = static_cast<std::size_t>(rest % static_cast<std::int64_t>(candidates[f].size()));
+      rest /= static_cast<std::int64_t>(candidates[f].size());
+      const SurfaceSample& sample = sphere->samples()[static_cast<std::size_t>(candidates[f][at[f]])];
+      contacts.push_back(MakeContact(sample.p_OS - report.p_OCentroid, sample.n_O, request.mu));
+    }
+    bool coincident = false;
+    for (std::size_t i = 0; i < 4; ++i) {
+      for (std::size_t j = i + 1; j < 4; ++j) {
+        coincident = coincident || (contacts[i].p_OC - contacts[j].p_OC).norm() < separation;
+      }
+    }
+    if (coincident) continue;
+    const Grasp grasp(contacts);
+    if (CalcGeometricForceClosure(grasp, request.geometric).force_closure || solver.CalcForceClosure(grasp)) {
+      ++closed;
+      best_epsilon = std::max(best_epsilon, solver.CalcEpsilon(grasp));
+    }
+  }
+  ASSERT_GT(closed, 0);
+  ASSERT_LT(closed, distinct);  // a count that could be reached by accident is no test
+
+  for (const auto& [seed, threads] : {std::pair<std::uint64_t, int>{42, 1}, {7, 1}, {42, 2}}) {
+    SCOPED_TRACE("seed " + std::to_string(seed) + ", threads " + std::to_string(threads));
+    request.seed = seed;
+    request.threads = threads;
+    const PlanResult result = Plan(*sphere, request);
+    EXPECT_TRUE(result.stats.exhaustive);
+    EXPECT_FALSE(result.stats.search_cut);
+    EXPECT_EQ(result.stats.sets, distinct);
+    EXPECT_EQ(result.stats.force_closure, closed);
+    ASSERT_EQ(result.grasps.size(), 1u);
+    EXPECT_NEAR(result.grasps[0].epsilon, best_epsilon, kEpsilonTol);
+    ExpectValidGrasps(*sphere, request, result);
+  }
+  // One set more than max_sets allows: drawn at random, as many as asked.
+  request.max_sets = distinct - 1;
+  const PlanResult drawn = Plan(*sphere, request);
+  EXPECT_FALSE(drawn.stats.exhaustive);
+  EXPECT_EQ(drawn.stats.sets, distinct - 1);
+}
+
+// A finger pinned to one sample each: the one set is drawn once, not a million
+// times (whose ranking of copies used to take seconds, past any deadline).
+TEST(PlannerTest, OneSamplePerFingerIsOneSet) {
+  const auto sphere = Sphere(4000);
+  PlanRequest request = FourAnywhere(0.5, 1000000);
+  std::vector<int> pinned;
+  for (const Vector3d& corner : {Vector3d(1, 1, 1), Vector3d(1, -1, -1), Vector3d(-1, 1, -1), Vector3d(-1, -1, 1)}) {
+    const Vector3d target = 0.5 * corner.normalized();
+    int nearest = 0;
+    for (std::size_t s = 0; s < sphere->samples().size(); ++s) {
+      if ((sphere->samples()[s].p_OS - target).norm() <
+          (sphere->samples()[static_cast<std::size_t>(nearest)].p_OS - target).norm()) {
+        nearest = static_cast<int>(s);
+      }
+    }
+    pinned.push_back(nearest);
+  }
+  for (std::size_t f = 0; f < 4; ++f) {
+    request.fingers[f].shape = FingerRegion::Shape::kSphere;
+    request.fingers[f].center_P = sphere->samples()[static_cast<std::size_t>(pinned[f])].p_OS;
+    request.fingers[f].radius = 1e-6;
+  }
+  ASSERT_EQ(CandidatesOf(*sphere, request), (std::vector<std::vector<int>>{{pinned[0]}, {pinned[1]}, {pinned[2]}, {pinned[3]}}));
+  const PlanResult result = Plan(*sphere, request);
+  EXPECT_TRUE(result.stats.exhaustive);
+  EXPECT_FALSE(result.stats.search_cut);
+  EXPECT_EQ(result.stats.sets, 1);
+  ASSERT_EQ(result.grasps.size(), 1u);  // the tetrahedron's corners close with mu 0.5
+  for (std::size_t f = 0; f < 4; ++f) EXPECT_EQ(result.grasps[0].contacts[f].sample, pinned[f]);
+  ExpectValidGrasps(*sphere, request, result);
 }
 
 // Three fingers: no set is accepted by the paper's test, so every grasp needs the

@@ -257,6 +257,9 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
   ws.exact = st.exact;
   ws.unverified = st.unverified;
   ws.unique = st.unique;
+  ws.exhaustive = st.exhaustive;
+  ws.search_cut = st.search_cut;
+  ws.limit_cut = st.limit_cut;
   ws.sample_ms = st.sample_ms;
   ws.classify_ms = st.classify_ms;
   ws.rank_ms = st.rank_ms;
@@ -305,6 +308,9 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
   st.exact = ws.exact;
   st.unverified = ws.unverified;
   st.unique = ws.unique;
+  st.exhaustive = ws.exhaustive;
+  st.search_cut = ws.search_cut;
+  st.limit_cut = ws.limit_cut;
   st.sample_ms = ws.sample_ms;
   st.classify_ms = ws.classify_ms;
   st.rank_ms = ws.rank_ms;

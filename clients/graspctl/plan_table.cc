@@ -21,20 +21,20 @@ std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::Pl
       stats.limit_cut ? "note: the deadline cut the ranking: grasps may be missing, and min_mu is nan where no "
                         "time was left"
                       : "";
-  if (stats.sets >= request.max_sets) return ranking_cut;
+  if (!stats.search_cut) return ranking_cut;
+  // An exhaustive search draws each distinct set once, fewer than max_sets.
+  const std::string drawn = std::to_string(stats.sets) +
+                            (stats.exhaustive ? " of the regions' distinct sets"
+                                              : " of " + std::to_string(request.max_sets) + " sets");
   if (!ranking_cut.empty()) {
-    return "note: the deadline stopped the search after " + std::to_string(stats.sets) + " of " +
-           std::to_string(request.max_sets) + " sets and cut the ranking: grasps may be missing, and min_mu is "
-           "nan where no time was left";
+    return "note: the deadline stopped the search after " + drawn +
+           " and cut the ranking: grasps may be missing, and min_mu is nan where no time was left";
   }
-  const std::string drawn = std::to_string(stats.sets);
   if (stats.cancelled) {
-    return "note: the search was cancelled after " + drawn + " of " + std::to_string(request.max_sets) +
-           " sets; counts and grasps may be partial";
+    return "note: the search was cancelled after " + drawn + "; counts and grasps may be partial";
   }
-  return "note: the time budget or deadline stopped the search after " + drawn + " of " +
-         std::to_string(request.max_sets) +
-         " sets; grasps depend on the machine's speed";
+  return "note: the time budget or deadline stopped the search after " + drawn +
+         "; grasps depend on the machine's speed";
 }
 
 std::string FormatPoint(const Eigen::Vector3d& v) {
@@ -80,6 +80,10 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
               static_cast<long long>(s.geometric), static_cast<long long>(s.cheap_rejected),
               static_cast<long long>(s.unverified), static_cast<long long>(s.exact),
               static_cast<long long>(s.force_closure), unique.c_str());
+  if (s.exhaustive && !s.search_cut) {
+    std::printf("the regions allow only %lld distinct sets: each was drawn once, not %lld at random\n",
+                static_cast<long long>(s.sets), static_cast<long long>(request.max_sets));
+  }
   std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f%s\n", s.sample_ms,
               s.classify_ms, s.rank_ms, s.total_ms, context.time_suffix.c_str());
   if (const std::string note = SearchStoppedNote(request, s); !note.empty()) std::printf("%s\n", note.c_str());

@@ -22,12 +22,13 @@ inline constexpr double kSmallEpsilon = 1e-4;
 /// (not 0). --json prints full precision instead.
 std::string FormatEpsilon(double epsilon);
 
-/// The note that the search drew fewer sets than the request's max_sets (a time
-/// budget, a deadline or a cancel stopped it, so the grasps depend on the
-/// machine's speed): "note: the time budget or deadline stopped the search after
-/// N of M sets; grasps depend on the machine's speed"; or that a deadline cut the
-/// ranking (PlanStats::limit_cut), with or without the search. Empty when the
-/// search drew every set and the ranking was not cut.
+/// The note that a time budget, a deadline or a cancel stopped the search
+/// (PlanStats::search_cut; the grasps then depend on the machine's speed): "note:
+/// the time budget or deadline stopped the search after N of M sets; grasps
+/// depend on the machine's speed" ("N of the regions' distinct sets" when
+/// exhaustive); or that a deadline cut the ranking (PlanStats::limit_cut), with or
+/// without the search. Empty when the search drew every set and the ranking was
+/// not cut.
 std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::PlanStats& stats);
 
 struct PlanTableContext {

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <new>
 #include <numbers>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -393,10 +394,48 @@ struct Counts {
 constexpr std::array<std::array<int, 4>, 4> kThumbSubsets = {
     {{0, 1, 2, 3}, {0, 1, 2, 4}, {0, 1, 3, 4}, {0, 2, 3, 4}}};
 
+// How the search turns a set index into one sample per finger. When the
+// regions allow at most max_sets distinct sets (small regions, a finger pinned to
+// one sample), drawing max_sets of them at random would mostly draw the same
+// sets again (a million copies of the only one); each is then drawn once, in an
+// order that the seed scrambles: set s is the mixed-radix number
+// (s * multiplier + offset) mod total, one digit per finger, a bijection of
+// [0, total) as the multiplier is coprime to total.
+struct SetOrder {
+  bool exhaustive{false};
+  std::int64_t total{0};  // sets to draw: max_sets, or every distinct set
+  std::uint64_t multiplier{1}, offset{0};
+};
+
+SetOrder MakeSetOrder(const std::vector<FingerCandidates>& candidates, std::int64_t max_sets,
+                      std::uint64_t seed_base) {
+  SetOrder order;
+  order.total = max_sets;
+  // Above 2^32 (hours of search) they are drawn at random whatever max_sets says,
+  // which keeps the index arithmetic in 64 bits.
+  const std::int64_t limit = std::min<std::int64_t>(max_sets, std::int64_t{1} << 32);
+  std::int64_t distinct = 1;
+  for (const FingerCandidates& list : candidates) {
+    const std::int64_t size = static_cast<std::int64_t>(list.size());
+    if (distinct > limit / size) return order;  // more than max_sets: drawn at random
+    distinct *= size;
+  }
+  order.exhaustive = true;
+  order.total = distinct;
+  const std::uint64_t total = static_cast<std::uint64_t>(distinct);
+  // Near total / golden ratio, so that consecutive sets land far apart.
+  std::uint64_t multiplier = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(0.6180339887498949 * static_cast<double>(total)) % total);
+  while (std::gcd(multiplier, total) != 1) ++multiplier;
+  order.multiplier = multiplier;
+  order.offset = seed_base % total;
+  return order;
+}
+
 // Everything a worker needs, read-only and shared.
 struct SearchInput {
   const PlanRequest* request{nullptr};
   const std::vector<FingerCandidates>* candidates{nullptr};
+  SetOrder order;
   ContactSource contacts;
   std::uint64_t seed_base{0};
   Clock::time_point start;         // of Plan()
@@ -483,7 +522,8 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
   Grasp four(std::span<const Contact>(init.data(), 4));
   std::array<std::int32_t, kMaxFingers> pick{};
 
-  out->found.reserve(static_cast<std::size_t>(std::min<std::int64_t>(request.max_sets, 4096)));
+  const SetOrder& order = in.order;
+  out->found.reserve(static_cast<std::size_t>(std::min<std::int64_t>(order.total, 4096)));
   Counts& counts = out->counts;
   for (;;) {
     if (stop->load(std::memory_order_relaxed)) break;
@@ -499,15 +539,27 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       break;
     }
     const std::int64_t chunk = next_chunk->fetch_add(1, std::memory_order_relaxed);
-    if (chunk >= ChunkCount(request.max_sets)) break;
+    if (chunk >= ChunkCount(order.total)) break;
     const std::int64_t begin = chunk * kChunkSets;
-    const std::int64_t end = std::min(begin + kChunkSets, request.max_sets);
+    const std::int64_t end = std::min(begin + kChunkSets, order.total);
     const std::size_t found_before = out->found.size();
     for (std::int64_t s = begin; s < end; ++s) {
       std::uint64_t state = in.seed_base ^ (static_cast<std::uint64_t>(s) * 0xD1B54A32D192ED03ULL);
+      // No overflow: s, multiplier and offset are below total <= 2^32.
+      std::uint64_t digits =
+          order.exhaustive ? (static_cast<std::uint64_t>(s) * order.multiplier + order.offset) %
+                                 static_cast<std::uint64_t>(order.total)
+                           : 0;
       for (int f = 0; f < n; ++f) {
         const FingerCandidates& list = candidates[static_cast<std::size_t>(f)];
-        const std::int32_t sample = list[SplitMix64(&state) % list.size()];
+        std::size_t index;
+        if (order.exhaustive) {
+          index = static_cast<std::size_t>(digits % list.size());
+          digits /= list.size();
+        } else {
+          index = static_cast<std::size_t>(SplitMix64(&state) % list.size());
+        }
+        const std::int32_t sample = list[index];
         pick[static_cast<std::size_t>(f)] = sample;
         contacts.Fill(sample, &grasp[f]);
       }
@@ -1167,11 +1219,14 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   if (!(solver_options.characteristic_length > 0.0)) {
     solver_options.characteristic_length = report.characteristic_length;
   }
-  const std::int64_t chunks = ChunkCount(request.max_sets);
+  std::uint64_t seed_state = request.seed;
+  const std::uint64_t seed_base = SplitMix64(&seed_state);
+  const SetOrder set_order = MakeSetOrder(candidates, request.max_sets, seed_base);
+  const std::int64_t chunks = ChunkCount(set_order.total);
   // A thread per kMinSetsPerThread sets at least: a second thread's start-up
   // (its solver's fresh scratch pages) costs more than small searches gain.
   const std::int64_t useful_threads =
-      std::max<std::int64_t>(1, request.max_sets / kMinSetsPerThread);
+      std::max<std::int64_t>(1, set_order.total / kMinSetsPerThread);
   const int threads = static_cast<int>(
       std::min<std::int64_t>({static_cast<std::int64_t>(request.threads), chunks, useful_threads}));
   std::vector<ForceClosureSolver>& solvers = plan_scratch->solvers_;
@@ -1181,9 +1236,9 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   SearchInput input;
   input.request = &request;
   input.candidates = &candidates;
+  input.order = set_order;
   input.contacts = contacts;
-  std::uint64_t seed_state = request.seed;
-  input.seed_base = SplitMix64(&seed_state);
+  input.seed_base = seed_base;
   input.start = start;
   input.search_start = classify_start;
   input.length = solver_options.characteristic_length;
@@ -1541,6 +1596,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     }
   }
   stats.sets = counts.sets;
+  stats.exhaustive = set_order.exhaustive;
+  stats.search_cut = counts.sets < set_order.total;
   stats.cheap_rejected = counts.cheap_rejected;
   stats.coplanar = counts.coplanar;
   stats.antipodal = counts.antipodal;

@@ -96,7 +96,11 @@ struct PlanRequest {
   Eigen::Isometry3d X_PO{Eigen::Isometry3d::Identity()};
   std::vector<FingerRegion> fingers;  ///< thumb first, 2..5 fingers
   double mu{0.5};                     ///< friction coefficient, finite, > 0
-  std::int64_t max_sets{10000};       ///< budget of contact sets drawn (> 0)
+  /// Budget of contact sets drawn (> 0), at random with repetition. When the
+  /// regions allow at most this many distinct sets (the product of the fingers'
+  /// sample counts), each of them is drawn once instead, in a seed-dependent
+  /// order (PlanStats::exhaustive).
+  std::int64_t max_sets{10000};
   /// Wall-time budget of the search and the ranking, from the start of Plan();
   /// <= 0 means none (NaN is an error). The search stops drawing sets once its
   /// time plus the first bounds of what it found (estimated from its own pace)
@@ -124,7 +128,7 @@ struct PlanRequest {
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
   /// Worker threads (1..1024) of the search and of the ranking's first bounds;
-  /// at most one per 2048 sets of max_sets is used, since small searches run
+  /// at most one per 2048 sets to draw is used, since small searches run
   /// faster on fewer threads (PlanStats::threads). The rest of the ranking is
   /// one best-first pass on the calling thread.
   int threads{1};
@@ -201,6 +205,12 @@ struct PlanStats {
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
   int threads{0};  ///< worker threads used
+  /// The regions allow at most max_sets distinct sets, and the search drew each
+  /// once (sets is their number, unless search_cut).
+  bool exhaustive{false};
+  /// The time budget, the hard limit or cancel stopped the search before it had
+  /// drawn all its sets (max_sets, or every distinct set when exhaustive).
+  bool search_cut{false};
   /// PlanRequest::hard_limit_ms ended the ranking (or min_mu) before it was done:
   /// grasps may be missing or lack min_mu.
   bool limit_cut{false};

@@ -483,6 +483,8 @@ class Client {
               {"unverified", s.unverified()},
               {"force_closure", s.force_closure()},
               {"unique", s.unique()},
+              {"exhaustive", s.exhaustive()},
+              {"search_cut", s.search_cut()},
               {"total_ms", s.total_ms()},
               {"service_ms", s.service_ms()}}}});
     }
