@@ -495,7 +495,9 @@ TEST(GraspdConfigTest, ObjectNamedTwiceSaysWhereEachIs) {
 // Names are published, logged and printed: nothing that forges a log line,
 // drives a terminal or is not text. Messages show the name escaped.
 TEST(ObjectNameTest, ReadableNamesOnly) {
-  const std::string good_names[] = {"mug", "Tasse \xc3\x9c-2", "a b", "\xe6\x9d\xaf", std::string(128, 'x')};
+  // (A combining mark after a letter is text: "e" + U+0301.)
+  const std::string good_names[] = {"mug", "Tasse \xc3\x9c-2", "a b", "\xe6\x9d\xaf", std::string(128, 'x'),
+                                    "cafe\xcc\x81", "\xef\xbf\xbd"};
   for (const std::string& good : good_names) {
     EXPECT_NO_THROW(CheckObjectName(good)) << good;
   }
@@ -518,6 +520,11 @@ TEST(ObjectNameTest, ReadableNamesOnly) {
       {"mug\xe2\x80\x8b", "invisible format character U+200B at byte 3"},      // zero-width space
       {"a\xe2\x80\xa8" "b", "invisible format character U+2028 at byte 1"},      // line separator
       {"\xef\xbb\xbfmug", "invisible format character U+FEFF at byte 0"},      // BOM
+      {"mug\xf3\xa0\x80\x81", "invisible format character U+E0001 at byte 3"},  // language tag
+      {"mug\xef\xbf\xbf", "noncharacter U+FFFF at byte 3"},
+      {"a\xef\xb7\x90", "noncharacter U+FDD0 at byte 1"},
+      {"\xf4\x8f\xbf\xbe", "noncharacter U+10FFFE at byte 0"},
+      {"\xcc\x81mug", "begins with the combining mark U+0301"},  // an acute accent on nothing
   };
   for (const auto& b : bad) {
     const std::string error = ErrorOf([&] { CheckObjectName(b.name); });
