@@ -733,6 +733,7 @@ class ServiceImpl {
 
   // Refusals are logged, so that an operator sees why clients fail, but at most
   // kMaxLoggedRefusals a second: a flood of bad requests must not fill the log.
+  // `message` already escaped.
   void LogRefusal(const char* kind, const Requester& to, ReplyStatus status, const std::string& message) {
     if (status == ReplyStatus::kOk) return;
     std::lock_guard<std::mutex> lock(refusal_log_mutex_);
@@ -752,10 +753,13 @@ class ServiceImpl {
     }
     ++refusals_logged_;
     Log(std::string("refused ") + kind + " request " + std::to_string(to.id) + " of client " + dds::ToHex(to.client) +
-        ": " + std::string(ToString(status)) + ": " + EscapeControls(message));
+        ": " + std::string(ToString(status)) + ": " + message);
   }
 
+  // Messages repeat request fields (names, paths, format hints) as sent: the
+  // reply carries them escaped, as the log does, since clients print them.
   void FinishPlan(const Requester& to, PlanReply reply) {
+    reply.message = EscapeControls(reply.message);
     Count(reply.status);
     LogRefusal("plan", to, reply.status, reply.message);
     auto shared = std::make_shared<const PlanReply>(std::move(reply));
@@ -768,6 +772,7 @@ class ServiceImpl {
   }
 
   void FinishObject(const Requester& to, ObjectReply reply) {
+    reply.message = EscapeControls(reply.message);
     Count(reply.status);
     LogRefusal("object", to, reply.status, reply.message);
     auto shared = std::make_shared<const ObjectReply>(std::move(reply));

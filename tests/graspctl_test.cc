@@ -98,6 +98,20 @@ TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {
             "note: the search was cancelled after 1024 of 100000 sets; counts and grasps may be partial");
 }
 
+// Online, the report and the finger names come from graspd (or any participant
+// on the domain): the table prints them escaped.
+TEST(PlanTableTest, ForeignTextIsPrintedEscaped) {
+  FakePlan plan = MakeFakePlan(0.1, 10, 10);
+  plan.report.name = "ball\x1b]0;owned\x07";
+  plan.report.warnings = {"line\nforged: ok"};
+  plan.result.grasps[0].contacts[0].finger = "th\rumb";
+  const std::string table = PrintedTable(plan);
+  EXPECT_NE(table.find("object ball\\x1b]0;owned\\x07 (sphere"), std::string::npos) << table;
+  EXPECT_NE(table.find("warning: line\\x0aforged: ok\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("th\\x0dumb"), std::string::npos) << table;
+  EXPECT_EQ(table.find_first_of("\x1b\r\x07"), std::string::npos) << table;
+}
+
 // Regions that allow fewer distinct sets than max_sets are searched exhaustively:
 // fewer sets than asked is then no cut, and a cut is told without max_sets.
 TEST(PlanTableTest, ExhaustiveSearchIsToldApart) {

@@ -31,6 +31,7 @@
 
 #include "grasp/client.h"
 #include "grasp/dds_entities.h"
+#include "grasp/text_escape.h"
 #include "grasp/workspace_json.h"
 #define GRASPCTL_HAS_DDS 1
 #else
@@ -139,8 +140,10 @@ grasp::ClientOptions ClientOptionsOf(const ArgParser& parser) {
 
 // A failure: the message on stderr and, with --json, {"status", "message"} on
 // stdout, so that scripts reading stdout see every outcome.
+// The terminal sees the message escaped: it may repeat what a service (any
+// participant on the domain) sent. JSON escapes it by itself.
 int Fail(const char* verb, const std::string& status, const std::string& message, bool as_json, int exit_code) {
-  std::cerr << "graspctl " << verb << ": " << message << "\n";
+  std::cerr << "graspctl " << verb << ": " << grasp::EscapeControls(message) << "\n";
   if (as_json) std::cout << grasp::internal::DumpJson(json{{"status", status}, {"message", message}}, 2) << "\n";
   return exit_code;
 }
@@ -183,20 +186,22 @@ std::string FormatVector(const Eigen::Vector3d& v, int precision = 4) {
   return out.str();
 }
 
-// `service`: name the holding service (several services on the domain).
+// `service`: name the holding service (several services on the domain). Every
+// text is escaped: a catalogue may come from any participant on the domain.
 void PrintObject(const grasp::ObjectInfo& info, bool service) {
   const grasp::ObjectReport& r = info.report;
-  std::cout << r.name << "  [" << r.kind << "]  source " << r.source;
+  using grasp::EscapeControls;
+  std::cout << EscapeControls(r.name) << "  [" << EscapeControls(r.kind) << "]  source " << EscapeControls(r.source);
   if (service) std::cout << "  on graspd " << grasp::dds::ToHex(info.service_id);
   std::cout << "\n"
             << "  triangles " << r.triangles << " (degenerate dropped " << r.degenerate_triangles_dropped
             << "), samples " << info.sample_count << ", area " << r.area << " m^2, volume " << r.volume
             << " m^3\n"
             << "  watertight " << (r.watertight ? "yes" : "no") << ", manifold " << (r.manifold ? "yes" : "no")
-            << ", centroid (" << r.centroid_kind << ") " << FormatVector(r.p_OCentroid) << " m, L "
+            << ", centroid (" << EscapeControls(r.centroid_kind) << ") " << FormatVector(r.p_OCentroid) << " m, L "
             << r.characteristic_length << " m\n"
             << "  bbox " << FormatVector(r.bbox_min_O) << " .. " << FormatVector(r.bbox_max_O) << " m\n";
-  for (const std::string& w : r.warnings) std::cout << "  warning: " << w << "\n";
+  for (const std::string& w : r.warnings) std::cout << "  warning: " << EscapeControls(w) << "\n";
 }
 
 }  // namespace
@@ -421,7 +426,7 @@ int RunUnload(Args args) {
   if (as_json) {
     std::cout << grasp::internal::DumpJson(json{{"status", "OK"}, {"name", *name}, {"object_id", grasp::dds::ToHex(reply.object.object_id)}}, 2) << "\n";
   } else {
-    std::cout << "unloaded " << *name << "\n";
+    std::cout << "unloaded " << grasp::EscapeControls(*name) << "\n";
   }
   return 0;
 }
@@ -466,7 +471,7 @@ int RunStatus(Args args) {
   }
   for (const grasp::ServiceInfo& s : services) {
     const grasp::ServiceLimits& l = s.limits;
-    std::cout << "graspd " << s.version << " (" << grasp::dds::ToHex(s.service_id) << ") "
+    std::cout << "graspd " << grasp::EscapeControls(s.version) << " (" << grasp::dds::ToHex(s.service_id) << ") "
               << (s.shutting_down ? "shutting down" : "running") << ", up " << s.uptime_s << " s\n"
               << "  objects " << s.objects << ", workers " << s.workers << ", queue " << s.queue_depth << "/"
               << s.queue_capacity << " (plans " << s.plan_queue_depth << "/" << s.queue_capacity / 2

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "grasp/text_escape.h"
 
 namespace {
 
@@ -39,16 +40,17 @@ int main(int argc, char** argv) {
       std::cout << kUsage;
       return 0;
     }
-    std::cerr << "graspctl: unknown verb '" << verb << "'\n" << kUsage;
+    std::cerr << "graspctl: unknown verb '" << grasp::EscapeControls(verb) << "'\n" << kUsage;
     return 2;
   } catch (const graspctl::UsageError& e) {
     std::cerr << "graspctl " << verb << ": " << e.message << "\n";
     return 2;
   } catch (const std::invalid_argument& e) {
-    std::cerr << "graspctl " << verb << ": " << e.what() << "\n";
+    // Escaped: messages repeat paths, file contents and what a service sent.
+    std::cerr << "graspctl " << verb << ": " << grasp::EscapeControls(e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "graspctl " << verb << ": " << e.what() << "\n";
+    std::cerr << "graspctl " << verb << ": " << grasp::EscapeControls(e.what()) << "\n";
     return 1;
   }
 }

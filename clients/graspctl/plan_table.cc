@@ -5,6 +5,7 @@
 #include <string>
 
 #include "plan_options.h"
+#include "grasp/text_escape.h"
 
 namespace graspctl {
 
@@ -45,11 +46,14 @@ std::string FormatPoint(const Eigen::Vector3d& v) {
 
 void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest& request,
                     const grasp::PlanResult& result, const PlanTableContext& context) {
-  std::printf("object %s (%s", report.name.c_str(), report.kind.empty() ? "?" : report.kind.c_str());
+  // Texts escaped: online, the report and the finger names come from graspd.
+  using grasp::EscapeControls;
+  std::printf("object %s (%s", EscapeControls(report.name).c_str(),
+              report.kind.empty() ? "?" : EscapeControls(report.kind).c_str());
   if (report.kind == "mesh") std::printf(", %lld triangles", static_cast<long long>(report.triangles));
   std::printf("): centroid %s m, L %.5g m\n", FormatPoint(report.p_OCentroid).c_str(),
               report.characteristic_length);
-  for (const std::string& warning : report.warnings) std::printf("warning: %s\n", warning.c_str());
+  for (const std::string& warning : report.warnings) std::printf("warning: %s\n", EscapeControls(warning).c_str());
   std::printf("mu %.4g, %zu fingers, method %s, seed %llu, %s\n", request.mu, request.fingers.size(),
               grasp::MethodName(request.method), static_cast<unsigned long long>(request.seed),
               context.where.c_str());
@@ -68,7 +72,7 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
       } else {
         std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
       }
-      std::printf("%-8s %-33s %s\n", contact.finger.c_str(), FormatPoint(contact.p_PC).c_str(),
+      std::printf("%-8s %-33s %s\n", EscapeControls(contact.finger).c_str(), FormatPoint(contact.p_PC).c_str(),
                   FormatPoint(contact.n_P).c_str());
     }
   }

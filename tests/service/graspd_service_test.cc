@@ -898,6 +898,12 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
   EXPECT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
   const ObjectReply again = client().Unload("can", kCallTimeout);
   EXPECT_EQ(again.status, ReplyStatus::kUnknownObject);
+  // Fields repeated in a message come back escaped: clients print them.
+  const ObjectReply forged_spec = client().LoadPrimitive("orb", "sphere\r\x1b[1Aok", kCallTimeout);
+  EXPECT_EQ(forged_spec.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(forged_spec.message.find("source 'sphere\\x0d\\x1b[1Aok' is not a primitive spec"), std::string::npos)
+      << forged_spec.message;
+  EXPECT_EQ(forged_spec.message.find('\x1b'), std::string::npos) << forged_spec.message;
   std::vector<std::string> names;
   for (const ObjectInfo& o : client().Objects(milliseconds(5000))) names.push_back(o.report.name);
   EXPECT_EQ(names, (std::vector<std::string>{"ball", "crate", "tetra", "tetra_file"}));
