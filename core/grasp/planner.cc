@@ -185,8 +185,8 @@ void CheckFields(const PlanRequest& request) {
                                     std::to_string(static_cast<int>(region.shape)));
     }
     if (region.has_approach) {
-      // Scaled by its largest component first: any finite non-zero direction,
-      // however long or short, has a unit direction (see RegionContains).
+      // Any finite non-zero direction, however long or short, has a unit
+      // direction (internal::UnitDirection).
       if (!region.approach_P.allFinite() || !(region.approach_P.cwiseAbs().maxCoeff() > 0.0)) {
         throw std::invalid_argument(what + ": approach direction " +
                                     FormatVector(region.approach_P) +
@@ -897,16 +897,18 @@ bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
       break;
   }
   if (region.has_approach) {
-    // Scaled to a largest component of 1 before normalising, so that neither
-    // 1e300 overflows nor 1e-300 underflows (and cheaper than stableNorm, as this
-    // runs for every sample and finger).
-    const Eigen::Vector3d scaled_P = region.approach_P / region.approach_P.cwiseAbs().maxCoeff();
-    if (n_P.dot(scaled_P.normalized()) < std::cos(region.approach_angle)) return false;
+    if (n_P.dot(internal::UnitDirection(region.approach_P)) < std::cos(region.approach_angle)) return false;
   }
   return true;
 }
 
 namespace internal {
+
+// (Cheaper than stableNorm, as RegionContains runs for every sample and finger.)
+Eigen::Vector3d UnitDirection(const Eigen::Vector3d& v) {
+  const Eigen::Vector3d scaled = v / v.cwiseAbs().maxCoeff();
+  return scaled.normalized();
+}
 
 bool IsCheaplyNotForceClosure(const Grasp& grasp) {
   const int n = grasp.size();

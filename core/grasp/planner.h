@@ -265,6 +265,11 @@ bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
 
 namespace internal {
 
+/// The unit vector along `v` (finite, non-zero), scaled by its largest component
+/// before normalising so that no length from 1e-310 to 1e308 overflows or
+/// underflows (an approach direction's length does not matter).
+Eigen::Vector3d UnitDirection(const Eigen::Vector3d& v);
+
 /// Cheap NECESSARY conditions for force closure, on circular cones with each
 /// contact's mu (so also valid for the inscribed linearised cones). Returns true
 /// only for grasps that are certainly not force closure. Force closure means the

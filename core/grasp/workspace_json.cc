@@ -151,13 +151,10 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
     region.has_approach = true;
     region.approach_P = Numbers<3>(Require(approach, "direction", where, "approach.direction"),
                                    where, "approach.direction");
-    const double largest = region.approach_P.cwiseAbs().maxCoeff();
-    if (!(largest > 0.0)) {
+    if (!(region.approach_P.cwiseAbs().maxCoeff() > 0.0)) {
       Fail(where, "approach.direction must be a non-zero vector");
     }
-    // Scaled first: huge components would overflow normalize(), tiny ones vanish.
-    region.approach_P /= largest;
-    region.approach_P.normalize();
+    region.approach_P = internal::UnitDirection(region.approach_P);
     const double degrees = Number(Require(approach, "angle_deg", where, "approach.angle_deg"),
                                   where, "approach.angle_deg");
     if (degrees < 0.0 || degrees > 180.0) {
