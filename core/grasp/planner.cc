@@ -424,7 +424,9 @@ SetOrder MakeSetOrder(const std::vector<FingerCandidates>& candidates, std::int6
   order.total = distinct;
   const std::uint64_t total = static_cast<std::uint64_t>(distinct);
   // Near total / golden ratio, so that consecutive sets land far apart.
-  std::uint64_t multiplier = std::max<std::uint64_t>(1, static_cast<std::uint64_t>(0.6180339887498949 * static_cast<double>(total)) % total);
+  constexpr double kInverseGoldenRatio = 0.6180339887498949;
+  std::uint64_t multiplier =
+      std::max<std::uint64_t>(1, static_cast<std::uint64_t>(kInverseGoldenRatio * static_cast<double>(total)) % total);
   while (std::gcd(multiplier, total) != 1) ++multiplier;
   order.multiplier = multiplier;
   order.offset = seed_base % total;
