@@ -16,18 +16,22 @@ namespace {
 
 // Invisible characters that change how text around them looks (Unicode's format
 // characters and separators): two names that differ only in them look alike.
-// Tag characters (U+E0000..E007F) are invisible too.
+// So are tags (U+E0000..E007F), variation selectors, the combining grapheme
+// joiner U+034F, the Mongolian free variation selectors and the Hangul fillers.
 bool IsInvisibleFormat(std::int32_t code) {
-  return code == 0x00ad || code == 0x061c || code == 0x180e || (code >= 0x200b && code <= 0x200f) ||
-         (code >= 0x2028 && code <= 0x202e) || (code >= 0x2060 && code <= 0x206f) || code == 0xfeff ||
-         (code >= 0xfff9 && code <= 0xfffb) || (code >= 0xe0000 && code <= 0xe007f);
+  return code == 0x00ad || code == 0x034f || code == 0x061c || code == 0x115f || code == 0x1160 ||
+         (code >= 0x180b && code <= 0x180f) || (code >= 0x200b && code <= 0x200f) ||
+         (code >= 0x2028 && code <= 0x202e) || (code >= 0x2060 && code <= 0x206f) || code == 0x3164 ||
+         (code >= 0xfe00 && code <= 0xfe0f) || code == 0xfeff || code == 0xffa0 || (code >= 0xfff9 && code <= 0xfffb) ||
+         (code >= 0xe0000 && code <= 0xe007f) || (code >= 0xe0100 && code <= 0xe01ef);
 }
 
 // Code points Unicode reserves never to be characters (U+FFFE, U+FFFF and their
 // like in every plane, U+FDD0..FDEF): not text.
 bool IsNoncharacter(std::int32_t code) { return (code >= 0xfdd0 && code <= 0xfdef) || (code & 0xfffe) == 0xfffe; }
 
-// The combining diacritical mark blocks: a mark with nothing before it to
+// The combining diacritical mark blocks (not every combining character of
+// Unicode, which would need its tables): a mark with nothing before it to
 // combine with lands on whatever is printed before the name.
 bool IsCombiningMark(std::int32_t code) {
   return (code >= 0x0300 && code <= 0x036f) || (code >= 0x1ab0 && code <= 0x1aff) ||
@@ -65,7 +69,7 @@ void CheckObjectName(std::string_view name, const std::string& field) {
       fail("invisible format character " + CodeName(code) + " at byte " + std::to_string(start));
     }
     if (IsNoncharacter(code)) fail("noncharacter " + CodeName(code) + " at byte " + std::to_string(start));
-    if (start == 0 && IsCombiningMark(code)) fail("begins with the combining mark " + CodeName(code));
+    if (first < 0 && IsCombiningMark(code)) fail("begins with the combining mark " + CodeName(code));
     if (first < 0) first = code;
     last = code;
   }

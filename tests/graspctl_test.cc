@@ -112,24 +112,30 @@ TEST(PlanTableTest, ForeignTextIsPrintedEscaped) {
   EXPECT_EQ(table.find_first_of("\x1b\r\x07"), std::string::npos) << table;
 }
 
-// Regions that allow fewer distinct sets than max_sets are searched exhaustively:
-// fewer sets than asked is then no cut, and a cut is told without max_sets.
+// Regions that allow at most max_sets distinct sets are searched exhaustively:
+// fewer sets than asked is then no cut, and a cut is told against their number.
 TEST(PlanTableTest, ExhaustiveSearchIsToldApart) {
   constexpr std::int64_t kAsked = 100000;
-  FakePlan exhaustive = MakeFakePlan(0.1, 24, kAsked);
+  constexpr std::int64_t kDistinct = 24;
+  FakePlan exhaustive = MakeFakePlan(0.1, kDistinct, kAsked);
   exhaustive.result.stats.exhaustive = true;
+  exhaustive.result.stats.distinct_sets = kDistinct;
   exhaustive.result.stats.search_cut = false;
   EXPECT_EQ(SearchStoppedNote(exhaustive.request, exhaustive.result.stats), "");
+  const std::string line =
+      "the regions allow 24 distinct sets (at most the 100000 asked for): each is drawn once, not at random\n";
   const std::string table = PrintedTable(exhaustive);
-  EXPECT_NE(table.find("the regions allow only 24 distinct sets: each was drawn once, not 100000 at random\n"),
-            std::string::npos)
-      << table;
+  EXPECT_NE(table.find(line), std::string::npos) << table;
   EXPECT_EQ(table.find("note:"), std::string::npos) << table;
+  exhaustive.result.stats.sets = 10;
   exhaustive.result.stats.search_cut = true;
-  EXPECT_EQ(SearchStoppedNote(exhaustive.request, exhaustive.result.stats),
-            "note: the time budget or deadline stopped the search after 24 of the regions' distinct sets; grasps "
-            "depend on the machine's speed");
-  EXPECT_EQ(PrintedTable(exhaustive).find("distinct sets: each"), std::string::npos);
+  const std::string note =
+      "note: the time budget or deadline stopped the search after 10 of 24 distinct sets; grasps depend on the "
+      "machine's speed";
+  EXPECT_EQ(SearchStoppedNote(exhaustive.request, exhaustive.result.stats), note);
+  const std::string cut_table = PrintedTable(exhaustive);
+  EXPECT_NE(cut_table.find(line), std::string::npos) << cut_table;
+  EXPECT_NE(cut_table.find(note + "\n"), std::string::npos) << cut_table;
 }
 
 TEST(UploadMessageTest, NamesTheFileSent) {

@@ -163,6 +163,10 @@ TEST(WorkspaceJsonTest, PlanResultJsonHasTheDocumentedFields) {
     EXPECT_TRUE(out.at("stats").contains(key)) << key;
   }
   EXPECT_EQ(out.at("stats").at("sets"), 300);
+  EXPECT_EQ(out.at("stats").at("exhaustive"), false);
+  EXPECT_EQ(out.at("stats").at("distinct_sets"), 0);
+  EXPECT_EQ(out.at("stats").at("search_cut"), false);
+  EXPECT_EQ(out.at("stats").at("limit_cut"), false);
   PlannedGrasp nan_mu = result.grasps[0];
   nan_mu.min_mu = std::nan("");
   EXPECT_TRUE(PlannedGraspToJson(nan_mu).at("min_mu").is_null());

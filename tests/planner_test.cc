@@ -636,13 +636,52 @@ std::vector<std::vector<int>> CandidatesOf(const ObjectModel& object, const Plan
   return candidates;
 }
 
-// Regions that allow fewer distinct sets than max_sets: each is drawn once,
+// Brute force over every combination of the candidates, with the planner's
+// rules: two fingers on one spot are no grasp; the paper's test or the exact
+// test closes it. Counts the closed sets and, if `best_epsilon`, finds the
+// largest epsilon among them.
+std::int64_t CountClosedCombinations(const ObjectModel& object, const PlanRequest& request,
+                                     const std::vector<std::vector<int>>& candidates, double* best_epsilon) {
+  const ObjectReport& report = object.report();
+  ForceClosureOptions options = request.exact;
+  options.characteristic_length = report.characteristic_length;
+  ForceClosureSolver solver(options);
+  const double separation = kDuplicateFraction * report.characteristic_length;
+  std::int64_t distinct = 1;
+  for (const std::vector<int>& list : candidates) distinct *= static_cast<std::int64_t>(list.size());
+  std::int64_t closed = 0;
+  if (best_epsilon != nullptr) *best_epsilon = 0.0;
+  for (std::int64_t combination = 0; combination < distinct; ++combination) {
+    std::int64_t rest = combination;
+    std::vector<Contact> contacts;
+    for (const std::vector<int>& list : candidates) {
+      const std::int64_t size = static_cast<std::int64_t>(list.size());
+      const SurfaceSample& sample = object.samples()[static_cast<std::size_t>(list[static_cast<std::size_t>(rest % size)])];
+      rest /= size;
+      contacts.push_back(MakeContact(sample.p_OS - report.p_OCentroid, sample.n_O, request.mu));
+    }
+    bool coincident = false;
+    for (std::size_t i = 0; i < contacts.size(); ++i) {
+      for (std::size_t j = i + 1; j < contacts.size(); ++j) {
+        coincident = coincident || (contacts[i].p_OC - contacts[j].p_OC).norm() < separation;
+      }
+    }
+    if (coincident) continue;
+    const Grasp grasp(contacts);
+    if (CalcGeometricForceClosure(grasp, request.geometric).force_closure || solver.CalcForceClosure(grasp)) {
+      ++closed;
+      if (best_epsilon != nullptr) *best_epsilon = std::max(*best_epsilon, solver.CalcEpsilon(grasp));
+    }
+  }
+  return closed;
+}
+
+// Regions that allow at most max_sets distinct sets: each is drawn once,
 // whatever the seed and the thread count. So the counts and the best grasp are
-// those of a brute force over every combination; max_sets random draws would
-// repeat sets and miss about a third of them.
+// those of a brute force over every combination; max_sets random draws (here
+// three times as many) would repeat sets and miss some.
 TEST(PlannerTest, SmallRegionsAreSearchedExhaustively) {
   const auto sphere = Sphere(4000);
-  const ObjectReport& report = sphere->report();
   // Four regions around the circle of latitude atan(mu): the inward normals
   // there tilt down by the friction angle, so whether the cones can push the
   // sphere up depends on each contact's latitude (about half the sets close).
@@ -664,62 +703,68 @@ TEST(PlannerTest, SmallRegionsAreSearchedExhaustively) {
     ASSERT_LE(list.size(), 12u);
     distinct *= static_cast<std::int64_t>(list.size());
   }
-  request.max_sets = 3 * distinct;
   request.top_k = 1;
   request.classify_all = true;  // every set's verdict, to count them
-
-  // Brute force over every combination, with the planner's rules: two fingers
-  // on one spot are no grasp; the paper's test or the exact test closes it.
-  ForceClosureOptions options = request.exact;
-  options.characteristic_length = report.characteristic_length;
-  ForceClosureSolver solver(options);
-  const double separation = kDuplicateFraction * report.characteristic_length;
-  std::int64_t closed = 0;
   double best_epsilon = 0.0;
-  std::array<std::size_t, 4> at{};
-  for (std::int64_t combination = 0; combination < distinct; ++combination) {
-    std::int64_t rest = combination;
-    std::vector<Contact> contacts;
-    for (std::size_t f = 0; f < 4; ++f) {
-      at[f] = static_cast<std::size_t>(rest % static_cast<std::int64_t>(candidates[f].size()));
-      rest /= static_cast<std::int64_t>(candidates[f].size());
-      const SurfaceSample& sample = sphere->samples()[static_cast<std::size_t>(candidates[f][at[f]])];
-      contacts.push_back(MakeContact(sample.p_OS - report.p_OCentroid, sample.n_O, request.mu));
-    }
-    bool coincident = false;
-    for (std::size_t i = 0; i < 4; ++i) {
-      for (std::size_t j = i + 1; j < 4; ++j) {
-        coincident = coincident || (contacts[i].p_OC - contacts[j].p_OC).norm() < separation;
-      }
-    }
-    if (coincident) continue;
-    const Grasp grasp(contacts);
-    if (CalcGeometricForceClosure(grasp, request.geometric).force_closure || solver.CalcForceClosure(grasp)) {
-      ++closed;
-      best_epsilon = std::max(best_epsilon, solver.CalcEpsilon(grasp));
-    }
-  }
+  const std::int64_t closed = CountClosedCombinations(*sphere, request, candidates, &best_epsilon);
   ASSERT_GT(closed, 0);
   ASSERT_LT(closed, distinct);  // a count that could be reached by accident is no test
 
-  for (const auto& [seed, threads] : {std::pair<std::uint64_t, int>{42, 1}, {7, 1}, {42, 2}}) {
-    SCOPED_TRACE("seed " + std::to_string(seed) + ", threads " + std::to_string(threads));
-    request.seed = seed;
-    request.threads = threads;
-    const PlanResult result = Plan(*sphere, request);
-    EXPECT_TRUE(result.stats.exhaustive);
-    EXPECT_FALSE(result.stats.search_cut);
-    EXPECT_EQ(result.stats.sets, distinct);
-    EXPECT_EQ(result.stats.force_closure, closed);
-    ASSERT_EQ(result.grasps.size(), 1u);
-    EXPECT_NEAR(result.grasps[0].epsilon, best_epsilon, kEpsilonTol);
-    ExpectValidGrasps(*sphere, request, result);
+  for (const std::int64_t max_sets : {3 * distinct, distinct}) {
+    for (const std::uint64_t seed : {42, 7}) {
+      SCOPED_TRACE("max_sets " + std::to_string(max_sets) + ", seed " + std::to_string(seed));
+      request.max_sets = max_sets;
+      request.seed = seed;
+      const PlanResult result = Plan(*sphere, request);
+      EXPECT_TRUE(result.stats.exhaustive);
+      EXPECT_EQ(result.stats.distinct_sets, distinct);
+      EXPECT_FALSE(result.stats.search_cut);
+      EXPECT_EQ(result.stats.sets, distinct);
+      EXPECT_EQ(result.stats.force_closure, closed);
+      ASSERT_EQ(result.grasps.size(), 1u);
+      EXPECT_NEAR(result.grasps[0].epsilon, best_epsilon, kEpsilonTol);
+      ExpectValidGrasps(*sphere, request, result);
+    }
   }
-  // One set more than max_sets allows: drawn at random, as many as asked.
+  // One set fewer than the regions allow: drawn at random, as many as asked.
   request.max_sets = distinct - 1;
   const PlanResult drawn = Plan(*sphere, request);
   EXPECT_FALSE(drawn.stats.exhaustive);
+  EXPECT_EQ(drawn.stats.distinct_sets, 0);
+  EXPECT_FALSE(drawn.stats.search_cut);
   EXPECT_EQ(drawn.stats.sets, distinct - 1);
+  // Cancelled before it starts: an exhaustive search cut at 0 sets.
+  request.max_sets = distinct;
+  const std::atomic<bool> cancel{true};
+  request.cancel = &cancel;
+  const PlanResult cancelled = Plan(*sphere, request);
+  EXPECT_TRUE(cancelled.stats.exhaustive);
+  EXPECT_TRUE(cancelled.stats.search_cut);
+  EXPECT_EQ(cancelled.stats.sets, 0);
+
+  // Enough distinct sets for two threads (one per 2048 sets): they share the
+  // work items of one bijection, and every set is still drawn once.
+  request.cancel = nullptr;
+  request.fingers[0].radius = 0.1;
+  const std::vector<std::vector<int>> wider = CandidatesOf(*sphere, request);
+  std::int64_t wider_distinct = 1;
+  for (const std::vector<int>& list : wider) wider_distinct *= static_cast<std::int64_t>(list.size());
+  ASSERT_GT(wider_distinct, 4096);
+  ASSERT_LT(wider_distinct, 100000);
+  const std::int64_t wider_closed = CountClosedCombinations(*sphere, request, wider, nullptr);
+  request.max_sets = 2 * wider_distinct;
+  request.threads = 2;
+  const PlanResult two = Plan(*sphere, request);
+  EXPECT_EQ(two.stats.threads, 2);
+  EXPECT_TRUE(two.stats.exhaustive);
+  EXPECT_EQ(two.stats.sets, wider_distinct);
+  EXPECT_EQ(two.stats.force_closure, wider_closed);
+  request.threads = 1;
+  const PlanResult one = Plan(*sphere, request);
+  ASSERT_EQ(one.grasps.size(), 1u);
+  ASSERT_EQ(two.grasps.size(), 1u);
+  EXPECT_EQ(one.grasps[0].set, two.grasps[0].set);
+  EXPECT_EQ(one.grasps[0].epsilon, two.grasps[0].epsilon);
 }
 
 // A finger pinned to one sample each: the one set is drawn once, not a million
@@ -747,6 +792,7 @@ TEST(PlannerTest, OneSamplePerFingerIsOneSet) {
   ASSERT_EQ(CandidatesOf(*sphere, request), (std::vector<std::vector<int>>{{pinned[0]}, {pinned[1]}, {pinned[2]}, {pinned[3]}}));
   const PlanResult result = Plan(*sphere, request);
   EXPECT_TRUE(result.stats.exhaustive);
+  EXPECT_EQ(result.stats.distinct_sets, 1);
   EXPECT_FALSE(result.stats.search_cut);
   EXPECT_EQ(result.stats.sets, 1);
   ASSERT_EQ(result.grasps.size(), 1u);  // the tetrahedron's corners close with mu 0.5

@@ -258,6 +258,7 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
   ws.unverified = st.unverified;
   ws.unique = st.unique;
   ws.exhaustive = st.exhaustive;
+  ws.distinct_sets = st.distinct_sets;
   ws.search_cut = st.search_cut;
   ws.limit_cut = st.limit_cut;
   ws.sample_ms = st.sample_ms;
@@ -309,6 +310,7 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
   st.unverified = ws.unverified;
   st.unique = ws.unique;
   st.exhaustive = ws.exhaustive;
+  st.distinct_sets = ws.distinct_sets;
   st.search_cut = ws.search_cut;
   st.limit_cut = ws.limit_cut;
   st.sample_ms = ws.sample_ms;

@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
     std::cerr << "graspctl: unknown verb '" << grasp::EscapeControls(verb) << "'\n" << kUsage;
     return 2;
   } catch (const graspctl::UsageError& e) {
-    std::cerr << "graspctl " << verb << ": " << e.message << "\n";
+    std::cerr << "graspctl " << verb << ": " << e.message << "\n";  // usage text, may span lines
     return 2;
   } catch (const std::invalid_argument& e) {
     // Escaped: messages repeat paths, file contents and what a service sent.

@@ -24,9 +24,10 @@ std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::Pl
                       : "";
   if (!stats.search_cut) return ranking_cut;
   // An exhaustive search draws each distinct set once, fewer than max_sets.
-  const std::string drawn = std::to_string(stats.sets) +
-                            (stats.exhaustive ? " of the regions' distinct sets"
-                                              : " of " + std::to_string(request.max_sets) + " sets");
+  const std::string drawn =
+      std::to_string(stats.sets) + " of " +
+      (stats.exhaustive ? std::to_string(stats.distinct_sets) + " distinct sets"
+                        : std::to_string(request.max_sets) + " sets");
   if (!ranking_cut.empty()) {
     return "note: the deadline stopped the search after " + drawn +
            " and cut the ranking: grasps may be missing, and min_mu is nan where no time was left";
@@ -84,9 +85,10 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
               static_cast<long long>(s.geometric), static_cast<long long>(s.cheap_rejected),
               static_cast<long long>(s.unverified), static_cast<long long>(s.exact),
               static_cast<long long>(s.force_closure), unique.c_str());
-  if (s.exhaustive && !s.search_cut) {
-    std::printf("the regions allow only %lld distinct sets: each was drawn once, not %lld at random\n",
-                static_cast<long long>(s.sets), static_cast<long long>(request.max_sets));
+  if (s.exhaustive) {
+    std::printf("the regions allow %lld distinct sets (at most the %lld asked for): each is drawn once, not at "
+                "random\n",
+                static_cast<long long>(s.distinct_sets), static_cast<long long>(request.max_sets));
   }
   std::printf("time ms: sample %.2f, classify %.2f, rank %.2f, total %.2f%s\n", s.sample_ms,
               s.classify_ms, s.rank_ms, s.total_ms, context.time_suffix.c_str());

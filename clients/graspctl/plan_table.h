@@ -25,8 +25,7 @@ std::string FormatEpsilon(double epsilon);
 /// The note that a time budget, a deadline or a cancel stopped the search
 /// (PlanStats::search_cut; the grasps then depend on the machine's speed): "note:
 /// the time budget or deadline stopped the search after N of M sets; grasps
-/// depend on the machine's speed" ("N of the regions' distinct sets" when
-/// exhaustive); or that a deadline cut the ranking (PlanStats::limit_cut), with or
+/// depend on the machine's speed" ("N of D distinct sets" when exhaustive); or that a deadline cut the ranking (PlanStats::limit_cut), with or
 /// without the search. Empty when the search drew every set and the ranking was
 /// not cut.
 std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::PlanStats& stats);

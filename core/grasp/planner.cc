@@ -400,7 +400,9 @@ constexpr std::array<std::array<int, 4>, 4> kThumbSubsets = {
 // sets again (a million copies of the only one); each is then drawn once, in an
 // order that the seed scrambles: set s is the mixed-radix number
 // (s * multiplier + offset) mod total, one digit per finger, a bijection of
-// [0, total) as the multiplier is coprime to total.
+// [0, total) as the multiplier is coprime to total. Both come from the seed; the
+// multiplier lies in the middle half of [0, total), so that consecutive sets land
+// far apart (a cut search then still spreads over the regions).
 struct SetOrder {
   bool exhaustive{false};
   std::int64_t total{0};  // sets to draw: max_sets, or every distinct set
@@ -423,13 +425,12 @@ SetOrder MakeSetOrder(const std::vector<FingerCandidates>& candidates, std::int6
   order.exhaustive = true;
   order.total = distinct;
   const std::uint64_t total = static_cast<std::uint64_t>(distinct);
-  // Near total / golden ratio, so that consecutive sets land far apart.
-  constexpr double kInverseGoldenRatio = 0.6180339887498949;
-  std::uint64_t multiplier =
-      std::max<std::uint64_t>(1, static_cast<std::uint64_t>(kInverseGoldenRatio * static_cast<double>(total)) % total);
-  while (std::gcd(multiplier, total) != 1) ++multiplier;
+  std::uint64_t state = seed_base;
+  std::uint64_t multiplier = total / 4 + SplitMix64(&state) % (total / 2 + 1);
+  // Coprime to total: below 2^32 one lies within a few dozen steps (Jacobsthal).
+  while (std::gcd(multiplier, total) != 1) multiplier = multiplier + 1 < total ? multiplier + 1 : 1;
   order.multiplier = multiplier;
-  order.offset = seed_base % total;
+  order.offset = SplitMix64(&state) % total;
   return order;
 }
 
@@ -546,12 +547,14 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
     const std::int64_t end = std::min(begin + kChunkSets, order.total);
     const std::size_t found_before = out->found.size();
     for (std::int64_t s = begin; s < end; ++s) {
-      std::uint64_t state = in.seed_base ^ (static_cast<std::uint64_t>(s) * 0xD1B54A32D192ED03ULL);
-      // No overflow: s, multiplier and offset are below total <= 2^32.
-      std::uint64_t digits =
-          order.exhaustive ? (static_cast<std::uint64_t>(s) * order.multiplier + order.offset) %
-                                 static_cast<std::uint64_t>(order.total)
-                           : 0;
+      // Exhaustive: the digits of set s. No overflow: s, multiplier and offset
+      // are below total <= 2^32. Else the generator's state for set s.
+      std::uint64_t digits = 0, state = 0;
+      if (order.exhaustive) {
+        digits = (static_cast<std::uint64_t>(s) * order.multiplier + order.offset) % static_cast<std::uint64_t>(order.total);
+      } else {
+        state = in.seed_base ^ (static_cast<std::uint64_t>(s) * 0xD1B54A32D192ED03ULL);
+      }
       for (int f = 0; f < n; ++f) {
         const FingerCandidates& list = candidates[static_cast<std::size_t>(f)];
         std::size_t index;
@@ -1601,6 +1604,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   }
   stats.sets = counts.sets;
   stats.exhaustive = set_order.exhaustive;
+  stats.distinct_sets = set_order.exhaustive ? set_order.total : 0;
   stats.search_cut = counts.sets < set_order.total;
   stats.cheap_rejected = counts.cheap_rejected;
   stats.coplanar = counts.coplanar;

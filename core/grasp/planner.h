@@ -32,8 +32,9 @@
 // computed, sorted (epsilon descending, then set), near-duplicates merged greedily.
 //
 // Determinism: set s is drawn from a counter-based generator seeded by (seed, s)
-// and results are merged in set order, so without a time budget the result
-// depends only on (object, request minus threads). With a time budget the number
+// (or, when the regions allow at most max_sets distinct sets, decoded from a
+// seed-dependent bijection of s) and results are merged in set order, so without
+// a time budget the result depends only on (object, request minus threads). With a time budget the number
 // of sets drawn, hence the result, depends on the machine's speed.
 
 #include <array>
@@ -98,8 +99,10 @@ struct PlanRequest {
   double mu{0.5};                     ///< friction coefficient, finite, > 0
   /// Budget of contact sets drawn (> 0), at random with repetition. When the
   /// regions allow at most this many distinct sets (the product of the fingers'
-  /// sample counts), each of them is drawn once instead, in a seed-dependent
-  /// order (PlanStats::exhaustive).
+  /// sample counts), and at most 2^32, each of them is drawn once instead
+  /// (PlanStats::exhaustive). The seed then only orders them: it decides which
+  /// are drawn when a budget cuts the search, and which of equal-epsilon grasps
+  /// (the same points with fingers swapped) ranks first.
   std::int64_t max_sets{10000};
   /// Wall-time budget of the search and the ranking, from the start of Plan();
   /// <= 0 means none (NaN is an error). The search stops drawing sets once its
@@ -205,11 +208,14 @@ struct PlanStats {
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
   int threads{0};  ///< worker threads used
-  /// The regions allow at most max_sets distinct sets, and the search drew each
-  /// once (sets is their number, unless search_cut).
+  /// The regions allow at most max_sets (and 2^32) distinct sets: the search
+  /// drew each once, rather than max_sets at random.
   bool exhaustive{false};
+  /// When exhaustive, the number of distinct sets (sets equals it unless
+  /// search_cut); 0 otherwise.
+  std::int64_t distinct_sets{0};
   /// The time budget, the hard limit or cancel stopped the search before it had
-  /// drawn all its sets (max_sets, or every distinct set when exhaustive).
+  /// drawn all its sets (max_sets, or distinct_sets when exhaustive).
   bool search_cut{false};
   /// PlanRequest::hard_limit_ms ended the ranking (or min_mu) before it was done:
   /// grasps may be missing or lack min_mu.

@@ -303,6 +303,7 @@ json PlanStatsToJson(const PlanStats& stats) {
           {"unique", stats.unique},
           {"epsilons", stats.epsilons},
           {"exhaustive", stats.exhaustive},
+          {"distinct_sets", stats.distinct_sets},
           {"search_cut", stats.search_cut},
           {"limit_cut", stats.limit_cut},
           {"sample_ms", stats.sample_ms},

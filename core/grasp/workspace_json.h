@@ -64,7 +64,8 @@ nlohmann::json ObjectReportToJson(const ObjectReport& report);
 nlohmann::json PlannedGraspToJson(const PlannedGrasp& grasp);
 
 /// {"sets", "cheap_rejected", "coplanar", "antipodal", "geometric", "exact",
-///  "unverified", "force_closure", "unique", "epsilons", "exhaustive", "search_cut", "limit_cut",
+///  "unverified", "force_closure", "unique", "epsilons", "exhaustive", "distinct_sets", "search_cut",
+///  "limit_cut",
 ///  "sample_ms", "classify_ms", "rank_ms", "total_ms"}
 /// ("unique" -1: not counted, see PlanStats::unique).
 nlohmann::json PlanStatsToJson(const PlanStats& stats);

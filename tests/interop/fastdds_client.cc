@@ -484,7 +484,9 @@ class Client {
               {"force_closure", s.force_closure()},
               {"unique", s.unique()},
               {"exhaustive", s.exhaustive()},
+              {"distinct_sets", s.distinct_sets()},
               {"search_cut", s.search_cut()},
+              {"limit_cut", s.limit_cut()},
               {"total_ms", s.total_ms()},
               {"service_ms", s.service_ms()}}}});
     }

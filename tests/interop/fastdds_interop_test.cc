@@ -280,6 +280,14 @@ void ExpectSameGraspsPassingTheExactTest(const Json& reply, const PlanReply& ref
   ASSERT_EQ(reply.at("status"), "OK") << reply.at("message");
   EXPECT_EQ(reply.at("message"), "");
   EXPECT_EQ(reply.at("stats").at("sets"), call.request.max_sets);
+  // The flags between the counts and the times, where an alignment mismatch would show.
+  EXPECT_EQ(reply.at("stats").at("exhaustive"), reference.result.stats.exhaustive);
+  EXPECT_EQ(reply.at("stats").at("distinct_sets"), reference.result.stats.distinct_sets);
+  EXPECT_EQ(reply.at("stats").at("search_cut"), reference.result.stats.search_cut);
+  EXPECT_EQ(reply.at("stats").at("limit_cut"), reference.result.stats.limit_cut);
+  const double total_ms = reply.at("stats").at("total_ms").get<double>();
+  EXPECT_GT(total_ms, 0.0);
+  EXPECT_LT(total_ms, 60000.0);
   const Json& grasps = reply.at("grasps");
   ASSERT_FALSE(grasps.empty());
   EXPECT_LE(grasps.size(), static_cast<std::size_t>(call.request.top_k));

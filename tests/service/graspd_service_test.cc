@@ -274,6 +274,13 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   PlanCall call = SphereCall();
   call.object = "anvil";
   expect(call, ReplyStatus::kUnknownObject, "object 'anvil' is not in the catalogue");
+  // A request field the message repeats comes back escaped: clients print it.
+  call = SphereCall();
+  call.request.fingers[1].finger = "in\x1b[2Jdex";
+  call.request.fingers[1].shape = FingerRegion::Shape::kSphere;
+  call.request.fingers[1].center_P = Eigen::Vector3d(5, 5, 5);
+  call.request.fingers[1].radius = 0.1;
+  expect(call, ReplyStatus::kBadRequest, "finger 'in\\x1b[2Jdex' region contains no surface sample");
   call = SphereCall();
   call.request.mu = std::numeric_limits<double>::quiet_NaN();
   expect(call, ReplyStatus::kBadRequest, "mu");

@@ -525,6 +525,9 @@ TEST(ObjectNameTest, ReadableNamesOnly) {
       {"a\xef\xb7\x90", "noncharacter U+FDD0 at byte 1"},
       {"\xf4\x8f\xbf\xbe", "noncharacter U+10FFFE at byte 0"},
       {"\xcc\x81mug", "begins with the combining mark U+0301"},  // an acute accent on nothing
+      {"mug\xef\xb8\x8f", "invisible format character U+FE0F at byte 3"},       // variation selector
+      {"m\xe3\x85\xa4g", "invisible format character U+3164 at byte 1"},        // Hangul filler
+      {"a\xcd\x8f" "b", "invisible format character U+034F at byte 1"},          // grapheme joiner
   };
   for (const auto& b : bad) {
     const std::string error = ErrorOf([&] { CheckObjectName(b.name); });

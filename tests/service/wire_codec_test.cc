@@ -124,6 +124,11 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   in.result.stats.force_closure = 11;
   in.result.stats.epsilons = 7;
   in.result.stats.total_ms = 12.5;
+  // The flags differ from each other and from their defaults, so a swap shows.
+  in.result.stats.exhaustive = true;
+  in.result.stats.distinct_sets = 100;
+  in.result.stats.search_cut = false;
+  in.result.stats.limit_cut = true;
   in.queue_ms = 3;
   in.service_ms = 20;
   const PlanReplyEncoder encoder(SomeId(9), 5, in);
@@ -154,6 +159,10 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   EXPECT_EQ(out.result.stats.force_closure, 11);
   EXPECT_EQ(out.result.stats.epsilons, 7);
   EXPECT_EQ(out.result.stats.total_ms, 12.5);
+  EXPECT_TRUE(out.result.stats.exhaustive);
+  EXPECT_EQ(out.result.stats.distinct_sets, 100);
+  EXPECT_FALSE(out.result.stats.search_cut);
+  EXPECT_TRUE(out.result.stats.limit_cut);
   EXPECT_EQ(out.message, in.message);
   EXPECT_EQ(out.queue_ms, 3);
   EXPECT_EQ(out.service_ms, 20);
