@@ -224,8 +224,11 @@ double ForceClosureSolver::CalcMinFriction(const Grasp& grasp) {
   double lo = kMinFrictionFloor * hi;
   if (closes_at(lo)) return lo;
   // Closed at own friction implies closed at the common largest mu (monotone),
-  // save for the margin; keep hi verified.
-  if (!closes_at(hi)) return hi;
+  // save for the margin; keep hi verified (unless every contact has it: then it
+  // is the wrench space just decided).
+  const bool common_mu = std::all_of(grasp.contacts().begin(), grasp.contacts().end(),
+                                     [hi](const Contact& c) { return c.mu == hi; });
+  if (!common_mu && !closes_at(hi)) return hi;
   while (hi > lo * (1.0 + kMinFrictionRelPrecision)) {
     const double mid = std::sqrt(lo * hi);
     if (closes_at(mid)) {
