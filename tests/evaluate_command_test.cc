@@ -187,7 +187,7 @@ TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
        "", "grasp 1, contact 0: normal"},
       {R"({"mu": -1, "grasps": [)" + good + "]}", "", "grasp 0, contact 0: mu -1"},
       // Beyond kMaxFriction the cone is numerically a half-space: refused, not misjudged.
-      {R"({"mu": 2e12, "grasps": [)" + good + "]}", "", "grasp 0, contact 0: mu 2e+12 is not a friction coefficient in (0, 1000]"},
+      {R"({"mu": 2e12, "grasps": [)" + good + "]}", "", "grasp 0, contact 0: mu 2e+12 is not a friction coefficient in [1e-04, 1000]"},
       {R"({"mu": 0.6, "grasps": [[{"point":[1e308,0,0],"normal":[-1,0,0]},{"point":[-1,0,0],"normal":[1,0,0]}]]})", "",
        "grasp 0, contact 0: point [1e+308, 0, 0] is farther than 1e+06 m"},
       {R"({"mu": 0.6, "grasps": [[{"point":[0,0,1],"normal":[0,0,-1]}]]})", "", "grasp 0: has 1 contacts"},

@@ -179,8 +179,8 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
 // The table prints a tiny epsilon readably while --json keeps full precision,
 // and a search that drew every set has no note.
 TEST(PlanOptionsTest, LocalTableOfLowFriction) {
-  constexpr double kLowMu = 1e-6;
-  const std::string common = "plan --local --object sphere:radius=0.1 --mu 1e-6 --candidates 2000 --top 1 "
+  constexpr double kLowMu = 1e-4;  // the least accepted
+  const std::string common = "plan --local --object sphere:radius=0.1 --mu 1e-4 --candidates 2000 --top 1 "
                              "--seed 3 --samples 2000 --threads 1";
   const CommandRun table = RunGraspctl(common);
   ASSERT_EQ(table.status, 0) << table.err;

@@ -368,6 +368,11 @@ TEST(PlannerTest, BadRequestsNameTheField) {
   ExpectInvalid(plan(r), "mu nan");
   r.mu = -1;
   ExpectInvalid(plan(r), "mu -1");
+  // So little friction that rounding would decide (closed at 1e-12, epsilon 0).
+  r.mu = 1e-12;
+  ExpectInvalid(plan(r), "mu 1e-12 is not a friction coefficient in [1e-04, 1000]");
+  r.mu = kMinFriction;
+  EXPECT_NO_THROW(Plan(*sphere, r));
   r = FourAnywhere();
   r.fingers.resize(1);
   ExpectInvalid(plan(r), "fingers: 1 given");

@@ -157,10 +157,7 @@ int RunEvaluate(Args args) {
   options.threads = static_cast<int>(parser.Int("threads").value_or(1));
   options.quality = !parser.Has("no-quality");
   const std::optional<double> mu_override = parser.Double("mu");
-  if (mu_override && !(*mu_override > 0.0)) {
-    throw UsageError{"--mu must be a finite friction coefficient > 0, got " +
-                     std::to_string(*mu_override)};
-  }
+  if (mu_override) grasp::ValidateFriction(*mu_override, "--mu");
   std::optional<double> length = parser.Double("length");
   if (length && !(*length > 0.0)) {
     throw UsageError{"--length must be a length > 0 in metres, got " + std::to_string(*length)};

@@ -35,10 +35,10 @@ void CheckReach(const Eigen::Vector3d& p, const std::string& what) {
 }  // namespace
 
 void ValidateFriction(double mu, const std::string& what) {
-  if (!std::isfinite(mu) || !(mu > 0.0) || mu > kMaxFriction) {
-    throw std::invalid_argument(what + ": mu " + internal::FormatNumber(mu) +
-                                " is not a friction coefficient in (0, " +
-                                internal::FormatNumber(kMaxFriction) + "]");
+  if (!std::isfinite(mu) || !(mu >= kMinFriction) || mu > kMaxFriction) {
+    throw std::invalid_argument(what + ": mu " + internal::FormatNumber(mu) + " is not a friction coefficient in [" +
+                                internal::FormatNumber(kMinFriction) + ", " + internal::FormatNumber(kMaxFriction) +
+                                "]");
   }
 }
 

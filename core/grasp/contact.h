@@ -24,12 +24,17 @@ inline constexpr int kMaxContacts = 8;
 /// Largest friction coefficient accepted. Beyond it the cone is numerically a
 /// half-space (cos(atan(mu)) < 1e-3) and no physical contact behaves so.
 inline constexpr double kMaxFriction = 1000.0;
+/// Smallest friction coefficient accepted. The friction cones are then so thin
+/// that rounding, not the contacts, decides force closure (four contacts on two
+/// faces of a box were called closed at mu 1e-12, with epsilon 0); no physical
+/// contact has so little, and min_mu's search stops 1e-4 below it (kMinFrictionFloor).
+inline constexpr double kMinFriction = 1e-4;
 /// Largest contact distance from the reference point accepted, in metres; it keeps
 /// every product the tests form far from overflow.
 inline constexpr double kMaxCoordinate = 1e6;
 
-/// @throws std::invalid_argument naming `what` unless mu is finite, > 0 and
-/// <= kMaxFriction.
+/// @throws std::invalid_argument naming `what` unless mu is in [kMinFriction,
+/// kMaxFriction].
 void ValidateFriction(double mu, const std::string& what);
 
 /// One point contact with friction. Construct through MakeContact() to get a
@@ -44,7 +49,7 @@ struct Contact {
 /// (normalised here) and a friction coefficient.
 /// @throws std::invalid_argument naming `what` (e.g. "grasp 3, contact 1") and the
 ///         field when a coordinate is NaN or infinite, the point is farther than
-///         kMaxCoordinate, the normal is zero, or mu is not in (0, kMaxFriction].
+///         kMaxCoordinate, the normal is zero, or mu is not in [kMinFriction, kMaxFriction].
 Contact MakeContact(const Eigen::Vector3d& p_OC, const Eigen::Vector3d& normal_O,
                     double mu, const std::string& what = "contact");
 
