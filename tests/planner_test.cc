@@ -373,6 +373,12 @@ TEST(PlannerTest, BadRequestsNameTheField) {
   ExpectInvalid(plan(r), "mu 1e-12 is not a friction coefficient in [1e-04, 1000]");
   r.mu = kMinFriction;
   EXPECT_NO_THROW(Plan(*sphere, r));
+  // Finger names are printed and sent over DDS: the names' rule, locally too.
+  PlanRequest named = FourAnywhere();
+  named.fingers[2].finger = "mid\xe2\x80\xae" "dle";
+  ExpectInvalid(plan(named), "plan request: finger 2 name \"mid\\u{202E}dle\": invisible format character U+202E");
+  named.fingers[2].finger = std::string(kMaxFingerNameBytes + 1, 'm');
+  ExpectInvalid(plan(named), "33 bytes long, more than the limit of 32");
   r = FourAnywhere();
   r.fingers.resize(1);
   ExpectInvalid(plan(r), "fingers: 1 given");

@@ -1,5 +1,6 @@
 #include "grasp/planner.h"
 #include "grasp/internal/error_format.h"
+#include "grasp/text_escape.h"
 
 #include <algorithm>
 #include <array>
@@ -112,7 +113,7 @@ std::string FormatDegrees(double radians) {
 }
 
 std::string FingerWhat(const FingerRegion& region, std::size_t index) {
-  return "finger " + std::to_string(index) + " '" + region.finger + "'";
+  return "finger " + std::to_string(index) + " '" + EscapeName(region.finger) + "'";
 }
 
 // SplitMix64 (Steele, Lea & Flood 2014): a tiny counter-based generator whose
@@ -145,6 +146,8 @@ void CheckFields(const PlanRequest& request) {
       throw std::invalid_argument("plan request: finger " + std::to_string(i) +
                                   ": name is empty");
     }
+    // Printed in tables and messages, and sent over DDS: the names' rule.
+    CheckReadableName(region.finger, kMaxFingerNameBytes, "plan request: finger " + std::to_string(i) + " name");
     for (std::size_t j = 0; j < i; ++j) {
       if (request.fingers[j].finger == region.finger) {
         throw std::invalid_argument(what + ": name is also used by finger " + std::to_string(j));
@@ -308,7 +311,7 @@ std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const P
                 " deg of the approach direction";
         }
       }
-      throw std::invalid_argument("plan request: finger '" + region.finger +
+      throw std::invalid_argument("plan request: finger '" + EscapeName(region.finger) +
                                   "' region contains no surface sample (of " +
                                   std::to_string(samples.size()) + ")" + why);
     }

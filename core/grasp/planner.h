@@ -64,6 +64,9 @@ enum class Method {
 Method ParseMethod(const std::string& text);
 const char* MethodName(Method method);
 
+/// Longest finger name, bytes (graspd::MAX_FINGER_NAME_LENGTH).
+inline constexpr std::size_t kMaxFingerNameBytes = 32;
+
 /// Fewest and most fingers a request may have.
 inline constexpr int kMinFingers = 2;
 inline constexpr int kMaxFingers = 5;
@@ -71,7 +74,9 @@ inline constexpr int kMaxFingers = 5;
 /// Where one finger may touch, in the planning frame P.
 struct FingerRegion {
   enum class Shape { kAnywhere, kBox, kSphere };
-  std::string finger;                 ///< name, e.g. "thumb", "index"; unique, non-empty
+  /// Name, e.g. "thumb", "index": unique, and a readable name of at most
+  /// kMaxFingerNameBytes (CheckReadableName).
+  std::string finger;
   Shape shape{Shape::kAnywhere};
   Eigen::Vector3d box_min_P{Eigen::Vector3d::Zero()};  ///< kBox corners, metres (closed box)
   Eigen::Vector3d box_max_P{Eigen::Vector3d::Zero()};

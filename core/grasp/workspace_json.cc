@@ -1,5 +1,6 @@
 #include "grasp/workspace_json.h"
 #include "grasp/internal/error_format.h"
+#include "grasp/text_escape.h"
 
 #include <cmath>
 #include <initializer_list>
@@ -112,7 +113,7 @@ FingerRegion ParseFinger(const json& finger, std::size_t index) {
     Fail(where, "name must be a non-empty string, got " + internal::DescribeJson(name));
   }
   region.finger = name.get<std::string>();
-  where = "fingers[" + std::to_string(index) + "] '" + region.finger + "': ";
+  where = "fingers[" + std::to_string(index) + "] '" + EscapeName(region.finger) + "': ";
   CheckKeys(finger, where, "", {"name", "box", "sphere", "approach"});
   if (finger.contains("box") && finger.contains("sphere")) {
     Fail(where, "has both box and sphere; give at most one region shape");
@@ -192,7 +193,7 @@ Workspace ParseWorkspace(const json& document) {
     FingerRegion region = ParseFinger(fingers[i], i);
     for (std::size_t j = 0; j < workspace.fingers.size(); ++j) {
       if (workspace.fingers[j].finger == region.finger) {
-        Fail("fingers[" + std::to_string(i) + "] '" + region.finger + "': ",
+        Fail("fingers[" + std::to_string(i) + "] '" + EscapeName(region.finger) + "': ",
              "name is also used by fingers[" + std::to_string(j) + "]");
       }
     }

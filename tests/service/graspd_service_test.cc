@@ -280,7 +280,7 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   call.request.fingers[1].shape = FingerRegion::Shape::kSphere;
   call.request.fingers[1].center_P = Eigen::Vector3d(5, 5, 5);
   call.request.fingers[1].radius = 0.1;
-  expect(call, ReplyStatus::kBadRequest, "finger 'in\\x1b[2Jdex' region contains no surface sample");
+  expect(call, ReplyStatus::kBadRequest, "finger 1 name \"in\\x1b[2Jdex\": control character U+001B at byte 2");
   call = SphereCall();
   call.request.mu = std::numeric_limits<double>::quiet_NaN();
   expect(call, ReplyStatus::kBadRequest, "mu");
@@ -310,7 +310,7 @@ TEST_F(GraspdServiceTest, BadRequestsNameTheFieldAndTheServiceKeepsServing) {
   }
   call = SphereCall();
   call.object = "";
-  expect(call, ReplyStatus::kBadRequest, "object_name \"\": an object needs a non-empty name");
+  expect(call, ReplyStatus::kBadRequest, "object_name \"\": a name must not be empty");
   call.object = "ball\n";
   expect(call, ReplyStatus::kBadRequest, "object_name \"ball\\x0a\": control character U+000A at byte 4");
   call = SphereCall();  // the planning frame far from everything

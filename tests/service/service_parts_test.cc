@@ -504,7 +504,7 @@ TEST(ObjectNameTest, ReadableNamesOnly) {
   const struct {
     std::string name, message;
   } bad[] = {
-      {"", "name \"\": an object needs a non-empty name"},
+      {"", "name \"\": a name must not be empty"},
       {std::string(129, 'x'), "129 bytes long, more than the limit of 128"},
       {"line1\nline2", "name \"line1\\x0aline2\": control character U+000A at byte 5"},
       {"x\x1b[2J", "control character U+001B at byte 1"},
