@@ -8,6 +8,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
@@ -235,8 +236,12 @@ GraspdConfig ParseGraspdArgs(const std::vector<std::string>& args) {
     ApplyConfigJson(text.str(), fs::absolute(file).parent_path(), config);
   }
   const bool root_from_config = !config.service.model_root.empty();
+  std::set<std::string> given;  // options that take one value: a second is an error, not an override
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& arg = args[i];
+    if ((arg == "--domain" || arg == "--threads" || arg == "--models-unit") && !given.insert(arg).second) {
+      throw std::invalid_argument(arg + " is given twice");
+    }
     const auto value = [&]() -> const std::string& {
       if (i + 1 >= args.size()) throw std::invalid_argument(arg + " needs a value");
       return args[++i];

@@ -167,6 +167,10 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
       {"plan --object ball --mu 0.5 --samples 100", "option --samples applies only with --local"},
       {"plan --object ball --mu 0.5 --sample-seed 3", "option --sample-seed applies only with --local"},
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --bogus 1", "unknown option --bogus"},
+      // A second value is an error, not an override (nor silently ignored).
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --mu 0.3", "option --mu is given twice"},
+      {"plan --object ball --mu 0.5 --domain 11 --domain 233", "option --domain is given twice"},
+      {"plan --local --object sphere:radius=0.1 --mu 0.5 --json --json", "option --json is given twice"},
   };
   for (const Case& c : cases) {
     const CommandRun run = RunGraspctl(c.arguments);

@@ -18,6 +18,10 @@ ArgParser::ArgParser(Args args, const std::set<std::string>& valued,
       name = name.substr(0, eq);
     }
     const std::string key = name.substr(2);
+    // A script that appends an override would otherwise get the first value.
+    if (values_.count(key) > 0 && (flags.count(key) > 0 || valued.count(key) > 0)) {
+      throw UsageError{"option " + name + " is given twice"};
+    }
     if (flags.count(key) > 0) {
       if (value) throw UsageError{"option " + name + " takes no value"};
       values_.emplace(key, "");
@@ -63,13 +67,6 @@ std::optional<std::int64_t> ArgParser::Int(const std::string& name) const {
     throw UsageError{"option --" + name + " needs an integer, got '" + *text + "'"};
   }
   return value;
-}
-
-std::vector<std::string> ArgParser::All(const std::string& name) const {
-  std::vector<std::string> out;
-  const auto range = values_.equal_range(name);
-  for (auto it = range.first; it != range.second; ++it) out.push_back(it->second);
-  return out;
 }
 
 }  // namespace graspctl

@@ -27,11 +27,8 @@ class ArgParser {
   std::optional<std::string> String(const std::string& name) const;
   std::optional<double> Double(const std::string& name) const;
   std::optional<std::int64_t> Int(const std::string& name) const;
-  /// Every value given for a repeatable option, in order.
-  std::vector<std::string> All(const std::string& name) const;
-
  private:
-  std::multimap<std::string, std::string> values_;
+  std::map<std::string, std::string> values_;  // each option at most once
 };
 
 }  // namespace graspctl

@@ -344,6 +344,12 @@ TEST(GraspdConfigTest, CommandLine) {
             std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--domain", "999"}); }).find("domain 999"), std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--bogus"}); }).find("unknown option '--bogus'"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--domain", "3", "--domain", "4"}); }).find("--domain is given twice"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--threads", "2", "--threads", "2"}); }).find("--threads is given twice"),
+            std::string::npos);
+  // Repeatable: objects and folders.
+  EXPECT_EQ(ParseGraspdArgs({"--object", "a=sphere:radius=0.1", "--object", "b=sphere:radius=0.2"}).objects.size(), 2u);
   EXPECT_EQ(ParseGraspdArgs({"--models", "m"}).models_unit, LengthUnit::kMetre);
   EXPECT_EQ(ParseGraspdArgs({"--models", "m", "--models-unit", "mm"}).models_unit, LengthUnit::kMillimetre);
   EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--models-unit", "inch"}); }).find("--models-unit: "), std::string::npos);
