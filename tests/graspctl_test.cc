@@ -171,6 +171,8 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --mu 0.3", "option --mu is given twice"},
       {"plan --object ball --mu 0.5 --domain 11 --domain 233", "option --domain is given twice"},
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --json --json", "option --json is given twice"},
+      {"plan --object ball --mu 0.5 --deadline-ms 0", "option --deadline-ms must be > 0 (leave it out for graspd's default), got 0"},
+      {"load --name '' --primitive sphere:radius=0.1", "option --name: an object name must not be empty"},
   };
   for (const Case& c : cases) {
     const CommandRun run = RunGraspctl(c.arguments);

@@ -31,6 +31,7 @@
 
 #include "grasp/client.h"
 #include "grasp/dds_entities.h"
+#include "grasp/internal/error_format.h"
 #include "grasp/text_escape.h"
 #include "grasp/workspace_json.h"
 #define GRASPCTL_HAS_DDS 1
@@ -249,7 +250,11 @@ int RunPlanOnline(Args args) {
   }
   if (const std::optional<std::string> method = parser.String("method")) r.method = grasp::ParseMethod(*method);
   r.exact.cone_edges = int32_option("cone-edges", 0);
-  call.deadline_ms = parser.Double("deadline-ms").value_or(0.0);
+  call.deadline_ms = parser.Double("deadline-ms").value_or(0.0);  // 0: graspd's default
+  if (parser.Has("deadline-ms") && !(call.deadline_ms > 0.0)) {
+    throw UsageError{"option --deadline-ms must be > 0 (leave it out for graspd's default), got " +
+                     grasp::internal::FormatNumber(call.deadline_ms)};
+  }
   if (const std::optional<std::string> path = parser.String("workspace")) {
     if (parser.Has("fingers")) {
       throw UsageError{"options --workspace and --fingers exclude each other (the workspace lists the fingers)"};
@@ -345,7 +350,8 @@ int RunLoad(Args args) {
                           "timeout-ms"},
                          {"json", "wait-through-restart"});
   const std::optional<std::string> name = parser.String("name");
-  if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
+  if (!name) throw UsageError{"option --name NAME is required"};
+  if (name->empty()) throw UsageError{"option --name: an object name must not be empty"};
   const int sources = static_cast<int>(parser.Has("file")) + static_cast<int>(parser.Has("mesh")) +
                       static_cast<int>(parser.Has("primitive"));
   if (sources != 1) throw UsageError{"give exactly one of --file PATH, --mesh LOCAL_FILE, --primitive SPEC"};
@@ -409,7 +415,8 @@ int RunUnload(Args args) {
   if (WantsHelp(args, kUnloadHelp, true)) return 0;
   const ArgParser parser(args, {"name", "domain", "timeout-ms"}, {"json", "wait-through-restart"});
   const std::optional<std::string> name = parser.String("name");
-  if (!name || name->empty()) throw UsageError{"option --name NAME is required"};
+  if (!name) throw UsageError{"option --name NAME is required"};
+  if (name->empty()) throw UsageError{"option --name: an object name must not be empty"};
   const milliseconds timeout = TimeoutOf(parser, kDefaultTimeoutMs);
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);

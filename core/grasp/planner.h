@@ -213,8 +213,9 @@ struct PlanStats {
   /// force-closure sets; merging, sorting and min_mu; all of Plan().
   double sample_ms{0}, classify_ms{0}, rank_ms{0}, total_ms{0};
   int threads{0};  ///< worker threads used
-  /// The regions allow at most max_sets (and 2^32) distinct sets: the search
-  /// drew each once, rather than max_sets at random.
+  /// The regions allow at most max_sets (and 2^32) distinct sets, so the search
+  /// enumerated them instead of drawing max_sets at random: each is drawn at most
+  /// once, and all of them unless search_cut.
   bool exhaustive{false};
   /// When exhaustive, the number of distinct sets (sets equals it unless
   /// search_cut); 0 otherwise.
