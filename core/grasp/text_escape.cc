@@ -1,11 +1,15 @@
 #include "grasp/text_escape.h"
 
+#include <cstdint>
 #include <cstdio>
 #include <stdexcept>
 
 namespace grasp {
-namespace internal {
+namespace {
 
+// The code point starting at text[*at] (advancing *at past it), or -1 for a
+// byte that does not start a valid UTF-8 sequence (overlong forms and
+// surrogates included; *at is then unchanged). Precondition: *at < text.size().
 std::int32_t NextCodePoint(std::string_view text, std::size_t* at) {
   const auto byte = [&](std::size_t i) { return static_cast<std::uint8_t>(text[i]); };
   const std::uint8_t lead = byte(*at);
@@ -35,6 +39,7 @@ std::int32_t NextCodePoint(std::string_view text, std::size_t* at) {
   return code;
 }
 
+// C0, DEL and C1 control characters.
 bool IsControl(std::int32_t code) { return code < 0x20 || (code >= 0x7f && code <= 0x9f); }
 
 // Invisible characters that change how text around them looks (Unicode's format
@@ -52,10 +57,6 @@ bool IsInvisible(std::int32_t code) {
 // Code points Unicode reserves never to be characters (U+FFFE, U+FFFF and their
 // like in every plane, U+FDD0..FDEF): not text.
 bool IsNoncharacter(std::int32_t code) { return (code >= 0xfdd0 && code <= 0xfdef) || (code & 0xfffe) == 0xfffe; }
-
-}  // namespace internal
-
-namespace {
 
 // The combining diacritical mark blocks (not every combining character of
 // Unicode, which would need its tables): a mark with nothing before it to
@@ -88,13 +89,13 @@ std::string Escape(std::string_view text, bool quotes) {
   std::string out;
   for (std::size_t at = 0; at < text.size();) {
     const std::size_t start = at;
-    const std::int32_t code = internal::NextCodePoint(text, &at);
+    const std::int32_t code = NextCodePoint(text, &at);
     if (code < 0) {
       at = start + 1;  // one bad byte
       AppendHex(text.substr(start, 1), &out);
-    } else if (internal::IsControl(code) || (quotes && (code == '"' || code == '\\'))) {
+    } else if (IsControl(code) || (quotes && (code == '"' || code == '\\'))) {
       AppendHex(text.substr(start, at - start), &out);
-    } else if (internal::IsInvisible(code) || internal::IsNoncharacter(code)) {
+    } else if (IsInvisible(code) || IsNoncharacter(code)) {
       char escaped[16];
       std::snprintf(escaped, sizeof escaped, "\\u{%04X}", static_cast<unsigned>(code));
       out += escaped;
@@ -125,13 +126,13 @@ void CheckReadableName(std::string_view name, std::size_t max_bytes, const std::
   std::int32_t first = -1, last = -1;
   for (std::size_t at = 0; at < name.size();) {
     const std::size_t start = at;
-    const std::int32_t code = internal::NextCodePoint(name, &at);
+    const std::int32_t code = NextCodePoint(name, &at);
     if (code < 0) fail("not valid UTF-8 at byte " + std::to_string(start));
-    if (internal::IsControl(code)) fail("control character " + CodeName(code) + " at byte " + std::to_string(start));
-    if (internal::IsInvisible(code)) {
+    if (IsControl(code)) fail("control character " + CodeName(code) + " at byte " + std::to_string(start));
+    if (IsInvisible(code)) {
       fail("invisible format character " + CodeName(code) + " at byte " + std::to_string(start));
     }
-    if (internal::IsNoncharacter(code)) fail("noncharacter " + CodeName(code) + " at byte " + std::to_string(start));
+    if (IsNoncharacter(code)) fail("noncharacter " + CodeName(code) + " at byte " + std::to_string(start));
     if (first < 0 && IsCombiningMark(code)) fail("begins with the combining mark " + CodeName(code));
     if (first < 0) first = code;
     last = code;

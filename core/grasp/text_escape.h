@@ -4,7 +4,7 @@
 // codes or reorder what is shown. And the rule for names people read back and
 // type (objects, fingers).
 
-#include <cstdint>
+#include <cstddef>
 #include <string>
 #include <string_view>
 
@@ -30,21 +30,4 @@ void CheckReadableName(std::string_view name, std::size_t max_bytes, const std::
 /// `max_bytes` (then "..."), with '"' and '\' escaped too.
 std::string EscapeName(std::string_view name, std::size_t max_bytes = 64);
 
-namespace internal {
-
-/// The code point starting at text[*at] (advancing *at past it), or -1 for a
-/// byte that does not start a valid UTF-8 sequence (overlong forms and
-/// surrogates included; *at is then unchanged). Precondition: *at < text.size().
-std::int32_t NextCodePoint(std::string_view text, std::size_t* at);
-
-/// C0, DEL and C1 control characters.
-bool IsControl(std::int32_t code);
-
-/// Characters that show as nothing yet change how the text around them looks.
-bool IsInvisible(std::int32_t code);
-
-/// Code points Unicode reserves never to be characters.
-bool IsNoncharacter(std::int32_t code);
-
-}  // namespace internal
 }  // namespace grasp
