@@ -257,9 +257,25 @@ TEST(ForceClosureCasesTest, TiltedEquatorMinFrictionIsTanBeta) {
 
 TEST(ForceClosureCasesTest, MinFrictionAtTheFloorWhenAnyFrictionCloses) {
   ForceClosureSolver solver;
-  const double mu = 0.8;
-  EXPECT_DOUBLE_EQ(solver.CalcMinFriction(SphereGrasp(TetrahedronDirections(), 0.05, mu)),
-                   kMinFrictionFloor * mu);
+  // 1e-4 of mu, unless that is below the smallest friction accepted: a min_mu
+  // must be a friction coefficient one can give back.
+  EXPECT_DOUBLE_EQ(solver.CalcMinFriction(SphereGrasp(TetrahedronDirections(), 0.05, 0.8)), kMinFriction);
+  EXPECT_DOUBLE_EQ(solver.CalcMinFriction(SphereGrasp(TetrahedronDirections(), 0.05, 20.0)), kMinFrictionFloor * 20.0);
+  const double at_least = solver.CalcMinFriction(SphereGrasp(TetrahedronDirections(), 0.05, kMinFriction));
+  EXPECT_DOUBLE_EQ(at_least, kMinFriction);
+}
+
+// With one mu for every contact, the search does not decide that mu twice.
+TEST(ForceClosureCasesTest, MinFrictionDecidesACommonMuOnce) {
+  const Grasp common = TiltedEquatorGrasp(0.3, 1.0);
+  ForceClosureSolver solver;
+  solver.CalcMinFriction(common);
+  const std::int64_t common_verdicts = solver.stats().verdicts;
+  std::vector<Contact> contacts(common.contacts().begin(), common.contacts().end());
+  contacts[0].mu = 0.9;  // the largest mu is then not every contact's
+  solver.ResetStats();
+  solver.CalcMinFriction(Grasp(contacts));
+  EXPECT_EQ(solver.stats().verdicts, common_verdicts + 1);
 }
 
 // ---------------------------------------------------------------- support function
@@ -687,7 +703,7 @@ TEST(ForceClosureMinFrictionTest, BracketsTheBoundary) {
       for (const Contact& c : g.contacts()) mu_max = std::max(mu_max, c.mu);
       EXPECT_LE(min_mu, mu_max);
       EXPECT_TRUE(solver.CalcForceClosure(g.WithFriction(min_mu * (1 + 1e-3))));
-      if (min_mu > kMinFrictionFloor * mu_max) {
+      if (min_mu > MinFrictionFloor(mu_max)) {
         EXPECT_FALSE(solver.CalcForceClosure(g.WithFriction(min_mu * (1 - 1e-2))));
       }
     }

@@ -27,7 +27,7 @@ inline constexpr double kMaxFriction = 1000.0;
 /// Smallest friction coefficient accepted. The friction cones are then so thin
 /// that rounding, not the contacts, decides force closure (four contacts on two
 /// faces of a box were called closed at mu 1e-12, with epsilon 0); no physical
-/// contact has so little, and min_mu's search stops 1e-4 below it (kMinFrictionFloor).
+/// contact has so little; min_mu's search stops at it too (MinFrictionFloor).
 inline constexpr double kMinFriction = 1e-4;
 /// Largest contact distance from the reference point accepted, in metres; it keeps
 /// every product the tests form far from overflow.

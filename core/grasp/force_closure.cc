@@ -221,7 +221,7 @@ double ForceClosureSolver::CalcMinFriction(const Grasp& grasp) {
   };
   // Bisection on log(mu): hi always closes, lo never does.
   double hi = LargestFriction(grasp);
-  double lo = kMinFrictionFloor * hi;
+  double lo = MinFrictionFloor(hi);
   if (closes_at(lo)) return lo;
   // Closed at own friction implies closed at the common largest mu (monotone),
   // save for the margin; keep hi verified (unless every contact has it: then it

@@ -40,6 +40,7 @@
 // is the polytope of the N-edge pyramids' edge wrenches, so that epsilon is smaller
 // than the exact-cone one.
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -96,13 +97,17 @@ inline constexpr int kMaxVerdictIterations = 200;
 /// and would need ever more vertices.
 inline constexpr double kEpsilonRelTolLinearised = 1e-6;
 inline constexpr double kEpsilonRelTolExact = 1e-3;
-/// min_mu is searched by bisection on log(mu) in [kMinFrictionFloor * mu_max,
+/// min_mu is searched by bisection on log(mu) in [MinFrictionFloor(mu_max),
 /// mu_max] (mu_max the grasp's largest mu) to a relative precision of
 /// kMinFrictionRelPrecision; the value returned is the upper end of the final
 /// bracket, so the grasp is force closure at it. A grasp still closed at the floor
 /// returns the floor (it closes with any friction down to there).
 inline constexpr double kMinFrictionFloor = 1e-4;
 inline constexpr double kMinFrictionRelPrecision = 1e-4;
+/// The floor of min_mu's search: kMinFrictionFloor * mu_max, but never below
+/// kMinFriction, so that a min_mu can be given back as a friction coefficient
+/// and no verdict is made where rounding decides.
+inline double MinFrictionFloor(double mu_max) { return std::max(kMinFriction, kMinFrictionFloor * mu_max); }
 
 /// Counters, for tests and benchmarks.
 struct ForceClosureStats {
