@@ -330,8 +330,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
   for (const StartupObject& object : config.objects) {
     if (cancelled()) return;
     if (const auto it = from_folders.find(object.name); it != from_folders.end()) {
-      std::cerr << "graspd: warning: object '" << object.name << "' (" << object.spec << ") replaces '"
-                << it->second << "' from the models folder\n";
+      std::cerr << "graspd: warning: object '" << object.name << "' (" << EscapeControls(object.spec) << ") replaces '"
+                << EscapeControls(it->second) << "' from the models folder\n";
     }
     try {
       if (IsPrimitiveSpec(object.spec)) {

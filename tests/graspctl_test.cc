@@ -57,7 +57,7 @@ std::string PrintedTable(const FakePlan& plan) {
 }
 
 TEST(PlanTableTest, TinyEpsilonsStayReadable) {
-  constexpr double kTiny = 6.533e-07;  // mu 1e-6 gives epsilons of this size
+  constexpr double kTiny = 6.533e-07;  // below kSmallEpsilon, as very low friction gives
   constexpr double kOrdinary = 0.1234567;
   EXPECT_EQ(FormatEpsilon(kTiny), "6.533e-07");
   EXPECT_EQ(FormatEpsilon(kOrdinary), "0.123457");

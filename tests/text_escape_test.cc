@@ -25,6 +25,10 @@ TEST(TextEscapeTest, ControlsAndInvisiblesAreWrittenOut) {
   EXPECT_EQ(EscapeControls("a\xe2\x80\xa8" "b"), "a\\u{2028}b");
   EXPECT_EQ(EscapeControls("x\xef\xbf\xbf"), "x\\u{FFFF}");
   EXPECT_EQ(EscapeControls("t\xf3\xa0\x80\x81"), "t\\u{E0001}");
+  // Joiners and emoji selectors stay: they neither reorder nor break a line.
+  EXPECT_EQ(EscapeControls("\xe2\x98\x9d\xef\xb8\x8f"), "\xe2\x98\x9d\xef\xb8\x8f");
+  EXPECT_EQ(EscapeControls("a\xe2\x80\x8d" "b"), "a\xe2\x80\x8d" "b");
+  EXPECT_EQ(EscapeControls("a\xe2\x80\x8b" "b"), "a\\u{200B}b");  // a zero-width space does not
   // Quotes and backslashes only where the text is shown in quotes.
   EXPECT_EQ(EscapeControls("a\"b\\c"), "a\"b\\c");
   EXPECT_EQ(EscapeName("a\"b\\c"), "a\\x22b\\x5cc");
@@ -37,6 +41,11 @@ TEST(TextEscapeTest, ReadableNamesHonourTheirLimit) {
   ExpectInvalid([] { CheckReadableName("th\xe2\x80\xae" "umb", 32, "finger 2 name"); },
                 "finger 2 name \"th\\u{202E}umb\": invisible format character U+202E at byte 2");
   ExpectInvalid([] { CheckReadableName("", 32, "finger 1 name"); }, "finger 1 name \"\": a name must not be empty");
+  ExpectInvalid([] { CheckReadableName("ring\xef\xbf\xbf", 32, "finger 3 name"); }, "noncharacter U+FFFF at byte 4");
+  ExpectInvalid([] { CheckReadableName("\xcc\x81ring", 32, "finger 3 name"); }, "begins with the combining mark U+0301");
+  // A finger name in Persian ("index", with its zero-width non-joiner) and an emoji.
+  EXPECT_NO_THROW(CheckReadableName("\xd8\xa7\xd8\xb4\xd8\xa7\xd8\xb1\xd9\x87\xe2\x80\x8c\xd8\xa7\xdb\x8c", 32, "finger 1 name"));
+  EXPECT_NO_THROW(CheckReadableName("\xe2\x98\x9d\xef\xb8\x8f", 32, "finger 1 name"));
 }
 
 }  // namespace

@@ -54,6 +54,13 @@ bool IsInvisible(std::int32_t code) {
          (code >= 0xe0000 && code <= 0xe007f) || (code >= 0xe0100 && code <= 0xe01ef);
 }
 
+// Zero-width (non-)joiners and the text/emoji variation selectors: invisible,
+// but ordinary Persian and Indic spelling and emoji need them, and they neither
+// reorder nor break a line. Names may hold them after a visible character.
+bool IsJoinerOrSelector(std::int32_t code) {
+  return code == 0x200c || code == 0x200d || code == 0xfe0e || code == 0xfe0f;
+}
+
 // Code points Unicode reserves never to be characters (U+FFFE, U+FFFF and their
 // like in every plane, U+FDD0..FDEF): not text.
 bool IsNoncharacter(std::int32_t code) { return (code >= 0xfdd0 && code <= 0xfdef) || (code & 0xfffe) == 0xfffe; }
@@ -95,7 +102,7 @@ std::string Escape(std::string_view text, bool quotes) {
       AppendHex(text.substr(start, 1), &out);
     } else if (IsControl(code) || (quotes && (code == '"' || code == '\\'))) {
       AppendHex(text.substr(start, at - start), &out);
-    } else if (IsInvisible(code) || IsNoncharacter(code)) {
+    } else if ((IsInvisible(code) && !IsJoinerOrSelector(code)) || IsNoncharacter(code)) {
       char escaped[16];
       std::snprintf(escaped, sizeof escaped, "\\u{%04X}", static_cast<unsigned>(code));
       out += escaped;
@@ -129,7 +136,11 @@ void CheckReadableName(std::string_view name, std::size_t max_bytes, const std::
     const std::int32_t code = NextCodePoint(name, &at);
     if (code < 0) fail("not valid UTF-8 at byte " + std::to_string(start));
     if (IsControl(code)) fail("control character " + CodeName(code) + " at byte " + std::to_string(start));
-    if (IsInvisible(code)) {
+    // A joiner between two characters, a selector after one (a joiner may follow
+    // a selector, as in emoji sequences); anywhere else they only hide.
+    const bool joins = (code == 0x200c || code == 0x200d) && last >= 0 && !IsSpace(last) && at < name.size();
+    const bool selects = (code == 0xfe0e || code == 0xfe0f) && last >= 0 && !IsSpace(last) && !IsJoinerOrSelector(last);
+    if (IsInvisible(code) && !joins && !selects) {
       fail("invisible format character " + CodeName(code) + " at byte " + std::to_string(start));
     }
     if (IsNoncharacter(code)) fail("noncharacter " + CodeName(code) + " at byte " + std::to_string(start));

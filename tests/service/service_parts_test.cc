@@ -348,6 +348,9 @@ TEST(GraspdConfigTest, CommandLine) {
             std::string::npos);
   EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--threads", "2", "--threads", "2"}); }).find("--threads is given twice"),
             std::string::npos);
+  EXPECT_NE(ErrorOf([] { ParseGraspdArgs({"--models-unit", "mm", "--models-unit", "m"}); })
+                .find("--models-unit is given twice"),
+            std::string::npos);
   // Repeatable: objects and folders.
   EXPECT_EQ(ParseGraspdArgs({"--object", "a=sphere:radius=0.1", "--object", "b=sphere:radius=0.2"}).objects.size(), 2u);
   EXPECT_EQ(ParseGraspdArgs({"--models", "m"}).models_unit, LengthUnit::kMetre);
@@ -503,7 +506,11 @@ TEST(GraspdConfigTest, ObjectNamedTwiceSaysWhereEachIs) {
 TEST(ObjectNameTest, ReadableNamesOnly) {
   // (A combining mark after a letter is text: "e" + U+0301.)
   const std::string good_names[] = {"mug", "Tasse \xc3\x9c-2", "a b", "\xe6\x9d\xaf", std::string(128, 'x'),
-                                    "cafe\xcc\x81", "\xef\xbf\xbd"};
+                                    "cafe\xcc\x81", "\xef\xbf\xbd",
+                                    // Persian with a zero-width non-joiner; emoji with a selector
+                                    // and a joiner sequence.
+                                    "\xd9\x85\xdb\x8c\xe2\x80\x8c\xd8\xb1\xd9\x88\xd9\x85", "\xe2\x98\x9d\xef\xb8\x8f",
+                                    "\xf0\x9f\x91\xa9\xe2\x80\x8d\xf0\x9f\x92\xbb"};
   for (const std::string& good : good_names) {
     EXPECT_NO_THROW(CheckObjectName(good)) << good;
   }
@@ -531,7 +538,9 @@ TEST(ObjectNameTest, ReadableNamesOnly) {
       {"a\xef\xb7\x90", "noncharacter U+FDD0 at byte 1"},
       {"\xf4\x8f\xbf\xbe", "noncharacter U+10FFFE at byte 0"},
       {"\xcc\x81mug", "begins with the combining mark U+0301"},  // an acute accent on nothing
-      {"mug\xef\xb8\x8f", "invisible format character U+FE0F at byte 3"},       // variation selector
+      {"\xef\xb8\x8fmug", "invisible format character U+FE0F at byte 0"},       // selector on nothing
+      {"mug\xe2\x80\x8d", "invisible format character U+200D at byte 3"},       // joiner to nothing
+      {"a \xe2\x80\x8c" "b", "invisible format character U+200C at byte 2"},    // after a space
       {"m\xe3\x85\xa4g", "invisible format character U+3164 at byte 1"},        // Hangul filler
       {"a\xcd\x8f" "b", "invisible format character U+034F at byte 1"},          // grapheme joiner
   };
