@@ -688,9 +688,11 @@ TEST_F(GraspdTest, AStoppedClientDoesNotDelayTheRepliesOfOthers) {
   ASSERT_TRUE(client.WaitForService(kStartTimeout));
   ASSERT_TRUE(spy.WaitForService(kStartTimeout));
   // A client that never acknowledges: graspctl waiting on a long plan, stopped. Its
-  // reply reader sees (and never acknowledges) every reply of the topic.
+  // reply reader sees (and never acknowledges) every reply of the topic. The plan
+  // runs for several status periods, so that the wait below sees it in flight (a
+  // 3 s budget ended in 1.2 s, and a busy machine once hid it from every status).
   ChildProcess stuck({GraspctlPath(), "plan", "--domain", std::to_string(domain_), "--object", "cylinder",
-                      "--mu", "0.5", "--candidates", "1000000000000", "--time-ms", "3000"},
+                      "--mu", "0.5", "--candidates", "1000000000000", "--time-ms", "12000", "--timeout-ms", "60000"},
                      "stuck-graspctl");
   ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   stuck.Signal(SIGSTOP);

@@ -564,7 +564,9 @@ TEST_F(GraspdServiceTest, PlanFloodNeitherFillsNorStarvesTheObjectLane) {
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   PlanCall slow = SphereCall(1000000);
-  slow.request.time_budget_ms = 1000;  // each keeps the single worker busy 1 s
+  // Each keeps the single worker busy for most of a second or more: a budget paces
+  // only the search, and a 1 s one once ended in 250 ms, before the others came.
+  slow.request.time_budget_ms = 3000;
   std::vector<std::future<PlanReply>> plans;
   plans.push_back(client().PlanAsync(slow, kCallTimeout));
   WaitForInFlight();
