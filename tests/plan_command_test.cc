@@ -326,7 +326,7 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
       {"plan --local --object /usr/share/assimp/models/invalid/empty.obj --mu 0.5", "empty.obj"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 1", "option --fingers must be in 2..5, got 1"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --fingers 6", "option --fingers must be in 2..5, got 6"},
-      {"plan --local --object sphere:radius=0.5 --mu 0.5 --time-ms -5", "option --time-ms must be > 0"},
+      {"plan --local --object sphere:radius=0.5 --mu 0.5 --time-ms -5", "option --time-ms must be > 0, got -5"},
       {"plan --local --object sphere:radius=0.5 --mu 0.5 --candidates 100000001",
        "option --candidates must be in 1..100000000, got 100000001"},
       // Cut inside its header (on which assimp spins for good): refused before parsing.

@@ -229,7 +229,9 @@ int RunPlanOnline(Args args) {
   r.max_sets = parser.Int("candidates").value_or(kDefaultSets);
   if (const std::optional<double> time_ms = parser.Double("time-ms")) {
     // As --local: 0 would mean "no budget" on the wire, a negative one nothing.
-    if (!(*time_ms > 0.0)) throw UsageError{"option --time-ms must be > 0, got " + std::to_string(*time_ms)};
+    if (!(*time_ms > 0.0)) {
+      throw UsageError{"option --time-ms must be > 0, got " + grasp::internal::FormatNumber(*time_ms)};
+    }
     r.time_budget_ms = *time_ms;
   }
   // Values that do not fit the wire's 32-bit fields are refused here, not wrapped

@@ -22,6 +22,7 @@
 #include "input_files.h"
 #include "plan_options.h"
 #include "plan_table.h"
+#include "grasp/internal/error_format.h"
 #include "grasp/object_model.h"
 #include "grasp/planner.h"
 #include "grasp/workspace_json.h"
@@ -100,7 +101,7 @@ int RunPlanLocal(Args args) {
   request.max_sets = PositiveInt(parser, "candidates", kDefaultSets, kMaxLocalSets);
   if (const std::optional<double> time_ms = parser.Double("time-ms")) {
     if (!(*time_ms > 0.0)) {
-      throw UsageError{"option --time-ms must be > 0, got " + std::to_string(*time_ms)};
+      throw UsageError{"option --time-ms must be > 0, got " + grasp::internal::FormatNumber(*time_ms)};
     }
     request.time_budget_ms = *time_ms;
     if (!has_sets) request.max_sets = kTimeOnlySets;
