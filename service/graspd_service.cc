@@ -621,11 +621,7 @@ class ServiceImpl {
           // nothing: say so rather than answer OK with no grasps.
           reply.status = ReplyStatus::kDeadlineExceeded;
           reply.message = "deadline_ms " + Format(MsBetween(received, deadline)) + " stopped the search after " +
-                          std::to_string(reply.result.stats.sets) +
-                          (reply.result.stats.exhaustive
-                               ? " of " + std::to_string(reply.result.stats.distinct_sets) + " distinct sets"
-                               : " of " + std::to_string(request.max_sets) + " sets") +
-                          " with no force-closure grasp found";
+                          FormatSetsDrawn(reply.result.stats, request.max_sets) + " with no force-closure grasp found";
         } else {
           reply.status = ReplyStatus::kOk;
         }

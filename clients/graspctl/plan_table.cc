@@ -23,11 +23,7 @@ std::string SearchStoppedNote(const grasp::PlanRequest& request, const grasp::Pl
                         "time was left"
                       : "";
   if (!stats.search_cut) return ranking_cut;
-  // An exhaustive search draws each distinct set once, fewer than max_sets.
-  const std::string drawn =
-      std::to_string(stats.sets) + " of " +
-      (stats.exhaustive ? std::to_string(stats.distinct_sets) + " distinct sets"
-                        : std::to_string(request.max_sets) + " sets");
+  const std::string drawn = grasp::FormatSetsDrawn(stats, request.max_sets);
   if (!ranking_cut.empty()) {
     return "note: the deadline stopped the search after " + drawn +
            " and cut the ranking: grasps may be missing, and min_mu is nan where no time was left";

@@ -261,6 +261,38 @@ struct FingerCandidates {
   }
 };
 
+// A region's test with its approach axis and cosine computed once: they cost
+// more than the rest of the test, which runs for every sample and finger (a
+// workspace of four approach cones spent 2.5-7 ms on 20,000 samples).
+class RegionTest {
+ public:
+  explicit RegionTest(const FingerRegion& region)
+      : region_(region),
+        u_P_(region.has_approach ? internal::UnitDirection(region.approach_P) : Eigen::Vector3d::UnitZ()),
+        cos_angle_(std::cos(region.approach_angle)) {}
+
+  bool Contains(const Eigen::Vector3d& p_P, const Eigen::Vector3d& n_P) const {
+    switch (region_.shape) {
+      case FingerRegion::Shape::kAnywhere:
+        break;
+      case FingerRegion::Shape::kBox:
+        if ((p_P.array() < region_.box_min_P.array()).any() || (p_P.array() > region_.box_max_P.array()).any()) {
+          return false;
+        }
+        break;
+      case FingerRegion::Shape::kSphere:
+        if ((p_P - region_.center_P).squaredNorm() > region_.radius * region_.radius) return false;
+        break;
+    }
+    return !region_.has_approach || !(n_P.dot(u_P_) < cos_angle_);
+  }
+
+ private:
+  const FingerRegion& region_;
+  Eigen::Vector3d u_P_;
+  double cos_angle_;
+};
+
 // Per finger, the object's samples inside its region.
 std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const PlanRequest& request) {
   const std::vector<SurfaceSample>& samples = object.samples();
@@ -268,6 +300,7 @@ std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const P
   const Eigen::Vector3d p_PO = request.X_PO.translation();
   std::vector<FingerCandidates> candidates(request.fingers.size());
   std::vector<std::size_t> tested;
+  std::vector<RegionTest> tests;  // of the `tested` fingers
   for (std::size_t f = 0; f < request.fingers.size(); ++f) {
     const FingerRegion& region = request.fingers[f];
     if (region.shape == FingerRegion::Shape::kAnywhere && !region.has_approach) {
@@ -276,16 +309,15 @@ std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const P
     } else {
       candidates[f].indices.reserve(samples.size());
       tested.push_back(f);
+      tests.emplace_back(region);
     }
   }
   if (!tested.empty()) {
     for (std::size_t s = 0; s < samples.size(); ++s) {
       const Eigen::Vector3d p_PS = R_PO * samples[s].p_OS + p_PO;
       const Eigen::Vector3d n_P = R_PO * samples[s].n_O;
-      for (const std::size_t f : tested) {
-        if (RegionContains(request.fingers[f], p_PS, n_P)) {
-          candidates[f].indices.push_back(static_cast<std::int32_t>(s));
-        }
+      for (std::size_t t = 0; t < tested.size(); ++t) {
+        if (tests[t].Contains(p_PS, n_P)) candidates[tested[t]].indices.push_back(static_cast<std::int32_t>(s));
       }
     }
   }
@@ -889,30 +921,18 @@ std::vector<FingerRegion> MakeUnconstrainedFingers(int count) {
   return fingers;
 }
 
+std::string FormatSetsDrawn(const PlanStats& stats, std::int64_t max_sets) {
+  return std::to_string(stats.sets) + " of " +
+         (stats.exhaustive ? std::to_string(stats.distinct_sets) + " distinct sets" : std::to_string(max_sets) + " sets");
+}
+
 bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
                     const Eigen::Vector3d& n_P) {
-  switch (region.shape) {
-    case FingerRegion::Shape::kAnywhere:
-      break;
-    case FingerRegion::Shape::kBox:
-      if ((p_P.array() < region.box_min_P.array()).any() ||
-          (p_P.array() > region.box_max_P.array()).any()) {
-        return false;
-      }
-      break;
-    case FingerRegion::Shape::kSphere:
-      if ((p_P - region.center_P).squaredNorm() > region.radius * region.radius) return false;
-      break;
-  }
-  if (region.has_approach) {
-    if (n_P.dot(internal::UnitDirection(region.approach_P)) < std::cos(region.approach_angle)) return false;
-  }
-  return true;
+  return RegionTest(region).Contains(p_P, n_P);
 }
 
 namespace internal {
 
-// (Cheaper than stableNorm, as RegionContains runs for every sample and finger.)
 Eigen::Vector3d UnitDirection(const Eigen::Vector3d& v) {
   const Eigen::Vector3d scaled = v / v.cwiseAbs().maxCoeff();
   return scaled.normalized();

@@ -271,6 +271,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
 /// Plans with a fresh scratch.
 PlanResult Plan(const ObjectModel& object, const PlanRequest& request);
 
+/// "N of M sets" (M the request's max_sets) or, when exhaustive, "N of D distinct
+/// sets": how much a cut search drew, for messages.
+std::string FormatSetsDrawn(const PlanStats& stats, std::int64_t max_sets);
+
 /// True when `p_P` and inward normal `n_P` (planning frame) satisfy `region`.
 bool RegionContains(const FingerRegion& region, const Eigen::Vector3d& p_P,
                     const Eigen::Vector3d& n_P);
