@@ -221,10 +221,21 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
   }
   Vector6d s;
   double best_upper = std::numeric_limits<double>::infinity();
+  bool skipped = false;  // a facet was left off the heap (see below)
   for (int iter = 0; iter < max_iterations; ++iter) {
     e->iterations = iter + 1;
     const int closest = epa_detail::PopClosest(e);
-    if (closest < 0) return result;
+    if (closest < 0) {
+      // Every live facet was left off the heap as beyond best_upper: only
+      // rounding gets here (the closest offset is at most the depth), so the
+      // bounds have met.
+      if (skipped) {
+        result.lower = best_upper;
+        result.upper = best_upper;
+        result.converged = true;
+      }
+      return result;
+    }
     const EpaFacet& cf = e->facets[static_cast<std::size_t>(closest)];
     const double d = cf.offset;
     const double h = CalcSupport(ws, cf.normal, &s);
@@ -345,7 +356,14 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
           slot = (slot + 1) & link_mask;
         }
       }
-      if (!epa_detail::PushHeap(e, ni)) return result;
+      // A facet beyond the best upper bound can never be the closest one before
+      // the search ends (the closest offset is at most the depth, which is at most
+      // any support value, and the bound only falls), so it stays off the heap.
+      if (r > best_upper) {
+        skipped = true;
+      } else if (!epa_detail::PushHeap(e, ni)) {
+        return result;
+      }
     }
     // A horizon that is not a closed surface leaves ridges unpaired.
     if (unpaired != 0) return result;
