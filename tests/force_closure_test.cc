@@ -1,6 +1,7 @@
 #include "grasp/force_closure.h"
 
 #include <algorithm>
+#include <chrono>
 #include <array>
 #include <atomic>
 #include <cmath>
@@ -673,6 +674,37 @@ TEST(ForceClosureEpsilonTest, UnlessBelowProvesOrComputesEpsilon) {
   }
   EXPECT_GT(proved, 50);
   EXPECT_GT(computed, 50);
+}
+
+// A deadline already passed stops a search that needs more than one look at the
+// clock: what it returns is then a lower bound of epsilon; a far deadline
+// changes nothing.
+TEST(ForceClosureEpsilonTest, UnlessBelowStopsAtItsDeadline) {
+  constexpr double kBoundSlack = 1e-12;
+  std::mt19937_64 rng(29);
+  const auto past = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  const auto far = std::chrono::steady_clock::now() + std::chrono::hours(1);
+  int stopped = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const Grasp g = RandomGrasp(rng, 4, 0.4);
+    ForceClosureSolver solver;
+    const double epsilon = solver.CalcEpsilon(g);
+    if (epsilon == 0.0) continue;
+    bool below = true, closed = false, timed_out = true;
+    EXPECT_EQ(solver.CalcEpsilonUnlessBelow(g, 0.0, &below, &closed, far, &timed_out), epsilon) << trial;
+    EXPECT_FALSE(timed_out) << trial;
+    const double value = solver.CalcEpsilonUnlessBelow(g, 0.0, &below, &closed, past, &timed_out);
+    EXPECT_TRUE(closed) << trial;
+    EXPECT_FALSE(below) << trial;
+    if (timed_out) {
+      ++stopped;
+      EXPECT_LE(value, epsilon + kBoundSlack) << trial;
+      EXPECT_GE(value, 0.0) << trial;
+    } else {
+      EXPECT_EQ(value, epsilon) << trial;  // converged before its first look at the clock
+    }
+  }
+  EXPECT_GT(stopped, 20);
 }
 
 TEST(ForceClosureEpsilonTest, CharacteristicLengthScalesTorques) {

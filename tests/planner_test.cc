@@ -901,6 +901,48 @@ TEST(PlannerTest, NoGraspPutsTwoFingersOnOneSpot) {
   EXPECT_GT(returned, 0u);
 }
 
+// Two antipodal pairs on a cylinder (caps, then sides): each epsilon search takes
+// milliseconds, so a hard limit often falls inside one. The search then stops at
+// the limit; the grasps returned are only those fully evaluated, with the
+// epsilon an unlimited solver computes for them.
+TEST(PlannerTest, HardLimitStopsAnEpsilonSearchAndReturnsOnlyFullEpsilons) {
+  const auto cylinder = ObjectModel::MakeCylinder(0.3, 1.0, SamplingOptions{20000, 5});
+  PlanRequest request = FourAnywhere(0.5, 1000);
+  const Vector3d centers[] = {{0, 0, 0.5}, {0, 0, -0.5}, {0.3, 0, 0}, {-0.3, 0, 0}};
+  for (int f = 0; f < 4; ++f) {
+    request.fingers[static_cast<std::size_t>(f)].shape = FingerRegion::Shape::kSphere;
+    request.fingers[static_cast<std::size_t>(f)].center_P = centers[f];
+    request.fingers[static_cast<std::size_t>(f)].radius = 0.06;
+  }
+  ForceClosureOptions exact;
+  exact.characteristic_length = cylinder->report().characteristic_length;
+  ForceClosureSolver solver(exact);
+  std::size_t returned = 0;
+  int cut = 0;
+  for (const double limit_ms : {2.0, 4.0, 6.0, 9.0, 13.0}) {
+    request.hard_limit_ms = limit_ms;
+    const PlanResult result = Plan(*cylinder, request);
+    cut += result.stats.limit_cut ? 1 : 0;
+    returned += result.grasps.size();
+    for (const PlannedGrasp& planned : result.grasps) {
+      // The contacts as the planner builds them (no renormalised normal): a
+      // symmetric grasp's epsilon moves by 1e-8 with rounding in its input.
+      std::vector<Contact> contacts;
+      for (const PlannedContact& c : planned.contacts) {
+        const SurfaceSample& sample = cylinder->samples()[static_cast<std::size_t>(c.sample)];
+        Contact contact;
+        contact.p_OC = sample.p_OS - cylinder->report().p_OCentroid;
+        contact.n_O = sample.n_O;
+        contact.mu = request.mu;
+        contacts.push_back(contact);
+      }
+      EXPECT_EQ(planned.epsilon, solver.CalcEpsilon(Grasp(contacts))) << limit_ms << " ms, rank " << planned.rank;
+    }
+  }
+  EXPECT_GT(cut, 0);        // the limits were short of the ~40 ms an unlimited plan takes
+  EXPECT_GT(returned, 0u);  // and some grasps were evaluated in time
+}
+
 // A hard limit (a service's deadline) does not insist on a first top_k: spent
 // before the search, it returns the first chunk's count and no grasp, and says
 // the limit cut the ranking, where a soft budget ranks a first top_k. A soft

@@ -255,16 +255,20 @@ GraspQuality ForceClosureSolver::CalcQuality(const Grasp& grasp) {
 }
 
 double ForceClosureSolver::CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold,
-                                                  bool* below, bool* closed) {
+                                                  bool* below, bool* closed,
+                                                  std::chrono::steady_clock::time_point stop_at,
+                                                  bool* timed_out) {
   double upper = 0.0;
-  const double lower = CalcEpsilonBounds(grasp, &upper, threshold, below, closed);
+  const double lower = CalcEpsilonBounds(grasp, &upper, threshold, below, closed, stop_at, timed_out);
   return *below ? upper : lower;
 }
 
 double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, double stop_below,
-                                             bool* below, bool* closed) {
+                                             bool* below, bool* closed,
+                                             std::chrono::steady_clock::time_point stop_at, bool* timed_out) {
   *upper = 0.0;
   if (below != nullptr) *below = false;
+  if (timed_out != nullptr) *timed_out = false;
   internal::ForceClosureScratch* s = scratch_.get();
   const bool is_closed = CalcForceClosure(grasp);
   if (closed != nullptr) *closed = is_closed;
@@ -289,14 +293,24 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   // at first: its first expansions pull it over.)
   const double rel_tol =
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
-  internal::EpaResult epa =
-      internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below);
+  internal::EpaResult epa = internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations,
+                                                   stop_below, internal::kEpaVisibleTolerance, stop_at);
+  if (epa.timed_out) {
+    if (timed_out != nullptr) *timed_out = true;
+    *upper = epa.upper;
+    return epa.lower;
+  }
   if (!epa.converged && !epa.below) {
     // Stopped on degeneracy or capacity: once more with a coarser visibility
     // tolerance, which near-degenerate (symmetric) grasps need; the better
     // bracket is kept.
     const internal::EpaResult retry = internal::CalcEpaDepth(
-        s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below, kEpaRetryTolerance);
+        s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below, kEpaRetryTolerance, stop_at);
+    if (retry.timed_out) {
+      if (timed_out != nullptr) *timed_out = true;
+      *upper = std::min(epa.upper, retry.upper);
+      return std::max(epa.lower, retry.lower);
+    }
     if (retry.converged || retry.below) {
       epa = retry;
     } else {  // both stopped: the tighter of each bound

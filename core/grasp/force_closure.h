@@ -41,6 +41,7 @@
 // than the exact-cone one.
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -156,8 +157,15 @@ class ForceClosureSolver {
   /// can reach a threshold need their epsilon). The search starts with the exact
   /// verdict; when `closed` is non-null it receives it (false: not force closure,
   /// 0 returned and *below false), so a caller need not decide it beforehand.
+  /// The search also gives up once the steady clock passes `stop_at` (a caller's
+  /// deadline, looked at every few microseconds of search): then *timed_out (if
+  /// non-null) is set, *below is false, and the value returned is only a lower
+  /// bound of epsilon, short of the usual precision.
   double CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold, bool* below,
-                                bool* closed = nullptr);
+                                bool* closed = nullptr,
+                                std::chrono::steady_clock::time_point stop_at =
+                                    std::chrono::steady_clock::time_point::max(),
+                                bool* timed_out = nullptr);
 
   const ForceClosureStats& stats() const;
   void ResetStats();
@@ -165,7 +173,10 @@ class ForceClosureSolver {
  private:
   double CalcEpsilonBounds(const Grasp& grasp, double* upper,
                            double stop_below = -std::numeric_limits<double>::infinity(),
-                           bool* below = nullptr, bool* closed = nullptr);
+                           bool* below = nullptr, bool* closed = nullptr,
+                           std::chrono::steady_clock::time_point stop_at =
+                               std::chrono::steady_clock::time_point::max(),
+                           bool* timed_out = nullptr);
 
   ForceClosureOptions options_;
   std::unique_ptr<internal::ForceClosureScratch> scratch_;

@@ -1302,6 +1302,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const auto over_rank_limit = [&] {
     return request.hard_limit_ms > 0.0 && MsSince(start) >= kRankShareOfLimit * request.hard_limit_ms;
   };
+  // (A limit beyond a year is none: the time point would overflow.)
+  const Clock::time_point rank_stop_at =
+      request.hard_limit_ms > 0.0 && request.hard_limit_ms < 3.2e10
+          ? start + std::chrono::duration_cast<Clock::duration>(
+                        std::chrono::duration<double, std::milli>(kRankShareOfLimit * request.hard_limit_ms))
+          : Clock::time_point::max();
   const auto over_budget = [&] {
     return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_rank_limit();
   };
@@ -1497,10 +1503,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
       // A set proved below an earlier target and on top again is searched to the
       // end unless the target is final.
       const double threshold = final_target || g.stage == Found::Stage::kDescended ? target : kNone;
-      bool below = false, closed = true;
+      bool below = false, closed = true, timed_out = false;
       // The search decides the exact verdict first: a set not yet tested gets
-      // it here.
-      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below, &closed);
+      // it here. It stops at the ranking's share of a hard limit: a symmetric
+      // grasp's search can take milliseconds, and running past the limit cost
+      // a service the whole answer.
+      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below, &closed, rank_stop_at, &timed_out);
       if (g.verdict == Found::Verdict::kUnknown) {
         if (!closed) {
           g.verdict = Found::Verdict::kOpen;
@@ -1512,6 +1520,12 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
         ++counts.exact;
       }
       if (closed) ++stats.epsilons;  // (no search runs on a set the test finds open)
+      if (timed_out) {
+        // Unevaluated at the limit: out of the ranking, as the pending sets are.
+        stats.limit_cut = true;
+        pending.clear();
+        continue;
+      }
       if (below) {
         g.upper = std::min(g.upper, value);
         g.stage = Found::Stage::kProvedBelow;

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -93,6 +94,7 @@ struct EpaResult {
   double upper{std::numeric_limits<double>::infinity()};
   bool converged{false};  // false: capacity, iteration cap, degeneracy or below
   bool below{false};      // stopped early: upper < the caller's stop_below
+  bool timed_out{false};  // stopped at the caller's stop_at
 };
 
 namespace epa_detail {
@@ -185,15 +187,22 @@ inline constexpr int kMaxEpaIterations = 4000;
 /// within it, and so is the lower bound).
 inline constexpr double kEpaVisibleTolerance = 1e-10;
 
+/// Iterations between two looks at the clock (one iteration takes microseconds).
+inline constexpr int kEpaClockPeriod = 8;
+
 /// Depth of the origin in W (W must contain the origin in its interior), starting
 /// from the 6-simplex of 7 affinely independent points of W `simplex` (it need not
 /// contain the origin: the first expansions then pull the polytope over it). Stops
 /// when (upper - lower) <= rel_tol * lower, or as soon as upper < stop_below (then
-/// `below` is set: the caller only needed to know the depth is under it).
+/// `below` is set: the caller only needed to know the depth is under it), or once
+/// the steady clock passes stop_at (then `timed_out` is set; the bounds are those
+/// reached).
 inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 7>& simplex,
                               double rel_tol, EpaScratch* e, int max_iterations = kMaxEpaIterations,
                               double stop_below = -std::numeric_limits<double>::infinity(),
-                              double visible_tolerance = kEpaVisibleTolerance) {
+                              double visible_tolerance = kEpaVisibleTolerance,
+                              std::chrono::steady_clock::time_point stop_at =
+                                  std::chrono::steady_clock::time_point::max()) {
   using epa_detail::AllocateFacet;
   EpaResult result;
   e->vertex_count = 7;
@@ -254,6 +263,11 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
       return result;
     }
     if (e->vertex_count == EpaScratch::kMaxVertices) return result;
+    if (iter % kEpaClockPeriod == kEpaClockPeriod - 1 &&
+        stop_at != std::chrono::steady_clock::time_point::max() && std::chrono::steady_clock::now() >= stop_at) {
+      result.timed_out = true;
+      return result;
+    }
     const int p = e->vertex_count;
     e->vertices[static_cast<std::size_t>(p)] = s;
     ++e->vertex_count;
