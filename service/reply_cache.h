@@ -2,7 +2,9 @@
 // Recent replies per client, so that a retried request id gets the same reply
 // without being executed twice. Bounded: at most `per_client` finished replies per
 // client (oldest dropped first) and `max_clients` clients (least recently seen
-// dropped first). Thread-safe.
+// dropped first, but never one with a request in progress: its retry would run
+// the request a second time; such clients are bounded by the work queue).
+// Thread-safe.
 
 #include <cstdint>
 #include <deque>
@@ -85,7 +87,7 @@ class ReplyCache {
     if (static_cast<int>(clients_.size()) > max_clients_) {
       auto oldest = clients_.end();
       for (auto it = clients_.begin(); it != clients_.end(); ++it) {
-        if (it->first == client) continue;
+        if (it->first == client || it->second.replies.size() > it->second.done.size()) continue;
         if (oldest == clients_.end() || it->second.last_seen < oldest->second.last_seen) oldest = it;
       }
       if (oldest != clients_.end()) clients_.erase(oldest);

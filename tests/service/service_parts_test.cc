@@ -134,7 +134,38 @@ TEST(ReplyCacheTest, BoundedPerClientAndInClients) {
   }
   EXPECT_EQ(cache.Begin(a, 1, &cached), ReplyCache<int>::State::kNew);  // oldest dropped
   EXPECT_EQ(cache.Begin(a, 3, &cached), ReplyCache<int>::State::kDone);
-  for (std::uint8_t c = 2; c <= 5; ++c) cache.Begin(Id16{c}, 1, &cached);
+  cache.Finish(a, 1, std::make_shared<const int>(1));
+  for (std::uint8_t c = 2; c <= 5; ++c) {
+    cache.Begin(Id16{c}, 1, &cached);
+    cache.Finish(Id16{c}, 1, std::make_shared<const int>(c));
+  }
+  EXPECT_EQ(cache.clients(), 3);
+  // The least recently seen went first: a, then client 2.
+  EXPECT_EQ(cache.Begin(a, 3, &cached), ReplyCache<int>::State::kNew);
+  EXPECT_EQ(cache.Begin(Id16{5}, 1, &cached), ReplyCache<int>::State::kDone);
+}
+
+// A client whose request is still running is never the one dropped: its retry
+// would find nothing and run the request a second time (two replies).
+TEST(ReplyCacheTest, NeverDropsAClientWithARequestInProgress) {
+  ReplyCache<int> cache(4, 3);
+  std::shared_ptr<const int> cached;
+  const Id16 running{1};
+  ASSERT_EQ(cache.Begin(running, 9, &cached), ReplyCache<int>::State::kNew);
+  for (std::uint8_t c = 2; c <= 40; ++c) {
+    ASSERT_EQ(cache.Begin(Id16{c}, 1, &cached), ReplyCache<int>::State::kNew);
+    cache.Finish(Id16{c}, 1, std::make_shared<const int>(c));
+  }
+  EXPECT_EQ(cache.clients(), 3);
+  EXPECT_EQ(cache.Begin(running, 9, &cached), ReplyCache<int>::State::kInProgress);
+  cache.Finish(running, 9, std::make_shared<const int>(9));
+  ASSERT_EQ(cache.Begin(running, 9, &cached), ReplyCache<int>::State::kDone);
+  EXPECT_EQ(*cached, 9);
+  // Clients all in progress may exceed the bound for as long as they are.
+  for (std::uint8_t c = 50; c <= 55; ++c) cache.Begin(Id16{c}, 1, &cached);
+  EXPECT_EQ(cache.clients(), 6);
+  for (std::uint8_t c = 50; c <= 55; ++c) cache.Finish(Id16{c}, 1, std::make_shared<const int>(c));
+  cache.Begin(Id16{60}, 1, &cached);
   EXPECT_EQ(cache.clients(), 3);
 }
 
