@@ -405,6 +405,12 @@ class ServiceImpl {
                                                     "object '" + call.object + "' is not in the catalogue"));
         return;
       }
+      // A full lane answers BUSY before the region checks, which scan every
+      // sample (ms on a large object): a flood is refused as fast as it comes.
+      if (pool_.lane_depths()[kPlanLane] >= pool_.capacity()) {
+        FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kBusy, BusyMessage("plan", pool_.capacity())));
+        return;
+      }
       ValidatePlanRequest(*model, call.request);
       const Clock::time_point deadline =
           received + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));

@@ -537,6 +537,23 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   WaitForInFlight();
   slow.request.time_budget_ms = 100;
   for (int i = 0; i < 4; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
+  // A full queue is found before the region checks, which scan every sample (ms
+  // on a large object): a flood is refused as fast as it comes. Later, with room,
+  // the same request gets its BAD_REQUEST.
+  PlanCall nowhere = SphereCall();
+  nowhere.request.fingers[1].shape = FingerRegion::Shape::kSphere;
+  nowhere.request.fingers[1].center_P = Eigen::Vector3d(5, 0, 0);
+  nowhere.request.fingers[1].radius = 0.1;
+  // (PlanAsync sends from its own thread: wait until the queue is seen full, by
+  // three BUSY replies, so that this request comes after them.)
+  const auto give_up = std::chrono::steady_clock::now() + kCallTimeout;
+  for (int answered = 0; answered < 3 && std::chrono::steady_clock::now() < give_up;) {
+    std::this_thread::sleep_for(milliseconds(5));
+    answered = static_cast<int>(std::count_if(replies.begin() + 1, replies.end(), [](std::future<PlanReply>& f) {
+      return f.wait_for(milliseconds(0)) == std::future_status::ready;
+    }));
+  }
+  const PlanReply nowhere_busy = client().Plan(nowhere, kCallTimeout);
   int ok = 0, busy = 0;
   for (auto& f : replies) {
     const PlanReply reply = f.get();
@@ -552,6 +569,11 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   // for the other three.
   EXPECT_EQ(ok, 2);
   EXPECT_EQ(busy, 3);
+  EXPECT_EQ(nowhere_busy.status, ReplyStatus::kBusy) << nowhere_busy.message;
+  const PlanReply nowhere_bad = client().Plan(nowhere, kCallTimeout);
+  EXPECT_EQ(nowhere_bad.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(nowhere_bad.message.find("finger 'index' region contains no surface sample"), std::string::npos)
+      << nowhere_bad.message;
 }
 
 // A flood of plans fills the plan lane only: a load still gets a place in its
