@@ -790,6 +790,50 @@ TEST(ObjectModelMemoryMeshes, OnlyDegenerateTrianglesIsAnError) {
       {"<memory>.obj", "no triangles", "1 degenerate"});
 }
 
+// Files are read in 32-bit floats: a mesh far from its file's origin is warned
+// of, with the rounding, and one near it is not.
+TEST(ObjectModelMemoryMeshes, FarFromTheFileOriginIsWarnedOf) {
+  const auto has_rounding_warning = [](const ObjectReport& report) {
+    return std::any_of(report.warnings.begin(), report.warnings.end(),
+                       [](const std::string& w) { return w.find("32-bit floats") != std::string::npos; });
+  };
+  std::string far;
+  std::string near;
+  {
+    std::istringstream lines(CubeObj(0.05));
+    std::ostringstream shifted, slightly;
+    shifted.precision(17);
+    slightly.precision(17);
+    std::string line;
+    while (std::getline(lines, line)) {
+      if (line.rfind("v ", 0) == 0) {
+        std::istringstream v(line.substr(2));
+        double x = 0, y = 0, z = 0;
+        v >> x >> y >> z;
+        shifted << "v " << x + 1e4 << " " << y << " " << z << "\n";
+        slightly << "v " << x + 100.0 << " " << y << " " << z << "\n";
+      } else {
+        shifted << line << "\n";
+        slightly << line << "\n";
+      }
+    }
+    far = shifted.str();
+    near = slightly.str();
+  }
+  const auto far_cube = ObjectModel::LoadMeshFromMemory(far, "obj", LengthUnit::kMetre, {100, 1});
+  SCOPED_TRACE(Describe(far_cube->report()));
+  EXPECT_TRUE(has_rounding_warning(far_cube->report()));
+  const std::string& warning = *std::find_if(far_cube->report().warnings.begin(), far_cube->report().warnings.end(),
+                                             [](const std::string& w) { return w.find("32-bit") != std::string::npos; });
+  EXPECT_NE(warning.find("coordinates reach 1e+04 m from the file's origin"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("round by up to 0.0006 m"), std::string::npos) << warning;
+  // In millimetres the same rounding, relative to the size.
+  const auto far_mm = ObjectModel::LoadMeshFromMemory(far, "obj", LengthUnit::kMillimetre, {100, 1});
+  EXPECT_TRUE(has_rounding_warning(far_mm->report()));
+  EXPECT_FALSE(has_rounding_warning(ObjectModel::LoadMeshFromMemory(near, "obj", LengthUnit::kMetre, {100, 1})->report()));
+  EXPECT_FALSE(has_rounding_warning(ObjectModel::LoadMeshFromMemory(CubeObj(0.05), "obj", LengthUnit::kMetre, {100, 1})->report()));
+}
+
 TEST(ObjectModelMemoryMeshes, PartsInSeparateMeshesAreWelded) {
   // Two OBJ groups (two assimp meshes, each with its own vertex copies) that
   // together close a cube: welding across meshes makes it watertight.

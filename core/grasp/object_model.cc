@@ -1055,6 +1055,32 @@ struct ObjectModelBuilder {
 
 namespace {
 
+// Mesh files are read in 32-bit floats (assimp's ai_real): a mesh far from its
+// file's origin comes in rounded (a 14 cm mug 10 km out, by 0.6 mm, normals by
+// degrees). Warned of once the rounding passes this fraction of its size.
+constexpr double kFloatRoundingWarningFraction = 1e-3;
+
+std::optional<std::string> DescribeFloatRounding(const std::vector<Eigen::Vector3d>& vertices) {
+  if (vertices.empty()) return std::nullopt;
+  Eigen::Vector3d lo = vertices.front(), hi = vertices.front();
+  for (const Eigen::Vector3d& v : vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const double reach = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+  const double size = (hi - lo).norm();
+  // Half a float's spacing at the largest coordinate bounds its rounding.
+  const double rounding = reach * std::ldexp(1.0, -24);
+  if (!(rounding > kFloatRoundingWarningFraction * size)) return std::nullopt;
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "coordinates reach %.3g m from the file's origin, where the 32-bit floats meshes are read in "
+                "round by up to %.2g m (%.2g%% of the object's %.3g m size): its shape and normals are that "
+                "coarse; give the file an origin near the object",
+                reach, rounding, 100.0 * rounding / size, size);
+  return std::string(text);
+}
+
 MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const std::string& source,
                        LengthUnit unit, std::vector<std::string> messages) {
   if (scene == nullptr) {
@@ -1069,6 +1095,12 @@ MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const s
   GatherScene(*scene, MetresPer(unit), source, &soup);
   importer->FreeScene();
   soup.warnings = std::move(messages);
+  const std::optional<std::string> rounding = DescribeFloatRounding(soup.vertices);
+  if (rounding) {
+    // More telling than assimp's last message, where the list is full.
+    if (soup.warnings.size() >= kMaxMeshSoupWarnings) soup.warnings.pop_back();
+    soup.warnings.push_back(*rounding);
+  }
   return soup;
 }
 
