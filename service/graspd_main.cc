@@ -46,7 +46,7 @@ class SignalWatcher {
           on_stop();
         } else {
           std::cerr << "graspd: second signal, exiting at once\n";
-          std::_Exit(130);
+          std::_Exit(128 + sig);  // the shell's convention for death by that signal
         }
       }
     });

@@ -173,6 +173,9 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --json --json", "option --json is given twice"},
       {"plan --object ball --mu 0.5 --deadline-ms 0", "option --deadline-ms must be > 0 (leave it out for graspd's default), got 0"},
       {"load --name '' --primitive sphere:radius=0.1", "option --name: an object name must not be empty"},
+      // Ignored online, but held to --local's range.
+      {"plan --object ball --mu 0.5 --threads 0", "option --threads must be in 1..1024, got 0"},
+      {"plan --object ball --mu 0.5 --threads 100000", "option --threads must be in 1..1024, got 100000"},
   };
   for (const Case& c : cases) {
     const CommandRun run = RunGraspctl(c.arguments);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <sstream>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
@@ -159,12 +160,17 @@ PlanCall DecodePlanRequest(const graspd_PlanRequest& s) {
   PlanRequest& r = call.request;
   call.object = ReadString(s.object_name, "object_name");
   const graspd_Pose& pose = s.X_PO;
-  const double norm = std::sqrt(pose.qw * pose.qw + pose.qx * pose.qx + pose.qy * pose.qy + pose.qz * pose.qz);
+  // stableNorm: (1e200, 0, 0, 0) has norm 1e200, not inf.
+  const double norm = Eigen::Vector4d(pose.qw, pose.qx, pose.qy, pose.qz).stableNorm();
   if (!std::isfinite(norm) || std::abs(norm - 1.0) > kQuaternionNormTolerance) {
-    throw std::invalid_argument("X_PO quaternion (w, x, y, z) = (" + std::to_string(pose.qw) + ", " +
-                                std::to_string(pose.qx) + ", " + std::to_string(pose.qy) + ", " +
-                                std::to_string(pose.qz) + ") has norm " + std::to_string(norm) +
-                                ", not 1");
+    // Six significant digits (std::to_string wrote 1e200 with 200 digits).
+    const auto g = [](double v) {
+      std::ostringstream out;
+      out << v;
+      return out.str();
+    };
+    throw std::invalid_argument("X_PO quaternion (w, x, y, z) = (" + g(pose.qw) + ", " + g(pose.qx) + ", " +
+                                g(pose.qy) + ", " + g(pose.qz) + ") has norm " + g(norm) + ", not 1");
   }
   const Eigen::Vector3d p_PO = FromArray(pose.position);
   if (!p_PO.allFinite()) throw std::invalid_argument("X_PO position is not finite");

@@ -1001,7 +1001,7 @@ struct ObjectModelBuilder {
       std::snprintf(length, sizeof length, "%.3g", max_distance);
       report.warnings.push_back(std::string("the surface reaches ") + length +
                                 " m from the centroid: if the file is in millimetres or centimetres, give "
-                                "its unit (scale=mm or cm)");
+                                "its unit (mm or cm: load --unit, plan --local :scale=, graspd --models-unit)");
     }
 
     model->vertices_ = std::move(gathered.vertices);

@@ -236,6 +236,10 @@ TEST_F(ForeignSample, NonUnitQuaternionIsRefusedNamingThePose) {
   sample_.X_PO.qx = sample_.X_PO.qy = sample_.X_PO.qz = 0.0;
   EXPECT_NE(DecodeError().find("X_PO quaternion"), std::string::npos) << DecodeError();
   EXPECT_NE(DecodeError().find("has norm 2"), std::string::npos) << DecodeError();
+  // Huge values come back short (std::to_string wrote 1e200 with 200 digits).
+  sample_.X_PO.qw = 1e200;
+  EXPECT_NE(DecodeError().find("(w, x, y, z) = (1e+200, 0, 0, 0) has norm 1e+200, not 1"), std::string::npos)
+      << DecodeError();
   // Within the tolerance is accepted.
   sample_.X_PO.qw = 1.0 + 0.5 * kQuaternionNormTolerance;
   EXPECT_EQ(DecodeError(), "");
