@@ -634,10 +634,12 @@ TEST_F(GraspdServiceTest, DeadlineThatStopsAFruitlessSearchIsReported) {
   options.limits.max_sets = std::int64_t{1} << 40;  // never reached: only the deadline ends it
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
-  // Two point contacts never close, so only a budget ends the search.
+  // Two point contacts never close, so only a budget ends the search. Its 4e6
+  // distinct sets (2 fingers, 2000 samples) are drawn once each, in ~100 ms on
+  // a calm machine: a 300 ms deadline let it finish ("none found", OK).
   PlanCall two = SphereCall(options.limits.max_sets);
   two.request.fingers.resize(2);
-  two.deadline_ms = 300;
+  two.deadline_ms = 25;
   const PlanReply cut = client().Plan(two, kCallTimeout);
   EXPECT_EQ(cut.status, ReplyStatus::kDeadlineExceeded) << ToString(cut.status) << ": " << cut.message;
   EXPECT_NE(cut.message.find("stopped the search after"), std::string::npos) << cut.message;
