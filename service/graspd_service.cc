@@ -256,9 +256,11 @@ class ServiceImpl {
       waitset_.Wait(std::max(Clock::duration::zero(), next_status - Clock::now()));
       if (Clock::now() >= next_status) {
         PublishStatus();
+        FlushRefusalLog(false);
         next_status = Clock::now() + period;
       }
     }
+    FlushRefusalLog(true);
     Log("stopping");
     shutting_down_ = true;
     cancel_plans_ = true;  // running plans stop at their next check and answer SHUTTING_DOWN
@@ -742,13 +744,9 @@ class ServiceImpl {
     std::lock_guard<std::mutex> lock(refusal_log_mutex_);
     const Clock::time_point now = Clock::now();
     if (now - refusal_window_start_ >= std::chrono::seconds(1)) {
-      if (refusals_not_logged_ > 0) {
-        Log(std::to_string(refusals_not_logged_) + " more refusals not logged (at most " +
-            std::to_string(kMaxLoggedRefusals) + " a second)");
-      }
+      LogRefusalsNotLogged();
       refusal_window_start_ = now;
       refusals_logged_ = 0;
-      refusals_not_logged_ = 0;
     }
     if (refusals_logged_ == kMaxLoggedRefusals) {
       ++refusals_not_logged_;
@@ -757,6 +755,21 @@ class ServiceImpl {
     ++refusals_logged_;
     Log(std::string("refused ") + kind + " request " + std::to_string(to.id) + " of client " + dds::ToHex(to.client) +
         ": " + std::string(ToString(status)) + ": " + message);
+  }
+
+  // The count of refusals a window did not log; under refusal_log_mutex_.
+  void LogRefusalsNotLogged() {
+    if (refusals_not_logged_ == 0) return;
+    Log(std::to_string(refusals_not_logged_) + " more refusals not logged (at most " +
+        std::to_string(kMaxLoggedRefusals) + " a second)");
+    refusals_not_logged_ = 0;
+  }
+
+  // Called with each status and at the stop: a flood's count is logged once its
+  // window ends (or the service stops), not only when a later refusal comes.
+  void FlushRefusalLog(bool stopping) {
+    std::lock_guard<std::mutex> lock(refusal_log_mutex_);
+    if (stopping || Clock::now() - refusal_window_start_ >= std::chrono::seconds(1)) LogRefusalsNotLogged();
   }
 
   // Messages repeat request fields (names, paths, format hints) as sent: the

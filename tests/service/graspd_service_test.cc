@@ -362,9 +362,16 @@ TEST_F(GraspdServiceTest, RefusalsAreLoggedAtMostTenASecond) {
   const auto started = std::chrono::steady_clock::now();
   for (int i = 0; i < 15; ++i) ASSERT_EQ(client().Plan(bad, kCallTimeout).status, ReplyStatus::kBadRequest);
   const bool within_a_second = std::chrono::steady_clock::now() - started < std::chrono::milliseconds(900);
-  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // the next window
-  ASSERT_EQ(client().Plan(bad, kCallTimeout).status, ReplyStatus::kBadRequest);
-  const std::string log = ::testing::internal::GetCapturedStderr();
+  // The count is logged once the window ends, with no later refusal to prompt it
+  // (a status comes every 100 ms here).
+  std::this_thread::sleep_for(std::chrono::milliseconds(1300));
+  const std::string before_next = ::testing::internal::GetCapturedStderr();
+  if (within_a_second) {
+    EXPECT_NE(before_next.find("5 more refusals not logged (at most 10 a second)"), std::string::npos) << before_next;
+  }
+  ::testing::internal::CaptureStderr();
+  ASSERT_EQ(client().Plan(bad, kCallTimeout).status, ReplyStatus::kBadRequest);  // the next window
+  const std::string log = before_next + ::testing::internal::GetCapturedStderr();
   std::size_t lines = 0;
   for (std::size_t at = log.find("refused plan request"); at != std::string::npos;
        at = log.find("refused plan request", at + 1)) {
