@@ -1354,6 +1354,13 @@ TEST(ObjectModelWarnings, ObjectsLargerThanAnyHandSuggestAUnit) {
       << AllWarnings(mm_as_m->report());
   const auto in_mm = ObjectModel::LoadMeshFromMemory(CubeObj(20.0), "obj", LengthUnit::kMillimetre);
   EXPECT_TRUE(in_mm->report().warnings.empty()) << AllWarnings(in_mm->report());
+  // ... and a metre file given as millimetres an object smaller than any hand grasps.
+  const auto m_as_mm = ObjectModel::LoadMeshFromMemory(CubeObj(0.04), "obj", LengthUnit::kMillimetre);
+  EXPECT_TRUE(HasWarning(m_as_mm->report(), "the surface reaches only 6.93e-05 m from the centroid, smaller than "
+                                            "any hand grasps: check the file's unit"))
+      << AllWarnings(m_as_mm->report());
+  const auto in_m = ObjectModel::LoadMeshFromMemory(CubeObj(0.04), "obj", LengthUnit::kMetre);
+  EXPECT_TRUE(in_m->report().warnings.empty()) << AllWarnings(in_m->report());
 }
 
 // Motion capture (a skeleton, no surface): assimp would make up a bone mesh.

@@ -57,6 +57,9 @@ constexpr double kWeldRelTolerance = 1e-9;
 constexpr double kMinRelVolume = 1e-12;
 // Larger than any hand grasps: most likely a file in mm or cm loaded as metres.
 constexpr double kLargeObjectWarningLength = 10.0;
+// ... and one smaller than any hand grasps, most likely a metre file given as
+// millimetres (a 7 cm mug became 72 um).
+constexpr double kSmallObjectWarningLength = 0.005;
 // What the pre-parse checks read of a file's start: a PLY header (with its
 // comments) must end within it.
 constexpr std::size_t kHeadBytes = 64 * 1024;
@@ -1002,6 +1005,13 @@ struct ObjectModelBuilder {
       report.warnings.push_back(std::string("the surface reaches ") + length +
                                 " m from the centroid: if the file is in millimetres or centimetres, give "
                                 "its unit (mm or cm: load --unit, plan --local :scale=, graspd --models-unit)");
+    }
+    if (max_distance < kSmallObjectWarningLength) {
+      char length[32];
+      std::snprintf(length, sizeof length, "%.3g", max_distance);
+      report.warnings.push_back(std::string("the surface reaches only ") + length +
+                                " m from the centroid, smaller than any hand grasps: check the file's unit "
+                                "(a metre file given as mm or cm shrinks 1000 or 100 times)");
     }
 
     model->vertices_ = std::move(gathered.vertices);
