@@ -156,6 +156,15 @@ int TimedOut(const char* verb, milliseconds timeout, int domain, bool as_json) {
               as_json, 1);
 }
 
+/// No graspd was discovered at all (status, objects): as a timeout, exit 1, but
+/// saying what is more likely wrong than a slow service.
+int NoService(const char* verb, milliseconds timeout, int domain, bool as_json) {
+  return Fail(verb, "TIMEOUT",
+              "no graspd found on DDS domain " + std::to_string(domain) + " within " + std::to_string(timeout.count()) +
+                  " ms (none running there, or not reachable with this DDS configuration)",
+              as_json, 1);
+}
+
 /// The service died (or hangs) while serving the request: as a timeout, exit 1.
 int Lost(const char* verb, const grasp::ServiceLostError& e, bool as_json) {
   return Fail(verb, "SERVICE_LOST", e.what(), as_json, 1);
@@ -332,7 +341,7 @@ int RunObjects(Args args) {
   grasp::Client client(options);
   const auto start = std::chrono::steady_clock::now();
   // A live service is needed to tell "no objects" from "nobody there".
-  if (!client.WaitForService(timeout)) return TimedOut("objects", timeout, options.domain_id, parser.Has("json"));
+  if (!client.WaitForService(timeout)) return NoService("objects", timeout, options.domain_id, parser.Has("json"));
   const milliseconds left = std::max(milliseconds(1), timeout - std::chrono::duration_cast<milliseconds>(
                                                                     std::chrono::steady_clock::now() - start));
   const std::vector<grasp::ObjectInfo> objects = client.Objects(left);
@@ -452,7 +461,7 @@ int RunStatus(Args args) {
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);
   const std::vector<grasp::ServiceInfo> services = client.Services(timeout);
-  if (services.empty()) return TimedOut("status", timeout, options.domain_id, parser.Has("json"));
+  if (services.empty()) return NoService("status", timeout, options.domain_id, parser.Has("json"));
   if (parser.Has("json")) {
     json list = json::array();
     for (const grasp::ServiceInfo& s : services) {

@@ -323,7 +323,13 @@ TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
     args.insert(args.end(), {"--timeout-ms", "300"});
     const CommandResult r = Run(args);
     EXPECT_EQ(r.exit_code, 1) << verb[0] << ": " << r.err;
-    EXPECT_TRUE(Contains(r.err, "no reply from graspd within 300 ms")) << verb[0] << ": " << r.err;
+    // status and objects find no service at all, and say so.
+    const bool finds_services = verb[0] == "status" || verb[0] == "objects";
+    EXPECT_TRUE(Contains(r.err, finds_services ? "no graspd found on DDS domain " : "no reply from graspd within 300 ms"))
+        << verb[0] << ": " << r.err;
+    if (finds_services) {
+      EXPECT_TRUE(Contains(r.err, " within 300 ms (none running there")) << r.err;
+    }
     // Scripts reading --json's stdout see the failure too.
     args.push_back("--json");
     const CommandResult j = Run(args);
