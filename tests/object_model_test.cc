@@ -825,13 +825,22 @@ TEST(ObjectModelMemoryMeshes, FarFromTheFileOriginIsWarnedOf) {
   EXPECT_TRUE(has_rounding_warning(far_cube->report()));
   const std::string& warning = *std::find_if(far_cube->report().warnings.begin(), far_cube->report().warnings.end(),
                                              [](const std::string& w) { return w.find("32-bit") != std::string::npos; });
-  EXPECT_NE(warning.find("coordinates reach 1e+04 m from the file's origin"), std::string::npos) << warning;
-  EXPECT_NE(warning.find("round by up to 0.0006 m"), std::string::npos) << warning;
+  EXPECT_NE(warning.find("the file's coordinates are so far from its origin that the 32-bit floats"), std::string::npos)
+      << warning;
+  EXPECT_NE(warning.find("round them by up to 0.0006 m"), std::string::npos) << warning;  // 1e4 * 2^-24
   // In millimetres the same rounding, relative to the size.
   const auto far_mm = ObjectModel::LoadMeshFromMemory(far, "obj", LengthUnit::kMillimetre, {100, 1});
   EXPECT_TRUE(has_rounding_warning(far_mm->report()));
   EXPECT_FALSE(has_rounding_warning(ObjectModel::LoadMeshFromMemory(near, "obj", LengthUnit::kMetre, {100, 1})->report()));
   EXPECT_FALSE(has_rounding_warning(ObjectModel::LoadMeshFromMemory(CubeObj(0.05), "obj", LengthUnit::kMetre, {100, 1})->report()));
+  // A mesh stored near its origin and placed 10 km away by a node transform has
+  // precise floats (the transform is applied in double): no warning.
+  const std::string placed = TetrahedronDae("Z_UP", "1", R"(
+      <node id="far"><matrix>1 0 0 10000  0 1 0 0  0 0 1 0  0 0 0 1</matrix>
+        <instance_geometry url="#tet"/></node>)");
+  const auto placed_far = ObjectModel::LoadMeshFromMemory(placed, "dae", LengthUnit::kMetre, {100, 1});
+  EXPECT_GT(placed_far->report().bbox_min_O.x(), 9999.0);
+  EXPECT_FALSE(has_rounding_warning(placed_far->report())) << Describe(placed_far->report());
 }
 
 TEST(ObjectModelMemoryMeshes, PartsInSeparateMeshesAreWelded) {

@@ -654,6 +654,11 @@ void GatherScene(const aiScene& scene, double scale, const std::string& source, 
     for (unsigned c = 0; c < node->mNumChildren; ++c) stack.emplace_back(node->mChildren[c], X_ON);
     const Eigen::Matrix3d R = X_ON.topLeftCorner<3, 3>();
     const Eigen::Vector3d t = X_ON.topRightCorner<3, 1>();
+    // A file coordinate c is known to c * epsilon / 2; R spreads that by at most its
+    // largest row sum. (The node transform is applied in double: a translation
+    // that places a mesh far away rounds nothing but itself.)
+    const double rounding_per_unit =
+        scale * R.cwiseAbs().rowwise().sum().maxCoeff() * 0.5 * std::numeric_limits<ai_real>::epsilon();
     // A mirroring transform reverses the winding; undo that so the file's winding
     // keeps its meaning.
     const bool mirrored = R.determinant() < 0.0;
@@ -696,6 +701,7 @@ void GatherScene(const aiScene& scene, double scale, const std::string& source, 
             }
             local_to_soup[v] = static_cast<int>(out->vertices.size());
             out->vertices.push_back(p_O);
+            out->coordinate_rounding = std::max(out->coordinate_rounding, rounding_per_unit * p_file.cwiseAbs().maxCoeff());
           }
           tri[j] = local_to_soup[v];
         }
@@ -1070,24 +1076,23 @@ namespace {
 // degrees). Warned of once the rounding passes this fraction of its size.
 constexpr double kFloatRoundingWarningFraction = 1e-3;
 
-std::optional<std::string> DescribeFloatRounding(const std::vector<Eigen::Vector3d>& vertices) {
-  if (vertices.empty()) return std::nullopt;
-  Eigen::Vector3d lo = vertices.front(), hi = vertices.front();
-  for (const Eigen::Vector3d& v : vertices) {
+std::optional<std::string> DescribeFloatRounding(const MeshSoup& soup) {
+  if (soup.vertices.empty()) return std::nullopt;
+  Eigen::Vector3d lo = soup.vertices.front(), hi = soup.vertices.front();
+  for (const Eigen::Vector3d& v : soup.vertices) {
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
-  const double reach = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
   const double size = (hi - lo).norm();
-  // Half a float's spacing at the largest coordinate bounds its rounding.
-  const double rounding = reach * std::ldexp(1.0, -24);
-  if (!(rounding > kFloatRoundingWarningFraction * size)) return std::nullopt;
+  const double rounding = soup.coordinate_rounding;
+  // (A soup of one point has no size; it is refused later for having no triangles.)
+  if (!(size > 0.0) || !(rounding > kFloatRoundingWarningFraction * size)) return std::nullopt;
   char text[320];
   std::snprintf(text, sizeof text,
-                "coordinates reach %.3g m from the file's origin, where the 32-bit floats meshes are read in "
-                "round by up to %.2g m (%.2g%% of the object's %.3g m size): its shape and normals are that "
-                "coarse; give the file an origin near the object",
-                reach, rounding, 100.0 * rounding / size, size);
+                "the file's coordinates are so far from its origin that the 32-bit floats meshes are read in "
+                "round them by up to %.2g m (%.2g%% of the object's %.3g m size): its shape and normals are "
+                "that coarse; give the file an origin near the object",
+                rounding, 100.0 * rounding / size, size);
   return std::string(text);
 }
 
@@ -1105,7 +1110,7 @@ MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const s
   GatherScene(*scene, MetresPer(unit), source, &soup);
   importer->FreeScene();
   soup.warnings = std::move(messages);
-  const std::optional<std::string> rounding = DescribeFloatRounding(soup.vertices);
+  const std::optional<std::string> rounding = DescribeFloatRounding(soup);
   if (rounding) {
     // More telling than assimp's last message, where the list is full.
     if (soup.warnings.size() >= kMaxMeshSoupWarnings) soup.warnings.pop_back();

@@ -92,8 +92,13 @@ struct MeshSoup {
   /// Indices into `vertices`, in the file's winding (a mirroring node transform's
   /// reversal already undone).
   std::vector<Eigen::Vector3i> triangles;
-  /// assimp's warnings and errors, prefixed "assimp: ", at most kMaxMeshSoupWarnings.
+  /// assimp's warnings and errors, prefixed "assimp: ", and a note when the file's
+  /// coordinates are coarsely rounded (see coordinate_rounding); at most
+  /// kMaxMeshSoupWarnings.
   std::vector<std::string> warnings;
+  /// Bound of the rounding of the file's own coordinates (assimp reads them in
+  /// 32-bit floats), carried into frame O, metres; 0 for a soup built in double.
+  double coordinate_rounding{0.0};
 };
 
 /// Upper bound on MeshSoup::warnings (a broken file can log thousands).
