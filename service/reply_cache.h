@@ -79,18 +79,22 @@ class ReplyCache {
     std::unordered_map<std::uint64_t, std::shared_ptr<const Reply>> replies;  // null: in progress
     std::deque<std::uint64_t> done;  // finished ids, oldest first
     std::uint64_t last_seen{0};
+    // Every id in `done` is in `replies` (Forget() only removes ids in progress).
+    bool HasInProgress() const { return replies.size() > done.size(); }
   };
 
   ClientEntries& Touch(const Id16& client) {
     ClientEntries& entries = clients_[client];
     entries.last_seen = ++clock_;
-    if (static_cast<int>(clients_.size()) > max_clients_) {
+    // (One at a time; several when clients kept while in progress have finished.)
+    while (static_cast<int>(clients_.size()) > max_clients_) {
       auto oldest = clients_.end();
       for (auto it = clients_.begin(); it != clients_.end(); ++it) {
-        if (it->first == client || it->second.replies.size() > it->second.done.size()) continue;
+        if (it->first == client || it->second.HasInProgress()) continue;
         if (oldest == clients_.end() || it->second.last_seen < oldest->second.last_seen) oldest = it;
       }
-      if (oldest != clients_.end()) clients_.erase(oldest);
+      if (oldest == clients_.end()) break;
+      clients_.erase(oldest);
     }
     return clients_[client];
   }

@@ -1359,7 +1359,7 @@ TEST(ObjectModelWarnings, SeparatePiecesAreCounted) {
 TEST(ObjectModelWarnings, ObjectsLargerThanAnyHandSuggestAUnit) {
   const auto mm_as_m = ObjectModel::LoadMeshFromMemory(CubeObj(20.0), "obj", LengthUnit::kMetre);
   EXPECT_TRUE(HasWarning(mm_as_m->report(), "the surface reaches 34.6 m from the centroid: if the file is in "
-                                            "millimetres or centimetres, give its unit (mm or cm: load --unit, plan --local :scale=, graspd --models-unit)"))
+                                            "millimetres or centimetres, give its unit (mm or cm: load --unit, plan --local --scale, graspd --models-unit)"))
       << AllWarnings(mm_as_m->report());
   const auto in_mm = ObjectModel::LoadMeshFromMemory(CubeObj(20.0), "obj", LengthUnit::kMillimetre);
   EXPECT_TRUE(in_mm->report().warnings.empty()) << AllWarnings(in_mm->report());

@@ -917,11 +917,18 @@ TEST(PlannerTest, HardLimitStopsAnEpsilonSearchAndReturnsOnlyFullEpsilons) {
   ForceClosureOptions exact;
   exact.characteristic_length = cylinder->report().characteristic_length;
   ForceClosureSolver solver(exact);
+  PlanScratch scratch;
+  // Limits as fractions of this machine's unlimited plan (~40 ms), which spends
+  // most of its ranking in such searches.
+  const PlanResult unlimited = Plan(*cylinder, request, &scratch);
+  ASSERT_FALSE(unlimited.stats.limit_cut);
+  const std::int64_t stopped_before = scratch.solver_stats(0).epsilon_timed_out;
+  EXPECT_EQ(stopped_before, 0);
   std::size_t returned = 0;
   int cut = 0;
-  for (const double limit_ms : {2.0, 4.0, 6.0, 9.0, 13.0}) {
-    request.hard_limit_ms = limit_ms;
-    const PlanResult result = Plan(*cylinder, request);
+  for (const double fraction : {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7}) {
+    request.hard_limit_ms = fraction * unlimited.stats.total_ms;
+    const PlanResult result = Plan(*cylinder, request, &scratch);
     cut += result.stats.limit_cut ? 1 : 0;
     returned += result.grasps.size();
     for (const PlannedGrasp& planned : result.grasps) {
@@ -936,11 +943,13 @@ TEST(PlannerTest, HardLimitStopsAnEpsilonSearchAndReturnsOnlyFullEpsilons) {
         contact.mu = request.mu;
         contacts.push_back(contact);
       }
-      EXPECT_EQ(planned.epsilon, solver.CalcEpsilon(Grasp(contacts))) << limit_ms << " ms, rank " << planned.rank;
+      EXPECT_EQ(planned.epsilon, solver.CalcEpsilon(Grasp(contacts))) << request.hard_limit_ms << " ms, rank " << planned.rank;
     }
   }
-  EXPECT_GT(cut, 0);        // the limits were short of the ~40 ms an unlimited plan takes
-  EXPECT_GT(returned, 0u);  // and some grasps were evaluated in time
+  EXPECT_GT(cut, 0);
+  EXPECT_GT(returned, 0u);  // some grasps were evaluated in time
+  // Some limit fell inside an epsilon search, which stopped there.
+  EXPECT_GT(scratch.solver_stats(0).epsilon_timed_out, 0);
 }
 
 // A hard limit (a service's deadline) does not insist on a first top_k: spent

@@ -96,6 +96,9 @@ class Client {
 
   /// Plan() on another thread; the future holds the reply or the exception. The
   /// Client must outlive the future (wait for it before destroying the Client).
+  /// Keep at most 16 plans outstanding: graspd keeps 32 unacknowledged replies
+  /// per client and caches 16, so beyond that a reply can be lost (a timeout) and
+  /// its retry planned again (README, topics).
   std::future<PlanReply> PlanAsync(const PlanCall& call, std::chrono::milliseconds timeout);
 
   /// Sends a load or unload request and waits for its reply.

@@ -2,10 +2,11 @@
 
 #include <cmath>
 #include <cstring>
-#include <sstream>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
+
+#include "grasp/internal/error_format.h"
 
 namespace grasp::wire {
 namespace {
@@ -163,14 +164,11 @@ PlanCall DecodePlanRequest(const graspd_PlanRequest& s) {
   // stableNorm: (1e200, 0, 0, 0) has norm 1e200, not inf.
   const double norm = Eigen::Vector4d(pose.qw, pose.qx, pose.qy, pose.qz).stableNorm();
   if (!std::isfinite(norm) || std::abs(norm - 1.0) > kQuaternionNormTolerance) {
-    // Six significant digits (std::to_string wrote 1e200 with 200 digits).
-    const auto g = [](double v) {
-      std::ostringstream out;
-      out << v;
-      return out.str();
-    };
-    throw std::invalid_argument("X_PO quaternion (w, x, y, z) = (" + g(pose.qw) + ", " + g(pose.qx) + ", " +
-                                g(pose.qy) + ", " + g(pose.qz) + ") has norm " + g(norm) + ", not 1");
+    // (std::to_string wrote 1e200 with 200 digits.)
+    using internal::FormatNumber;
+    throw std::invalid_argument("X_PO quaternion (w, x, y, z) = (" + FormatNumber(pose.qw) + ", " +
+                                FormatNumber(pose.qx) + ", " + FormatNumber(pose.qy) + ", " + FormatNumber(pose.qz) +
+                                ") has norm " + FormatNumber(norm) + ", not 1");
   }
   const Eigen::Vector3d p_PO = FromArray(pose.position);
   if (!p_PO.allFinite()) throw std::invalid_argument("X_PO position is not finite");

@@ -296,6 +296,7 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
   internal::EpaResult epa = internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations,
                                                    stop_below, internal::kEpaVisibleTolerance, stop_at);
   if (epa.timed_out) {
+    ++s->stats.epsilon_timed_out;
     if (timed_out != nullptr) *timed_out = true;
     *upper = epa.upper;
     return epa.lower;
@@ -307,6 +308,7 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
     const internal::EpaResult retry = internal::CalcEpaDepth(
         s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below, kEpaRetryTolerance, stop_at);
     if (retry.timed_out) {
+      ++s->stats.epsilon_timed_out;
       if (timed_out != nullptr) *timed_out = true;
       *upper = std::min(epa.upper, retry.upper);
       return std::max(epa.lower, retry.lower);

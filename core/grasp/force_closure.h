@@ -116,6 +116,7 @@ struct ForceClosureStats {
   std::int64_t undecided{0};  ///< of which answered "no" on the iteration cap or a stall
   std::int64_t epsilons{0};   ///< epsilon searches run on force-closure grasps
   std::int64_t epsilon_capped{0};  ///< of which stopped on capacity or degeneracy
+  std::int64_t epsilon_timed_out{0};  ///< of which stopped at the caller's stop_at
 };
 
 namespace internal {

@@ -1010,7 +1010,7 @@ struct ObjectModelBuilder {
       std::snprintf(length, sizeof length, "%.3g", max_distance);
       report.warnings.push_back(std::string("the surface reaches ") + length +
                                 " m from the centroid: if the file is in millimetres or centimetres, give "
-                                "its unit (mm or cm: load --unit, plan --local :scale=, graspd --models-unit)");
+                                "its unit (mm or cm: load --unit, plan --local --scale, graspd --models-unit)");
     }
     if (max_distance < kSmallObjectWarningLength) {
       char length[32];

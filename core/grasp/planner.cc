@@ -42,6 +42,8 @@ constexpr double kSearchAndBoundsShareOfBudget = 0.3;
 // min_mu with exact cones: 60-150 us measured here).
 constexpr double kRankShareOfLimit = 0.9;
 constexpr double kMinMuReserveMs = 0.2;
+// Hard limits from this on (a year) are none.
+constexpr double kLongestLimitMs = 3.2e10;
 // The search times the first bound of one found set in this many (on its own
 // thread, a ~1/64 overhead) to estimate what the first-bounds pass will cost:
 // per found set it is 2x (the cylinder) to 7x (the paper's sphere, whose
@@ -1302,12 +1304,18 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const auto over_rank_limit = [&] {
     return request.hard_limit_ms > 0.0 && MsSince(start) >= kRankShareOfLimit * request.hard_limit_ms;
   };
-  // (A limit beyond a year is none: the time point would overflow.)
-  const Clock::time_point rank_stop_at =
-      request.hard_limit_ms > 0.0 && request.hard_limit_ms < 3.2e10
-          ? start + std::chrono::duration_cast<Clock::duration>(
-                        std::chrono::duration<double, std::milli>(kRankShareOfLimit * request.hard_limit_ms))
-          : Clock::time_point::max();
+  // When an epsilon search must stop: where the ranking does, less the min_mu
+  // reserve of the grasps it would keep (as no_time_for_min_mu below). A limit
+  // of a year or more is none: its time point would overflow.
+  const bool limit_set = request.hard_limit_ms > 0.0 && request.hard_limit_ms < kLongestLimitMs;
+  const auto at_ms = [&](double ms) {
+    return start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+  };
+  const auto search_stop_at = [&](std::size_t grasps_kept) {
+    if (!limit_set) return Clock::time_point::max();
+    return std::min(at_ms(kRankShareOfLimit * request.hard_limit_ms),
+                    at_ms(request.hard_limit_ms - static_cast<double>(grasps_kept + 1) * kMinMuReserveMs));
+  };
   const auto over_budget = [&] {
     return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_rank_limit();
   };
@@ -1508,7 +1516,8 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
       // it here. It stops at the ranking's share of a hard limit: a symmetric
       // grasp's search can take milliseconds, and running past the limit cost
       // a service the whole answer.
-      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below, &closed, rank_stop_at, &timed_out);
+      const double value = solver.CalcEpsilonUnlessBelow(grasp, threshold, &below, &closed,
+                                                         search_stop_at(kept.size() + evaluated.size()), &timed_out);
       if (g.verdict == Found::Verdict::kUnknown) {
         if (!closed) {
           g.verdict = Found::Verdict::kOpen;

@@ -126,11 +126,13 @@ struct PlanRequest {
   /// service's deadline); <= 0: none (NaN is an error). The search paces itself
   /// to the smaller of it and time_budget_ms; once it is spent, the ranking
   /// returns the grasps evaluated by then, possibly none (no first top_k is
-  /// insisted on; it stops at 90% of the limit, leaving the rest for min_mu),
-  /// min_mu is left NaN for returned grasps it still has no time for, and
+  /// insisted on; it stops at 90% of the limit, leaving the rest for min_mu,
+  /// and an epsilon search running then stops too, its set left out), min_mu
+  /// is left NaN for returned grasps it still has no time for, and
   /// PlanStats::limit_cut says so. Plan() then overruns it by a first work item
-  /// of sets and one first-bound block per worker at most, plus the final
-  /// O(sets found) merging.
+  /// of sets and one first-bound block per worker at most, a few microseconds
+  /// of an epsilon search, one min_mu, plus the final O(sets found) merging.
+  /// A limit of a year or more is none.
   double hard_limit_ms{0.0};
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
@@ -258,6 +260,9 @@ class PlanScratch {
 
   /// Solvers built so far (grows to the most threads a plan used).
   int solver_count() const { return static_cast<int>(solvers_.size()); }
+  /// Counters of solver i < solver_count(), summed over the plans it served
+  /// (solver 0 also runs the ranking); for tests and benchmarks.
+  const ForceClosureStats& solver_stats(int i) const { return solvers_.at(static_cast<std::size_t>(i)).stats(); }
 
  private:
   friend PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScratch* scratch);
