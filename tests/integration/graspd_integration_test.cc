@@ -522,6 +522,23 @@ TEST_F(GraspdTest, SigtermCancelsALongPlanAndAnswersItAtOnce) {
   ExpectExactlyOneReplyEach(spy, client, 1);
 }
 
+// A second signal exits at once with the shell's status for it, 128 + its
+// number. SIGINT and SIGTERM sent together are both pending when graspd's signal
+// thread looks (standard signals of one kind would merge), lowest number first.
+TEST_F(GraspdTest, ASecondSignalExitsAtOnceWithItsStatus) {
+  const auto graspd = StartWithoutSetCap({"--threads", "1"});
+  Client client(OptionsFor(domain_));
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  graspd->Signal(SIGINT);
+  graspd->Signal(SIGTERM);
+  const std::optional<int> status = graspd->WaitExit(seconds(8));
+  ASSERT_TRUE(status.has_value()) << "graspd still running after two signals";
+  ASSERT_TRUE(WIFEXITED(*status)) << "wait status " << *status;
+  const std::string log = graspd->Log();
+  EXPECT_NE(log.find("graspd: second signal, exiting at once"), std::string::npos) << log;
+  EXPECT_EQ(WEXITSTATUS(*status), 128 + SIGTERM) << log;
+}
+
 // Runs `start` (starting graspd) with GRASPD_MESH_PARSER set to a parser, in
 // `dir`, that never answers: every mesh parse then hangs until killed.
 template <typename Start>
