@@ -20,6 +20,7 @@
 
 #include "grasp/force_closure.h"
 #include "grasp/object_model.h"
+#include "grasp/workspace_json.h"
 #include "expect_invalid.h"
 
 // Counts heap allocations so that a test can show that the per-set loop does
@@ -926,8 +927,8 @@ TEST(PlannerTest, HardLimitStopsAnEpsilonSearchAndReturnsOnlyFullEpsilons) {
   EXPECT_EQ(stopped_before, 0);
   std::size_t returned = 0;
   int cut = 0;
-  for (const double fraction : {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7}) {
-    request.hard_limit_ms = fraction * unlimited.stats.total_ms;
+  for (int twentieths = 1; twentieths < 20; ++twentieths) {
+    request.hard_limit_ms = 0.05 * twentieths * unlimited.stats.total_ms;
     const PlanResult result = Plan(*cylinder, request, &scratch);
     cut += result.stats.limit_cut ? 1 : 0;
     returned += result.grasps.size();
@@ -950,6 +951,43 @@ TEST(PlannerTest, HardLimitStopsAnEpsilonSearchAndReturnsOnlyFullEpsilons) {
   EXPECT_GT(returned, 0u);  // some grasps were evaluated in time
   // Some limit fell inside an epsilon search, which stopped there.
   EXPECT_GT(scratch.solver_stats(0).epsilon_timed_out, 0);
+}
+
+// A hard limit alone still gets grasps evaluated: three small regions with
+// approach cones on a small sphere, in a posed frame (a new user's hand), where
+// every drawn set needs the exact test and most are open. The ranking used to
+// spend the whole limit refining the bounds of 40,000 sets and evaluate none.
+TEST(PlannerTest, HardLimitAloneStillEvaluatesGrasps) {
+  const Workspace workspace = ParseWorkspaceText(R"({
+    "pose": {"position": [0.2, -0.1, 0.5], "orientation": [0.965926, 0.149429, 0.149429, 0.149429]},
+    "fingers": [
+      {"name": "thumb", "sphere": {"center": [0.245534, -0.083333, 0.487799], "radius": 0.015},
+       "approach": {"direction": [-0.910684, -0.333333, 0.244017], "angle_deg": 25}},
+      {"name": "index", "sphere": {"center": [0.166667, -0.0689, 0.520534], "radius": 0.015},
+       "approach": {"direction": [0.666667, -0.622008, -0.410684], "angle_deg": 25}},
+      {"name": "middle", "box": {"min": [0.172799, -0.162767, 0.476667], "max": [0.202799, -0.132767, 0.506667]},
+       "approach": {"direction": [0.244017, 0.955342, 0.166667], "angle_deg": 25}}]})");
+  const auto ball = ObjectModel::MakeSphere(0.05, SamplingOptions{20000, 1});
+  PlanRequest request = FourAnywhere(0.5, 200000);
+  request.fingers = workspace.fingers;
+  request.X_PO = workspace.X_PO;
+  request.top_k = 4;
+  request.seed = 1;
+  request.hard_limit_ms = 100.0;
+  const PlanResult result = Plan(*ball, request);
+  ASSERT_FALSE(result.grasps.empty()) << "sets " << result.stats.sets << ", exact " << result.stats.exact;
+  EXPECT_TRUE(result.stats.limit_cut);  // the ranking was cut: grasps may be missing
+  ForceClosureOptions exact;
+  exact.characteristic_length = ball->report().characteristic_length;
+  ForceClosureSolver solver(exact);
+  for (const PlannedGrasp& planned : result.grasps) {
+    std::vector<Contact> contacts;
+    for (const PlannedContact& c : planned.contacts) {
+      contacts.push_back(MakeContact(c.p_OC - ball->report().p_OCentroid, c.n_O, request.mu));
+    }
+    EXPECT_NEAR(planned.epsilon, solver.CalcEpsilon(Grasp(contacts)), kEpsilonTol) << "rank " << planned.rank;
+    EXPECT_GT(planned.epsilon, 0.0);
+  }
 }
 
 // A hard limit (a service's deadline) does not insist on a first top_k: spent

@@ -41,6 +41,9 @@ constexpr double kSearchAndBoundsShareOfBudget = 0.3;
 // stops once what is left would not cover this much per grasp evaluated (a
 // min_mu with exact cones: 60-150 us measured here).
 constexpr double kRankShareOfLimit = 0.9;
+// Share of a hard limit after which the ranking evaluates rather than refines
+// (as once a time budget is spent), leaving it the time up to kRankShareOfLimit.
+constexpr double kEvaluateShareOfLimit = 0.6;
 constexpr double kMinMuReserveMs = 0.2;
 // Hard limits from this on (a year) are none.
 constexpr double kLongestLimitMs = 3.2e10;
@@ -1316,8 +1319,17 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     return std::min(at_ms(kRankShareOfLimit * request.hard_limit_ms),
                     at_ms(request.hard_limit_ms - static_cast<double>(grasps_kept + 1) * kMinMuReserveMs));
   };
+  // From kEvaluateShareOfLimit of a hard limit on, the ranking does what a spent
+  // time budget makes it do: no more refining of bounds, the sets evaluated in
+  // bound order, a first top_k at least (until the limit cuts): a limit alone
+  // used to spend itself on refining bounds (131,328 three-finger sets, and not
+  // one evaluated in 300 ms).
+  const auto over_evaluate_share = [&] {
+    return request.hard_limit_ms > 0.0 && MsSince(start) >= kEvaluateShareOfLimit * request.hard_limit_ms;
+  };
   const auto over_budget = [&] {
-    return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_rank_limit();
+    return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_evaluate_share() ||
+           over_rank_limit();
   };
   int key_finger = 0;
   for (int f = 1; f < n; ++f) {
@@ -1407,7 +1419,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
       pending.push_back(static_cast<int>(r));
     }
   }
-  if (unbounded && over_rank_limit() && !cancelled()) stats.limit_cut = true;
+  if (unbounded && over_evaluate_share() && !cancelled()) stats.limit_cut = true;
   std::make_heap(pending.begin(), pending.end(), by_upper);
   // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
   // not: a target for the bounds and the searches, never a reason to drop a set.
@@ -1450,7 +1462,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     const bool limit_spent = over_rank_limit() || no_time_for_min_mu;
     if (cancelled() || limit_spent ||
         (budget_spent && (kept.size() + evaluated.size() >= top_k || open_after_budget >= kChunkSets * threads))) {
-      if (limit_spent && !cancelled()) stats.limit_cut = true;
+      if ((limit_spent || over_evaluate_share()) && !cancelled()) stats.limit_cut = true;
       pending.clear();  // rank what is evaluated
       continue;
     }

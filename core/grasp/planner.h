@@ -126,8 +126,9 @@ struct PlanRequest {
   /// service's deadline); <= 0: none (NaN is an error). The search paces itself
   /// to the smaller of it and time_budget_ms; once it is spent, the ranking
   /// returns the grasps evaluated by then, possibly none (no first top_k is
-  /// insisted on; it stops at 90% of the limit, leaving the rest for min_mu,
-  /// and an epsilon search running then stops too, its set left out), min_mu
+  /// insisted on; from 60% of the limit it evaluates rather than refines, as
+  /// once a time budget is spent, and it stops at 90%, leaving the rest for
+  /// min_mu; an epsilon search running then stops too, its set left out), min_mu
   /// is left NaN for returned grasps it still has no time for, and
   /// PlanStats::limit_cut says so. Plan() then overruns it by a first work item
   /// of sets and one first-bound block per worker at most, a few microseconds
