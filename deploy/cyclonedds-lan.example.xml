@@ -14,7 +14,9 @@
       </Interfaces>
       <AllowMulticast>false</AllowMulticast>
       <!-- <AllowMulticast>spdp</AllowMulticast> -->
-      <!-- Large plan replies and inline meshes are fragmented; jumbo frames help. -->
+      <!-- Largest UDP datagram Cyclone sends: bigger samples (large plan replies, inline
+           meshes) are split into fragments of this size, which IP fragments further
+           to the link's MTU. -->
       <MaxMessageSize>65500B</MaxMessageSize>
     </General>
     <Discovery>
