@@ -1319,18 +1319,21 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     return std::min(at_ms(kRankShareOfLimit * request.hard_limit_ms),
                     at_ms(request.hard_limit_ms - static_cast<double>(grasps_kept + 1) * kMinMuReserveMs));
   };
+  const auto over_soft_budget = [&] {
+    return request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms;
+  };
   // From kEvaluateShareOfLimit of a hard limit on, the ranking does what a spent
   // time budget makes it do: no more refining of bounds, the sets evaluated in
-  // bound order, a first top_k at least (until the limit cuts): a limit alone
+  // bound order, a first top_k if the limit leaves time for it: a limit alone
   // used to spend itself on refining bounds (131,328 three-finger sets, and not
-  // one evaluated in 300 ms).
+  // one evaluated in 300 ms). A soft budget that ends first is the one that binds.
+  const bool share_binds =
+      request.hard_limit_ms > 0.0 &&
+      !(request.time_budget_ms > 0.0 && request.time_budget_ms <= kEvaluateShareOfLimit * request.hard_limit_ms);
   const auto over_evaluate_share = [&] {
-    return request.hard_limit_ms > 0.0 && MsSince(start) >= kEvaluateShareOfLimit * request.hard_limit_ms;
+    return share_binds && MsSince(start) >= kEvaluateShareOfLimit * request.hard_limit_ms;
   };
-  const auto over_budget = [&] {
-    return (request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms) || over_evaluate_share() ||
-           over_rank_limit();
-  };
+  const auto over_budget = [&] { return over_soft_budget() || over_evaluate_share() || over_rank_limit(); };
   int key_finger = 0;
   for (int f = 1; f < n; ++f) {
     if (candidates[static_cast<std::size_t>(f)].size() > candidates[static_cast<std::size_t>(key_finger)].size()) {
@@ -1419,7 +1422,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
       pending.push_back(static_cast<int>(r));
     }
   }
-  if (unbounded && over_evaluate_share() && !cancelled()) stats.limit_cut = true;
+  if (unbounded && (over_evaluate_share() || over_rank_limit()) && !cancelled()) stats.limit_cut = true;
   std::make_heap(pending.begin(), pending.end(), by_upper);
   // The top_k largest epsilons evaluated so far (a min-heap), near-duplicates or
   // not: a target for the bounds and the searches, never a reason to drop a set.
@@ -1454,14 +1457,17 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // after as many exact tests that found open sets as the search's first work
     // items hold (kChunkSets per thread, drawn whatever the budget): a budget spent
     // before the search tests what it drew, as testing every set did, and a larger
-    // one overruns by at most that many tests. A hard limit stops at once.
+    // one overruns by at most that many tests. Past a hard limit's evaluate share
+    // no such cap is needed: the limit stops the ranking at kRankShareOfLimit.
     const bool budget_spent = over_budget();
+    const bool soft_budget_spent = over_soft_budget();
     const bool no_time_for_min_mu =
         request.hard_limit_ms > 0.0 &&
         MsSince(start) + static_cast<double>(kept.size() + evaluated.size() + 1) * kMinMuReserveMs >= request.hard_limit_ms;
     const bool limit_spent = over_rank_limit() || no_time_for_min_mu;
     if (cancelled() || limit_spent ||
-        (budget_spent && (kept.size() + evaluated.size() >= top_k || open_after_budget >= kChunkSets * threads))) {
+        (budget_spent && (kept.size() + evaluated.size() >= top_k ||
+                          (soft_budget_spent && open_after_budget >= kChunkSets * threads)))) {
       if ((limit_spent || over_evaluate_share()) && !cancelled()) stats.limit_cut = true;
       pending.clear();  // rank what is evaluated
       continue;
@@ -1629,7 +1635,10 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     }
     result.grasps.push_back(std::move(planned));
   }
-  if (cancelled() || over_budget()) {
+  // (Given up at the soft budget or near the limit, not at the evaluate share: a
+  // plan ranked in time still counts.)
+  const auto no_time_for_unique = [&] { return cancelled() || over_soft_budget() || over_rank_limit(); };
+  if (no_time_for_unique()) {
     stats.unique = -1;  // no time for the count below (nor for building its index)
   } else {
     // unique: the same merging in draw order over the sets known to close,
@@ -1640,7 +1649,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // must not hold the answer past its budget or limit, so it is given up then.
     DuplicateIndex index(found, samples, n, key_finger, tolerance, closed);
     for (std::size_t r = 0; r < found.size(); ++r) {
-      if (r % kCancelCheckPeriod == 0 && (cancelled() || over_budget())) {
+      if (r % kCancelCheckPeriod == 0 && no_time_for_unique()) {
         stats.unique = -1;
         break;
       }

@@ -126,9 +126,13 @@ struct PlanRequest {
   /// service's deadline); <= 0: none (NaN is an error). The search paces itself
   /// to the smaller of it and time_budget_ms; once it is spent, the ranking
   /// returns the grasps evaluated by then, possibly none (no first top_k is
-  /// insisted on; from 60% of the limit it evaluates rather than refines, as
-  /// once a time budget is spent, and it stops at 90%, leaving the rest for
-  /// min_mu; an epsilon search running then stops too, its set left out), min_mu
+  /// insisted on: from 60% of the limit it stops refining bounds and evaluates
+  /// the best-bounded sets in order, as once a time budget is spent, until a
+  /// first top_k are evaluated if the limit leaves time (a time budget longer
+  /// than that 60% is thus cut to it; a shorter one binds alone); the first
+  /// bounds of sets not reached by then are left out; at 90% the ranking stops,
+  /// leaving the rest for min_mu, and an epsilon search running then stops too,
+  /// its set left out), min_mu
   /// is left NaN for returned grasps it still has no time for, and
   /// PlanStats::limit_cut says so. Plan() then overruns it by a first work item
   /// of sets and one first-bound block per worker at most, a few microseconds
@@ -226,8 +230,9 @@ struct PlanStats {
   /// The time budget, the hard limit or cancel stopped the search before it had
   /// drawn all its sets (max_sets, or distinct_sets when exhaustive).
   bool search_cut{false};
-  /// PlanRequest::hard_limit_ms ended the ranking (or min_mu) before it was done:
-  /// grasps may be missing or lack min_mu.
+  /// PlanRequest::hard_limit_ms ended the ranking (or min_mu) before it was done,
+  /// at its 90% or by its 60% evaluate share (see there): grasps may be missing,
+  /// not certainly the best drawn, or lack min_mu.
   bool limit_cut{false};
   /// PlanRequest::cancel was set when Plan() returned: counts and grasps may be
   /// partial.
