@@ -256,8 +256,10 @@ int RunPlanOnline(Args args) {
   r.top_k = int32_option("top", r.top_k);
   // Ignored here (graspd sizes its pool), but held to --local's range, so that a
   // command line that plans online also plans locally.
-  if (const std::optional<std::int64_t> threads = parser.Int("threads"); threads && (*threads < 1 || *threads > 1024)) {
-    throw UsageError{"option --threads must be in 1..1024, got " + std::to_string(*threads)};
+  if (const std::optional<std::int64_t> threads = parser.Int("threads");
+      threads && (*threads < 1 || *threads > grasp::kMaxPlanThreads)) {
+    throw UsageError{"option --threads must be in 1.." + std::to_string(grasp::kMaxPlanThreads) + ", got " +
+                     std::to_string(*threads)};
   }
   r.classify_all = parser.Has("classify-all");
   if (const std::optional<std::int64_t> seed = parser.Int("seed")) {

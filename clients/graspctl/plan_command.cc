@@ -116,7 +116,7 @@ int RunPlanLocal(Args args) {
     request.method = grasp::ParseMethod(*method);
   }
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  request.threads = static_cast<int>(PositiveInt(parser, "threads", cores, 1024));
+  request.threads = static_cast<int>(PositiveInt(parser, "threads", cores, grasp::kMaxPlanThreads));
   if (const std::optional<std::int64_t> edges = parser.Int("cone-edges")) {
     if (*edges < 0 || *edges > grasp::kMaxConeEdges) {
       throw UsageError{"option --cone-edges must be 0 or in 3.." +

@@ -295,30 +295,25 @@ double ForceClosureSolver::CalcEpsilonBounds(const Grasp& grasp, double* upper, 
       options_.cone_edges == 0 ? kEpsilonRelTolExact : kEpsilonRelTolLinearised;
   internal::EpaResult epa = internal::CalcEpaDepth(s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations,
                                                    stop_below, internal::kEpaVisibleTolerance, stop_at);
-  if (epa.timed_out) {
-    ++s->stats.epsilon_timed_out;
-    if (timed_out != nullptr) *timed_out = true;
-    *upper = epa.upper;
-    return epa.lower;
-  }
-  if (!epa.converged && !epa.below) {
+  if (!epa.converged && !epa.below && !epa.timed_out) {
     // Stopped on degeneracy or capacity: once more with a coarser visibility
     // tolerance, which near-degenerate (symmetric) grasps need; the better
     // bracket is kept.
     const internal::EpaResult retry = internal::CalcEpaDepth(
         s->ws, simplex, rel_tol, &s->epa, internal::kMaxEpaIterations, stop_below, kEpaRetryTolerance, stop_at);
-    if (retry.timed_out) {
-      ++s->stats.epsilon_timed_out;
-      if (timed_out != nullptr) *timed_out = true;
-      *upper = std::min(epa.upper, retry.upper);
-      return std::max(epa.lower, retry.lower);
-    }
     if (retry.converged || retry.below) {
       epa = retry;
     } else {  // both stopped: the tighter of each bound
       epa.lower = std::max(epa.lower, retry.lower);
       epa.upper = std::min(epa.upper, retry.upper);
+      epa.timed_out = retry.timed_out;
     }
+  }
+  if (epa.timed_out) {
+    ++s->stats.epsilon_timed_out;
+    if (timed_out != nullptr) *timed_out = true;
+    *upper = epa.upper;
+    return epa.lower;
   }
   if (epa.below) {
     *below = true;  // stopped on purpose: not capped

@@ -633,7 +633,10 @@ Eigen::Matrix4d ToEigen(const aiMatrix4x4& m) {
 
 // Each mesh instance contributes the vertices its triangles use, in order of first
 // use; so welding in triangle order numbers vertices as a weld during the walk would.
-void GatherScene(const aiScene& scene, double scale, const std::string& source, MeshSoup* out) {
+// Returns a bound of the rounding of the file's own (float) coordinates, carried
+// into frame O, metres.
+double GatherScene(const aiScene& scene, double scale, const std::string& source, MeshSoup* out) {
+  double coordinate_rounding = 0.0;
   std::vector<int> local_to_soup;
   std::size_t total_faces = 0;
   for (unsigned m = 0; m < scene.mNumMeshes; ++m) total_faces += scene.mMeshes[m]->mNumFaces;
@@ -701,7 +704,7 @@ void GatherScene(const aiScene& scene, double scale, const std::string& source, 
             }
             local_to_soup[v] = static_cast<int>(out->vertices.size());
             out->vertices.push_back(p_O);
-            out->coordinate_rounding = std::max(out->coordinate_rounding, rounding_per_unit * p_file.cwiseAbs().maxCoeff());
+            coordinate_rounding = std::max(coordinate_rounding, rounding_per_unit * p_file.cwiseAbs().maxCoeff());
           }
           tri[j] = local_to_soup[v];
         }
@@ -710,6 +713,7 @@ void GatherScene(const aiScene& scene, double scale, const std::string& source, 
       }
     }
   }
+  return coordinate_rounding;
 }
 
 // Checks an untrusted soup and welds its vertices: by exact position first (in
@@ -1005,16 +1009,14 @@ struct ObjectModelBuilder {
     // The farthest surface point from any point is a vertex (distance is convex).
     report.characteristic_length = max_distance;
     CheckObjectSize(max_distance, source);
+    char length[32];
+    std::snprintf(length, sizeof length, "%.3g", max_distance);
     if (max_distance > kLargeObjectWarningLength) {
-      char length[32];
-      std::snprintf(length, sizeof length, "%.3g", max_distance);
       report.warnings.push_back(std::string("the surface reaches ") + length +
                                 " m from the centroid: if the file is in millimetres or centimetres, give "
                                 "its unit (mm or cm: load --unit, plan --local --scale, graspd --models-unit)");
     }
     if (max_distance < kSmallObjectWarningLength) {
-      char length[32];
-      std::snprintf(length, sizeof length, "%.3g", max_distance);
       report.warnings.push_back(std::string("the surface reaches only ") + length +
                                 " m from the centroid, smaller than any hand grasps: check the file's unit "
                                 "(a metre file given as mm or cm shrinks 1000 or 100 times)");
@@ -1076,15 +1078,14 @@ namespace {
 // degrees). Warned of once the rounding passes this fraction of its size.
 constexpr double kFloatRoundingWarningFraction = 1e-3;
 
-std::optional<std::string> DescribeFloatRounding(const MeshSoup& soup) {
-  if (soup.vertices.empty()) return std::nullopt;
-  Eigen::Vector3d lo = soup.vertices.front(), hi = soup.vertices.front();
-  for (const Eigen::Vector3d& v : soup.vertices) {
+std::optional<std::string> DescribeFloatRounding(const std::vector<Eigen::Vector3d>& vertices, double rounding) {
+  if (vertices.empty()) return std::nullopt;
+  Eigen::Vector3d lo = vertices.front(), hi = vertices.front();
+  for (const Eigen::Vector3d& v : vertices) {
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
   const double size = (hi - lo).norm();
-  const double rounding = soup.coordinate_rounding;
   // (A soup of one point has no size; it is refused later for having no triangles.)
   if (!(size > 0.0) || !(rounding > kFloatRoundingWarningFraction * size)) return std::nullopt;
   char text[320];
@@ -1107,10 +1108,10 @@ MeshSoup SoupFromScene(Assimp::Importer* importer, const aiScene* scene, const s
     messages.push_back("assimp: the scene has validation warnings");
   }
   MeshSoup soup;
-  GatherScene(*scene, MetresPer(unit), source, &soup);
+  const double coordinate_rounding = GatherScene(*scene, MetresPer(unit), source, &soup);
   importer->FreeScene();
   soup.warnings = std::move(messages);
-  const std::optional<std::string> rounding = DescribeFloatRounding(soup);
+  const std::optional<std::string> rounding = DescribeFloatRounding(soup.vertices, coordinate_rounding);
   if (rounding) {
     // More telling than assimp's last message, where the list is full.
     if (soup.warnings.size() >= kMaxMeshSoupWarnings) soup.warnings.pop_back();

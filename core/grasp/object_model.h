@@ -93,12 +93,9 @@ struct MeshSoup {
   /// reversal already undone).
   std::vector<Eigen::Vector3i> triangles;
   /// assimp's warnings and errors, prefixed "assimp: ", and a note when the file's
-  /// coordinates are coarsely rounded (see coordinate_rounding); at most
+  /// coordinates, read in 32-bit floats, are coarsely rounded; at most
   /// kMaxMeshSoupWarnings.
   std::vector<std::string> warnings;
-  /// Bound of the rounding of the file's own coordinates (assimp reads them in
-  /// 32-bit floats), carried into frame O, metres; 0 for a soup built in double.
-  double coordinate_rounding{0.0};
 };
 
 /// Upper bound on MeshSoup::warnings (a broken file can log thousands).

@@ -71,7 +71,6 @@ constexpr double kEpsilonTie = 1e-9;
 // A cone is "on one side" of a functional only with this margin (in cosine), so
 // rounding never rejects a grasp that is force closure.
 constexpr double kOneSidedMargin = 1e-12;
-constexpr int kMaxThreads = 1024;
 // Projected subgradient descent of the support function for the epsilon upper
 // bound: initial step, the cap of steps per start and the number of starts
 // (~40 ns a step for four contacts), tuned on the paper's two cases by
@@ -221,9 +220,9 @@ void CheckFields(const PlanRequest& request) {
     throw std::invalid_argument("plan request: top_k " + std::to_string(request.top_k) +
                                 " must be >= 1");
   }
-  if (request.threads < 1 || request.threads > kMaxThreads) {
+  if (request.threads < 1 || request.threads > kMaxPlanThreads) {
     throw std::invalid_argument("plan request: threads " + std::to_string(request.threads) +
-                                " must be in 1.." + std::to_string(kMaxThreads));
+                                " must be in 1.." + std::to_string(kMaxPlanThreads));
   }
   const Eigen::Matrix4d& m = request.X_PO.matrix();
   if (!m.allFinite()) {
@@ -1307,17 +1306,18 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   const auto over_rank_limit = [&] {
     return request.hard_limit_ms > 0.0 && MsSince(start) >= kRankShareOfLimit * request.hard_limit_ms;
   };
-  // When an epsilon search must stop: where the ranking does, less the min_mu
-  // reserve of the grasps it would keep (as no_time_for_min_mu below). A limit
-  // of a year or more is none: its time point would overflow.
-  const bool limit_set = request.hard_limit_ms > 0.0 && request.hard_limit_ms < kLongestLimitMs;
-  const auto at_ms = [&](double ms) {
-    return start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+  // Where a hard limit ends the ranking, ms from start, with `grasps` evaluated:
+  // at kRankShareOfLimit, or sooner once what is left would not give each, and
+  // one more, its min_mu reserve.
+  const auto rank_end_ms = [&](std::size_t grasps) {
+    return std::min(kRankShareOfLimit * request.hard_limit_ms,
+                    request.hard_limit_ms - static_cast<double>(grasps + 1) * kMinMuReserveMs);
   };
-  const auto search_stop_at = [&](std::size_t grasps_kept) {
-    if (!limit_set) return Clock::time_point::max();
-    return std::min(at_ms(kRankShareOfLimit * request.hard_limit_ms),
-                    at_ms(request.hard_limit_ms - static_cast<double>(grasps_kept + 1) * kMinMuReserveMs));
+  // An epsilon search stops there too. A limit of a year or more is none: its
+  // time point would overflow.
+  const auto search_stop_at = [&](std::size_t grasps) {
+    if (!(request.hard_limit_ms > 0.0 && request.hard_limit_ms < kLongestLimitMs)) return Clock::time_point::max();
+    return start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(rank_end_ms(grasps)));
   };
   const auto over_soft_budget = [&] {
     return request.time_budget_ms > 0.0 && MsSince(start) >= request.time_budget_ms;
@@ -1461,10 +1461,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
     // no such cap is needed: the limit stops the ranking at kRankShareOfLimit.
     const bool budget_spent = over_budget();
     const bool soft_budget_spent = over_soft_budget();
-    const bool no_time_for_min_mu =
-        request.hard_limit_ms > 0.0 &&
-        MsSince(start) + static_cast<double>(kept.size() + evaluated.size() + 1) * kMinMuReserveMs >= request.hard_limit_ms;
-    const bool limit_spent = over_rank_limit() || no_time_for_min_mu;
+    const bool limit_spent = request.hard_limit_ms > 0.0 && MsSince(start) >= rank_end_ms(kept.size() + evaluated.size());
     if (cancelled() || limit_spent ||
         (budget_spent && (kept.size() + evaluated.size() >= top_k ||
                           (soft_budget_spent && open_after_budget >= kChunkSets * threads)))) {

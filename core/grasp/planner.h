@@ -97,6 +97,9 @@ struct FingerRegion {
 /// kMinFingers <= count <= kMaxFingers.
 std::vector<FingerRegion> MakeUnconstrainedFingers(int count = 4);
 
+/// Most worker threads a plan may ask for (PlanRequest::threads).
+inline constexpr int kMaxPlanThreads = 1024;
+
 struct PlanRequest {
   /// Pose of O in P. Its rotation must be orthonormal with det +1 (to 1e-6).
   Eigen::Isometry3d X_PO{Eigen::Isometry3d::Identity()};
@@ -142,7 +145,7 @@ struct PlanRequest {
   int top_k{10};                      ///< grasps returned (>= 1)
   std::uint64_t seed{1};              ///< same seed, same grasps, any thread count
   Method method{Method::kExact};
-  /// Worker threads (1..1024) of the search and of the ranking's first bounds;
+  /// Worker threads (1..kMaxPlanThreads) of the search and of the ranking's first bounds;
   /// at most one per 2048 sets to draw is used, since small searches run
   /// faster on fewer threads (PlanStats::threads). The rest of the ranking is
   /// one best-first pass on the calling thread.
