@@ -743,6 +743,40 @@ TEST(ForceClosureMinFrictionTest, BracketsTheBoundary) {
   EXPECT_GT(checked, 100);
 }
 
+// The bisection's verdicts start from the last one's support directions; a
+// reference bisection of cold verdicts, each by a fresh solver on the grasp at
+// that friction, must find the same boundary.
+TEST(ForceClosureMinFrictionTest, WarmStartedVerdictsMatchColdOnes) {
+  constexpr double kRelTol = 1e-3;  // the verdict margin's size, above the search's 1e-4
+  std::mt19937_64 rng(31);
+  int checked = 0, identical = 0;
+  for (int trial = 0; trial < 150; ++trial) {
+    const Grasp g = RandomGrasp(rng, 3 + trial % 3, 0.5, 0.6, 0.6);  // one mu: as the bisection
+    for (int edges : {0, 8}) {
+      const ForceClosureOptions options{.cone_edges = edges};
+      ForceClosureSolver solver(options);
+      const double min_mu = solver.CalcMinFriction(g);
+      if (std::isnan(min_mu)) continue;
+      const auto cold_closes = [&](double mu) { return ForceClosureSolver(options).CalcForceClosure(g.WithFriction(mu)); };
+      double hi = 0.6;
+      double lo = MinFrictionFloor(hi);
+      if (cold_closes(lo)) {
+        hi = lo;
+      } else {
+        while (hi > lo * (1.0 + kMinFrictionRelPrecision)) {
+          const double mid = std::sqrt(lo * hi);
+          (cold_closes(mid) ? hi : lo) = mid;
+        }
+      }
+      ++checked;
+      if (min_mu == hi) ++identical;
+      EXPECT_NEAR(min_mu, hi, kRelTol * hi) << "trial " << trial << " cone_edges " << edges;
+    }
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_GE(identical, checked * 9 / 10);
+}
+
 TEST(ForceClosureMinFrictionTest, LinearisedNeedsMoreFrictionThanExact) {
   std::mt19937_64 rng(29);
   int checked = 0;

@@ -19,6 +19,12 @@ struct ForceClosureScratch {
   GjkScratch gjk;
   EpaScratch epa;
   ForceClosureStats stats;
+  // min_mu's bisection decides one grasp at nearby frictions: each verdict's
+  // containment test then starts from the last one's support directions (see
+  // CalcContainmentFromLast). Off elsewhere, so that a verdict never depends on
+  // what the solver decided before.
+  bool warm_start{false};
+  bool warm_seeded{false};  // a containment test of this bisection has run
 };
 
 }  // namespace internal
@@ -51,10 +57,17 @@ constexpr int kMaxEscapes = 2;
 // points of W without a full simplex around it (GjkScratch::in_hull).
 Containment ContainWithEscape(internal::ForceClosureScratch* s, const Vector6d& q,
                               const Vector6d& c, int depth, bool* in_hull = nullptr) {
-  Vector6d start;
-  internal::CalcSupport(s->ws, q - c, &start);
-  const Containment result =
-      internal::CalcContainment(s->ws, q, start, kMaxVerdictIterations, &s->gjk);
+  Containment result = Containment::kUndecided;
+  if (depth == 0 && s->warm_start && s->warm_seeded) {
+    result = internal::CalcContainmentFromLast(s->ws, q, kMaxVerdictIterations, &s->gjk);
+  }
+  if (result == Containment::kUndecided) {
+    Vector6d start;
+    const Vector6d direction = q - c;
+    internal::CalcSupport(s->ws, direction, &start);
+    result = internal::CalcContainment(s->ws, q, start, direction, kMaxVerdictIterations, &s->gjk);
+  }
+  if (depth == 0) s->warm_seeded = s->warm_start;
   if (in_hull != nullptr) *in_hull = result == Containment::kUndecided && s->gjk.in_hull;
   if (result != Containment::kUndecided || !s->gjk.has_escape || depth >= kMaxEscapes) {
     return result;
@@ -211,8 +224,8 @@ bool ForceClosureSolver::CalcForceClosure(const Grasp& grasp) {
 }
 
 double ForceClosureSolver::CalcMinFriction(const Grasp& grasp) {
-  if (!CalcForceClosure(grasp)) return std::numeric_limits<double>::quiet_NaN();
   internal::ForceClosureScratch* s = scratch_.get();
+  if (!CalcForceClosure(grasp)) return std::numeric_limits<double>::quiet_NaN();
   const double length =
       internal::CalcCharacteristicLength(grasp, options_.characteristic_length);
   const auto closes_at = [&](double mu) {
@@ -229,6 +242,15 @@ double ForceClosureSolver::CalcMinFriction(const Grasp& grasp) {
   const bool common_mu = std::all_of(grasp.contacts().begin(), grasp.contacts().end(),
                                      [hi](const Contact& c) { return c.mu == hi; });
   if (!common_mu && !closes_at(hi)) return hi;
+  // From here on every verdict is of this grasp at a friction near the last.
+  struct WarmStart {
+    internal::ForceClosureScratch* s;
+    explicit WarmStart(internal::ForceClosureScratch* scratch) : s(scratch) {
+      s->warm_start = true;
+      s->warm_seeded = false;  // seeded by the bisection's first test only
+    }
+    ~WarmStart() { s->warm_start = s->warm_seeded = false; }
+  } warm(s);
   while (hi > lo * (1.0 + kMinFrictionRelPrecision)) {
     const double mid = std::sqrt(lo * hi);
     if (closes_at(mid)) {

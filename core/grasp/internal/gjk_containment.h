@@ -21,6 +21,9 @@ enum class Containment {
 struct GjkScratch {
   static constexpr int kMaxPoints = 7;
   std::array<Vector6d, kMaxPoints> y;    // corral points, shifted by -target
+  // The support direction behind each corral point, so that a next call on a
+  // nearby W (min_mu's bisection) can start from the same directions.
+  std::array<Vector6d, kMaxPoints> direction;
   Vector6d target{Vector6d::Zero()};      // q of the last call
   std::array<double, kMaxPoints> lambda;  // weights of the current point x
   std::array<double, kMaxPoints> alpha;   // affine minimiser's weights
@@ -137,6 +140,7 @@ inline void RemovePoint(GjkScratch* g, int i) {
   const std::size_t ii = static_cast<std::size_t>(i);
   const std::size_t ll = static_cast<std::size_t>(last);
   g->y[ii] = g->y[ll];
+  g->direction[ii] = g->direction[ll];
   g->lambda[ii] = g->lambda[ll];
   g->alpha[ii] = g->alpha[ll];
   g->size = last;
@@ -146,46 +150,44 @@ inline void RemovePoint(GjkScratch* g, int i) {
 
 }  // namespace gjk_detail
 
-/// Decides q in W. `start` must be a point of W (e.g. the primitive centroid).
-/// On kInside, g->y[0..6] + q (q is kept in g->target) are 7 points of W whose
-/// simplex contains q with weights g->lambda (all > 0).
-inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
-                                   const Vector6d& start, int max_iterations,
-                                   GjkScratch* g) {
-  g->size = 1;
-  g->factored = 0;
-  g->target = q;
-  g->has_escape = false;
-  g->in_hull = false;
-  g->y[0] = start - q;
-  g->lambda[0] = 1.0;
-  Vector6d x = g->y[0];
+namespace gjk_detail {
+
+// Wolfe's iteration from the corral g->y[0..size) with convex weights g->lambda.
+// With minor_first the first major step is skipped: the corral is a seed whose
+// weights need not be its minimum-norm point's yet.
+inline Containment Iterate(const WrenchSpace& ws, const Vector6d& q, int max_iterations, bool minor_first,
+                           GjkScratch* g) {
+  Vector6d x = Vector6d::Zero();
+  for (int i = 0; i < g->size; ++i) x += g->lambda[static_cast<std::size_t>(i)] * g->y[static_cast<std::size_t>(i)];
   Vector6d s;
   for (int iter = 0; iter < max_iterations; ++iter) {
     g->iterations = iter + 1;
-    const double xx = x.squaredNorm();
-    CalcSupport(ws, -x, &s);
-    const Vector6d y_new = s - q;
-    const double xy = x.dot(y_new);
-    // min over W - q of x.y is positive: the hyperplane x.y = 0 separates.
-    if (xy > 0.0) return Containment::kOutside;
-    // No progress possible: x is (numerically) the closest point yet x.y_new <= 0,
-    // so q is within rounding of W's boundary.
-    if (xx - xy <= 1e-15 * (xx + y_new.squaredNorm()) || xx == 0.0) {
-      g->in_hull = xx <= 1e-24 * y_new.squaredNorm();
-      if (g->size < GjkScratch::kMaxPoints && g->in_hull) g->has_escape = gjk_detail::FindEscape(g);
-      return Containment::kUndecided;
+    if (!(minor_first && iter == 0)) {
+      const double xx = x.squaredNorm();
+      CalcSupport(ws, -x, &s);
+      const Vector6d y_new = s - q;
+      const double xy = x.dot(y_new);
+      // min over W - q of x.y is positive: the hyperplane x.y = 0 separates.
+      if (xy > 0.0) return Containment::kOutside;
+      // No progress possible: x is (numerically) the closest point yet x.y_new <= 0,
+      // so q is within rounding of W's boundary.
+      if (xx - xy <= 1e-15 * (xx + y_new.squaredNorm()) || xx == 0.0) {
+        g->in_hull = xx <= 1e-24 * y_new.squaredNorm();
+        if (g->size < GjkScratch::kMaxPoints && g->in_hull) g->has_escape = FindEscape(g);
+        return Containment::kUndecided;
+      }
+      if (g->size == GjkScratch::kMaxPoints) return Containment::kUndecided;  // not reached
+      const std::size_t m = static_cast<std::size_t>(g->size);
+      g->y[m] = y_new;
+      g->direction[m] = -x;
+      g->lambda[m] = 0.0;
+      g->size += 1;
     }
-    if (g->size == GjkScratch::kMaxPoints) return Containment::kUndecided;  // not reached
-    const std::size_t m = static_cast<std::size_t>(g->size);
-    g->y[m] = y_new;
-    g->lambda[m] = 0.0;
-    g->size += 1;
     // Minor cycle: move to the affine minimiser, dropping points that would get
     // a non-positive weight.
     for (;;) {
       Vector6d z;
-      if (!gjk_detail::SolveAffineMinNorm(g, &z)) return Containment::kUndecided;
+      if (!SolveAffineMinNorm(g, &z)) return Containment::kUndecided;
       bool all_positive = true;
       for (int i = 0; i < g->size; ++i) {
         if (!(g->alpha[static_cast<std::size_t>(i)] > 0.0)) all_positive = false;
@@ -220,7 +222,7 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
       }
       g->lambda[static_cast<std::size_t>(blocking)] = 0.0;
       for (int i = g->size - 1; i >= 0; --i) {
-        if (!(g->lambda[static_cast<std::size_t>(i)] > 0.0)) gjk_detail::RemovePoint(g, i);
+        if (!(g->lambda[static_cast<std::size_t>(i)] > 0.0)) RemovePoint(g, i);
       }
       // Renormalise against drift and recompute x from the kept points.
       double sum = 0.0;
@@ -233,6 +235,59 @@ inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
     }
   }
   return Containment::kUndecided;
+}
+
+
+}  // namespace gjk_detail
+
+/// Decides q in W. `start` must be a point of W (e.g. the primitive centroid).
+/// On kInside, g->y[0..6] + q (q is kept in g->target) are 7 points of W whose
+/// simplex contains q with weights g->lambda (all > 0).
+inline Containment CalcContainment(const WrenchSpace& ws, const Vector6d& q,
+                                   const Vector6d& start, const Vector6d& start_direction,
+                                   int max_iterations, GjkScratch* g) {
+  g->size = 1;
+  g->factored = 0;
+  g->target = q;
+  g->has_escape = false;
+  g->in_hull = false;
+  g->y[0] = start - q;
+  g->direction[0] = start_direction;
+  g->lambda[0] = 1.0;
+  return gjk_detail::Iterate(ws, q, max_iterations, /*minor_first=*/false, g);
+}
+
+/// As CalcContainment, but starting from the support points of W in the
+/// directions of the last call's corral, with its weights: on a W near the last
+/// one (the same grasp at a nearby friction) q is then decided in a few steps.
+/// Precondition: a previous call on this scratch. Any start gives a
+/// certificate-backed kInside or kOutside; kUndecided may come where a cold
+/// start would decide, so callers then rerun CalcContainment.
+inline Containment CalcContainmentFromLast(const WrenchSpace& ws, const Vector6d& q, int max_iterations,
+                                           GjkScratch* g) {
+  g->factored = 0;
+  g->target = q;
+  g->has_escape = false;
+  g->in_hull = false;
+  Vector6d s;
+  for (int i = 0; i < g->size; ++i) {
+    const std::size_t ii = static_cast<std::size_t>(i);
+    CalcSupport(ws, g->direction[ii], &s);
+    g->y[ii] = s - q;
+    if (!(g->lambda[ii] > 0.0)) g->lambda[ii] = 0.0;
+  }
+  // Directions that now share a support point (or nearly: a 6-point corral on
+  // a face of W) leave the corral affinely dependent, which Wolfe's minor cycle
+  // cannot start from: drop each point the factoring finds dependent.
+  Vector6d z;
+  while (g->size > 1 && !gjk_detail::SolveAffineMinNorm(g, &z)) gjk_detail::RemovePoint(g, g->factored + 1);
+  double sum = 0.0;
+  for (int i = 0; i < g->size; ++i) sum += g->lambda[static_cast<std::size_t>(i)];
+  for (int i = 0; i < g->size; ++i) {
+    const std::size_t ii = static_cast<std::size_t>(i);
+    g->lambda[ii] = sum > 0.0 ? g->lambda[ii] / sum : 1.0 / g->size;
+  }
+  return gjk_detail::Iterate(ws, q, max_iterations, /*minor_first=*/true, g);
 }
 
 }  // namespace grasp::internal
