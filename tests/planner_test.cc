@@ -919,38 +919,48 @@ TEST(PlannerTest, HardLimitStopsAnEpsilonSearchAndReturnsOnlyFullEpsilons) {
   exact.characteristic_length = cylinder->report().characteristic_length;
   ForceClosureSolver solver(exact);
   PlanScratch scratch;
-  // Limits as fractions of this machine's unlimited plan (~40 ms), which spends
-  // most of its ranking in such searches.
-  const PlanResult unlimited = Plan(*cylinder, request, &scratch);
-  ASSERT_FALSE(unlimited.stats.limit_cut);
-  const std::int64_t stopped_before = scratch.solver_stats(0).epsilon_timed_out;
-  EXPECT_EQ(stopped_before, 0);
   std::size_t returned = 0;
   int cut = 0;
-  for (int twentieths = 1; twentieths < 20; ++twentieths) {
-    request.hard_limit_ms = 0.05 * twentieths * unlimited.stats.total_ms;
-    const PlanResult result = Plan(*cylinder, request, &scratch);
-    cut += result.stats.limit_cut ? 1 : 0;
-    returned += result.grasps.size();
-    for (const PlannedGrasp& planned : result.grasps) {
-      // The contacts as the planner builds them (no renormalised normal): a
-      // symmetric grasp's epsilon moves by 1e-8 with rounding in its input.
-      std::vector<Contact> contacts;
-      for (const PlannedContact& c : planned.contacts) {
-        const SurfaceSample& sample = cylinder->samples()[static_cast<std::size_t>(c.sample)];
-        Contact contact;
-        contact.p_OC = sample.p_OS - cylinder->report().p_OCentroid;
-        contact.n_O = sample.n_O;
-        contact.mu = request.mu;
-        contacts.push_back(contact);
-      }
-      EXPECT_EQ(planned.epsilon, solver.CalcEpsilon(Grasp(contacts))) << request.hard_limit_ms << " ms, rank " << planned.rank;
+  // Limits as fractions of this machine's unlimited plan (~40 ms), which spends
+  // most of its ranking in such searches. On a loaded machine a sweep can miss
+  // every search (plans slower than the reference): then a fresh reference and
+  // sweep, a few times at most.
+  constexpr int kSweeps = 3;
+  const auto stopped = [&] { return scratch.solver_count() > 0 ? scratch.solver_stats(0).epsilon_timed_out : 0; };
+  for (int sweep = 0; sweep < kSweeps && (sweep == 0 || stopped() == 0); ++sweep) {
+    double reference_ms = std::numeric_limits<double>::infinity();
+    for (int run = 0; run < 3; ++run) {  // the least disturbed of three
+      const PlanResult unlimited = Plan(*cylinder, request, &scratch);
+      ASSERT_FALSE(unlimited.stats.limit_cut);
+      reference_ms = std::min(reference_ms, unlimited.stats.total_ms);
     }
+    EXPECT_EQ(stopped(), 0) << "an unlimited plan stopped a search";
+    for (int twentieths = 1; twentieths < 20; ++twentieths) {
+      request.hard_limit_ms = 0.05 * twentieths * reference_ms;
+      const PlanResult result = Plan(*cylinder, request, &scratch);
+      cut += result.stats.limit_cut ? 1 : 0;
+      returned += result.grasps.size();
+      for (const PlannedGrasp& planned : result.grasps) {
+        // The contacts as the planner builds them (no renormalised normal): a
+        // symmetric grasp's epsilon moves by 1e-8 with rounding in its input.
+        std::vector<Contact> contacts;
+        for (const PlannedContact& c : planned.contacts) {
+          const SurfaceSample& sample = cylinder->samples()[static_cast<std::size_t>(c.sample)];
+          Contact contact;
+          contact.p_OC = sample.p_OS - cylinder->report().p_OCentroid;
+          contact.n_O = sample.n_O;
+          contact.mu = request.mu;
+          contacts.push_back(contact);
+        }
+        EXPECT_EQ(planned.epsilon, solver.CalcEpsilon(Grasp(contacts))) << request.hard_limit_ms << " ms, rank " << planned.rank;
+      }
+    }
+    request.hard_limit_ms = 0.0;
   }
   EXPECT_GT(cut, 0);
   EXPECT_GT(returned, 0u);  // some grasps were evaluated in time
   // Some limit fell inside an epsilon search, which stopped there.
-  EXPECT_GT(scratch.solver_stats(0).epsilon_timed_out, 0);
+  EXPECT_GT(stopped(), 0);
 }
 
 // A hard limit alone still gets grasps evaluated: three small regions with
