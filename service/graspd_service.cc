@@ -409,7 +409,7 @@ class ServiceImpl {
       }
       // A full lane answers BUSY before the region checks, which scan every
       // sample (ms on a large object): a flood is refused as fast as it comes.
-      if (pool_.lane_depths()[kPlanLane] >= pool_.capacity()) {
+      if (pool_.LaneFull(kPlanLane)) {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kBusy, BusyMessage("plan", pool_.capacity())));
         return;
       }

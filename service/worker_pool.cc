@@ -27,8 +27,23 @@ WorkerPool::WorkerPool(int threads, int queue_capacity, std::array<int, 2> lane_
 
 WorkerPool::~WorkerPool() { Shutdown(); }
 
+namespace {
+void CheckLane(int lane) {
+  if (lane < 0 || lane >= WorkerPool::kLanes) {
+    throw std::invalid_argument("worker pool lane " + std::to_string(lane) + " is not in 0.." +
+                                std::to_string(WorkerPool::kLanes - 1));
+  }
+}
+}  // namespace
+
+bool WorkerPool::LaneFull(int lane) const {
+  CheckLane(lane);
+  std::lock_guard<std::mutex> lock(mutex_);
+  return static_cast<int>(queues_[lane].size()) >= capacity_;
+}
+
 bool WorkerPool::TrySubmit(Job job, int lane) {
-  if (lane < 0 || lane >= kLanes) throw std::invalid_argument("worker pool lane " + std::to_string(lane) + " is not in 0..1");
+  CheckLane(lane);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     std::deque<Job>& queue = queues_[lane];

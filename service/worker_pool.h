@@ -52,6 +52,9 @@ class WorkerPool {
   /// Queues `job` in `lane` (0..kLanes-1). @returns false at once when that
   /// lane is full or the pool is shut down.
   bool TrySubmit(Job job, int lane = 0);
+  /// Whether TrySubmit to `lane` would now return false for a full lane (a
+  /// caller's cheap refusal before costly checks; TrySubmit decides again).
+  bool LaneFull(int lane) const;
 
   /// Stops accepting jobs, calls `reject` of every queued job not yet started (on
   /// the calling thread), lets running jobs finish and joins the workers and the

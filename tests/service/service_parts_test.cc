@@ -277,14 +277,20 @@ TEST(WorkerPoolTest, LanesAreServedInTurnAndFillApart) {
                            },
                            nullptr};
   };
-  for (int i = 0; i < 3; ++i) ASSERT_TRUE(pool.TrySubmit(job('p'), 0));
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_FALSE(pool.LaneFull(0)) << i << " queued";
+    ASSERT_TRUE(pool.TrySubmit(job('p'), 0));
+  }
+  EXPECT_TRUE(pool.LaneFull(0));
   EXPECT_FALSE(pool.TrySubmit(job('p'), 0)) << "the plan lane is full";
+  EXPECT_FALSE(pool.LaneFull(1)) << "lanes fill apart";
   EXPECT_TRUE(pool.TrySubmit(job('o'), 1)) << "a full plan lane must not refuse an object request";
   EXPECT_TRUE(pool.TrySubmit(job('o'), 1));
   EXPECT_EQ(pool.queue_depth(), 5);
   EXPECT_EQ(pool.lane_depths()[0], 3);
   EXPECT_EQ(pool.lane_depths()[1], 2);
   EXPECT_THROW(pool.TrySubmit(job('x'), 2), std::invalid_argument);
+  EXPECT_THROW(pool.LaneFull(-1), std::invalid_argument);
   held.Release();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
   for (;;) {  // Shutdown() would reject what is still queued: wait for all five first
