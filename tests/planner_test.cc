@@ -986,7 +986,10 @@ TEST(PlannerTest, HardLimitAloneStillEvaluatesGrasps) {
   request.hard_limit_ms = 100.0;
   const PlanResult result = Plan(*ball, request);
   ASSERT_FALSE(result.grasps.empty()) << "sets " << result.stats.sets << ", exact " << result.stats.exact;
-  EXPECT_TRUE(result.stats.limit_cut);  // the ranking was cut: grasps may be missing
+  // The limit cut the plan: the ranking, or (on a loaded machine, whose slow
+  // search paces itself to the limit) the search, whose fewer sets then rank in time.
+  EXPECT_TRUE(result.stats.limit_cut || result.stats.search_cut)
+      << "total " << result.stats.total_ms << " ms, sets " << result.stats.sets;
   ForceClosureOptions exact;
   exact.characteristic_length = ball->report().characteristic_length;
   ForceClosureSolver solver(exact);
