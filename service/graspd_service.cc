@@ -381,7 +381,7 @@ class ServiceImpl {
     const Id16& client = to.client;
     const std::uint64_t id = to.id;
     std::shared_ptr<const PlanReply> cached;
-    switch (plan_cache_.Begin(client, id, &cached)) {
+    switch (plan_cache_.Begin(client, id, &cached, to.participant)) {
       case ReplyCache<PlanReply>::State::kDone:
         reply_instances_.Expect(client);
         Deliver(Outgoing{to, cached, nullptr, Clock::now()});  // a retry: same reply again
@@ -490,7 +490,7 @@ class ServiceImpl {
     const Id16& client = to.client;
     const std::uint64_t id = to.id;
     std::shared_ptr<const ObjectReply> cached;
-    switch (object_cache_.Begin(client, id, &cached)) {
+    switch (object_cache_.Begin(client, id, &cached, to.participant)) {
       case ReplyCache<ObjectReply>::State::kDone:
         reply_instances_.Expect(client);
         Deliver(Outgoing{to, nullptr, cached, Clock::now()});
@@ -779,10 +779,12 @@ class ServiceImpl {
     Count(reply.status);
     LogRefusal("plan", to, reply.status, reply.message);
     auto shared = std::make_shared<const PlanReply>(std::move(reply));
-    if (shared->status == ReplyStatus::kBusy) {
-      plan_cache_.Forget(to.client, to.id);  // a retry after BUSY is tried afresh
-    } else {
-      plan_cache_.Finish(to.client, to.id, shared);
+    const bool current = shared->status == ReplyStatus::kBusy
+                             ? plan_cache_.Forget(to.client, to.id, to.participant)  // a retry after BUSY is tried afresh
+                             : plan_cache_.Finish(to.client, to.id, shared, to.participant);
+    if (!current) {
+      DropSuperseded("plan", to);
+      return;
     }
     Deliver(Outgoing{to, std::move(shared), nullptr, Clock::now()});
   }
@@ -792,12 +794,23 @@ class ServiceImpl {
     Count(reply.status);
     LogRefusal("object", to, reply.status, reply.message);
     auto shared = std::make_shared<const ObjectReply>(std::move(reply));
-    if (shared->status == ReplyStatus::kBusy) {
-      object_cache_.Forget(to.client, to.id);
-    } else {
-      object_cache_.Finish(to.client, to.id, shared);
+    const bool current = shared->status == ReplyStatus::kBusy
+                             ? object_cache_.Forget(to.client, to.id, to.participant)
+                             : object_cache_.Finish(to.client, to.id, shared, to.participant);
+    if (!current) {
+      DropSuperseded("object", to);
+      return;
     }
     Deliver(Outgoing{to, nullptr, std::move(shared), Clock::now()});
+  }
+
+  // A reply whose client id a newer participant has used since (a client
+  // restarted with the same id) is not written: that client may reuse the id.
+  void DropSuperseded(const char* kind, const Requester& to) {
+    Log(std::string("dropped the ") + kind + " reply to request " + std::to_string(to.id) + " of client " +
+        dds::ToHex(to.client) + ": participant " + dds::ToHex(to.participant) +
+        " that sent it was replaced under that client id");
+    if (reply_instances_.Done(to.client)) UnregisterClient(to.client);
   }
 
   // Sends a reply from the thread that finished it (no hand-off) when the

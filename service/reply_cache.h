@@ -4,7 +4,11 @@
 // client (oldest dropped first) and `max_clients` clients (least recently seen
 // dropped first, but never one with a request in progress: its retry would run
 // the request a second time; such clients are bounded by the work queue).
-// Thread-safe.
+// A client id is one participant's: requests under it from another participant
+// (a client restarted with the same id, within the old one's lease) start afresh,
+// and the old participant's replies still being computed are not to be sent, as
+// the new one may reuse their ids. (Where the participant is unknown, zero, this
+// is not checked.) Thread-safe.
 
 #include <cstdint>
 #include <deque>
@@ -24,11 +28,20 @@ class ReplyCache {
 
   ReplyCache(int per_client, int max_clients) : per_client_(per_client), max_clients_(max_clients) {}
 
-  /// Looks (client, id) up. A new id is recorded as in progress; a finished one
-  /// returns its reply in `*cached`.
-  State Begin(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply>* cached) {
+  /// Looks (client, id) up, sent by `participant`. A new id is recorded as in
+  /// progress; a finished one returns its reply in `*cached`. A participant other
+  /// than the client's last one drops everything recorded for the client.
+  State Begin(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply>* cached,
+              const Id16& participant = Id16{}) {
     std::lock_guard<std::mutex> lock(mutex_);
     ClientEntries& entries = Touch(client);
+    if (participant != Id16{}) {
+      if (entries.participant != Id16{} && entries.participant != participant) {
+        entries.replies.clear();
+        entries.done.clear();
+      }
+      entries.participant = participant;
+    }
     const auto it = entries.replies.find(id);
     if (it != entries.replies.end()) {
       if (!it->second) return State::kInProgress;
@@ -39,23 +52,32 @@ class ReplyCache {
     return State::kNew;
   }
 
-  /// Records the reply of an id begun with Begin().
-  void Finish(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply> reply) {
+  /// Records the reply of an id begun with Begin() by `participant`. @returns
+  /// false, recording nothing, when another participant has used the client id
+  /// since: the reply is not to be sent.
+  bool Finish(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply> reply,
+              const Id16& participant = Id16{}) {
     std::lock_guard<std::mutex> lock(mutex_);
     ClientEntries& entries = Touch(client);
+    if (Superseded(entries, participant)) return false;
     entries.replies[id] = std::move(reply);
     entries.done.push_back(id);
     while (static_cast<int>(entries.done.size()) > per_client_) {
       entries.replies.erase(entries.done.front());
       entries.done.pop_front();
     }
+    return true;
   }
 
-  /// Forgets an id (its reply is not to be repeated, e.g. BUSY).
-  void Forget(const Id16& client, std::uint64_t id) {
+  /// Forgets an id begun by `participant` (its reply is not to be repeated,
+  /// e.g. BUSY). @returns false as Finish() does (and then forgets nothing).
+  bool Forget(const Id16& client, std::uint64_t id, const Id16& participant = Id16{}) {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto it = clients_.find(client);
-    if (it != clients_.end()) it->second.replies.erase(id);
+    if (it == clients_.end()) return true;
+    if (Superseded(it->second, participant)) return false;
+    it->second.replies.erase(id);
+    return true;
   }
 
   /// Drops a client's finished replies (it has gone); ids still in progress stay,
@@ -79,9 +101,14 @@ class ReplyCache {
     std::unordered_map<std::uint64_t, std::shared_ptr<const Reply>> replies;  // null: in progress
     std::deque<std::uint64_t> done;  // finished ids, oldest first
     std::uint64_t last_seen{0};
+    Id16 participant{};  // of the client's last request, zero if unknown
     // Every id in `done` is in `replies` (Forget() only removes ids in progress).
     bool HasInProgress() const { return replies.size() > done.size(); }
   };
+
+  static bool Superseded(const ClientEntries& entries, const Id16& participant) {
+    return participant != Id16{} && entries.participant != Id16{} && entries.participant != participant;
+  }
 
   ClientEntries& Touch(const Id16& client) {
     ClientEntries& entries = clients_[client];

@@ -165,6 +165,18 @@ class RawClient : public RawEndpoints<graspd_PlanRequest, graspd_PlanReply> {
     return timeout;
   }
 
+  // Replies to `request_id` under `client` received so far (taken now), as Receive() would return them.
+  int CountReceived(std::uint64_t request_id, const Id16& client) {
+    const dds::LoanedSamples<graspd_PlanReply> samples = reader_.Take();
+    for (int i = 0; i < samples.size(); ++i) {
+      if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == client) {
+        received_.push_back({samples[i].request_id, wire::DecodePlanReply(samples[i])});
+      }
+    }
+    return static_cast<int>(std::count_if(received_.begin(), received_.end(),
+                                          [request_id](const auto& r) { return r.first == request_id; }));
+  }
+
  private:
   std::vector<std::pair<std::uint64_t, PlanReply>> received_;
 };
@@ -480,6 +492,51 @@ TEST_F(GraspdServiceTest, AClientIdThatIsNotAParticipantGuidIsAnsweredOnceItsRea
   raw.Send(encoder.sample());
   const PlanReply reply = raw.Receive(7, other);
   EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+}
+
+// A client restarted with the same client id, within the old participant's
+// lease, reusing its request ids: the new participant's requests are planned
+// anew (the old run's replies used to come back, status OK), and a reply of the
+// old run still being planned is not sent under the reused id.
+TEST_F(GraspdServiceTest, AClientIdReusedByANewParticipantIsANewClient) {
+  ServiceOptions options;
+  options.reply_match_timeout = 10 * kCallTimeout;
+  StartService(options);
+  Id16 fixed{};
+  fixed.fill(0x3c);
+  RawClient old_run(domain_);
+  PlanCall one = SphereCall();
+  one.request.top_k = 1;
+  const wire::PlanRequestEncoder first(fixed, 1, one);
+  old_run.Send(first.sample());
+  const PlanReply old_reply = old_run.Receive(1, fixed);
+  ASSERT_EQ(old_reply.status, ReplyStatus::kOk) << old_reply.message;
+  ASSERT_EQ(old_reply.result.grasps.size(), 1u);
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 500;
+  const wire::PlanRequestEncoder slow_request(fixed, 2, slow);
+  old_run.Send(slow_request.sample());
+  WaitForInFlight();
+
+  RawClient new_run(domain_);  // the restart: the old participant still lives
+  PlanCall five = SphereCall();
+  five.request.top_k = 5;
+  five.request.seed = 12;
+  const wire::PlanRequestEncoder again(fixed, 1, five);
+  new_run.Send(again.sample());
+  const PlanReply new_reply = new_run.Receive(1, fixed);
+  ASSERT_EQ(new_reply.status, ReplyStatus::kOk) << new_reply.message;
+  EXPECT_EQ(new_reply.result.grasps.size(), 5u) << "the old run's cached reply came back";
+  EXPECT_NE(new_reply.service_ms, old_reply.service_ms);
+  const wire::PlanRequestEncoder quick(fixed, 2, five);
+  new_run.Send(quick.sample());
+  const PlanReply quick_reply = new_run.Receive(2, fixed);
+  ASSERT_EQ(quick_reply.status, ReplyStatus::kOk) << quick_reply.message;
+  EXPECT_EQ(quick_reply.result.grasps.size(), 5u);
+  // The old run's id 2 ends within its budget; its reply must not follow.
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 0; }));
+  std::this_thread::sleep_for(milliseconds(300));
+  EXPECT_EQ(new_run.CountReceived(2, fixed), 0) << "a second reply to id 2: the old run's";
 }
 
 TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {

@@ -124,6 +124,35 @@ TEST(ReplyCacheTest, NewThenInProgressThenDone) {
   EXPECT_EQ(cache.Begin(Id16{2}, 1, &cached), ReplyCache<std::string>::State::kNew);
 }
 
+// A client restarted with the same client id (a new participant, within the old
+// one's lease) is a new client: its ids are new requests, and the old one's
+// replies still running are not sent. Unknown participants (zero) are not checked.
+TEST(ReplyCacheTest, AClientIdUsedByAnotherParticipantStartsAfresh) {
+  using State = ReplyCache<std::string>::State;
+  ReplyCache<std::string> cache(4, 4);
+  const Id16 client{9}, first{1}, second{2};
+  std::shared_ptr<const std::string> cached;
+  ASSERT_EQ(cache.Begin(client, 1, &cached, first), State::kNew);
+  EXPECT_TRUE(cache.Finish(client, 1, std::make_shared<const std::string>("cylinder"), first));
+  ASSERT_EQ(cache.Begin(client, 2, &cached, first), State::kNew);  // still running at the restart
+  ASSERT_EQ(cache.Begin(client, 1, &cached, first), State::kDone);
+  EXPECT_EQ(*cached, "cylinder");
+  // The new participant's id 1 is planned anew, and so is its id 2.
+  EXPECT_EQ(cache.Begin(client, 1, &cached, second), State::kNew);
+  EXPECT_EQ(cache.Begin(client, 2, &cached, second), State::kNew);
+  // The old participant's id 2 ends: not recorded, not to be sent.
+  EXPECT_FALSE(cache.Finish(client, 2, std::make_shared<const std::string>("old"), first));
+  EXPECT_FALSE(cache.Forget(client, 2, first));
+  EXPECT_EQ(cache.Begin(client, 2, &cached, second), State::kInProgress);
+  EXPECT_TRUE(cache.Finish(client, 2, std::make_shared<const std::string>("sphere"), second));
+  ASSERT_EQ(cache.Begin(client, 2, &cached, second), State::kDone);
+  EXPECT_EQ(*cached, "sphere");
+  // Without a known participant, retries are matched by client id alone.
+  ASSERT_EQ(cache.Begin(client, 2, &cached), State::kDone);
+  EXPECT_EQ(*cached, "sphere");
+  EXPECT_TRUE(cache.Finish(client, 3, std::make_shared<const std::string>("box")));
+}
+
 TEST(ReplyCacheTest, BoundedPerClientAndInClients) {
   ReplyCache<int> cache(2, 3);
   const Id16 a{1};
