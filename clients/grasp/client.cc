@@ -45,7 +45,9 @@ class ClientImpl {
         catalogue_reader_(participant_, topics_.catalogue, dds::CatalogueQos(), kMaxCatalogueObjects),
         status_reader_(participant_, topics_.status, dds::StatusReaderQos()),
         plan_request_matched_(plan_writer_.handle()),
-        object_request_matched_(object_writer_.handle()) {
+        object_request_matched_(object_writer_.handle()),
+        plan_repliers_(plan_reader_.handle()),
+        object_repliers_(object_reader_.handle()) {
     // Replies are taken by data-available listeners on the Cyclone thread that
     // delivers them and handed straight to the waiting call: one thread wake-up
     // fewer per reply than a receiving thread of our own.
@@ -93,10 +95,12 @@ class ClientImpl {
     const Clock::time_point deadline = Clock::now() + timeout;
     const std::uint64_t id = next_id_++;
     wire::ObjectRequestEncoder encoder(client_id(), id, call);
-    // An unload goes to a service holding the object; a load to any.
+    // An unload goes to a service holding the object. So does a load where one
+    // holds the name (which refuses it: with several services on a domain, one
+    // name must not come to mean two objects); else any service.
     const bool unload = call.operation == ObjectCall::Operation::kUnload;
-    return Call(object_pending_, encoder, object_writer_, id, deadline, "object request",
-                unload ? call.name : std::string());
+    return Call(object_pending_, encoder, object_writer_, id, deadline, "object request", call.name,
+                /*require_holder=*/unload);
   }
 
   std::vector<ObjectInfo> Objects(milliseconds timeout) const {
@@ -110,23 +114,22 @@ class ClientImpl {
   // tell when it is complete; the services' statuses say how many objects they
   // have, so wait until at least that many are known (or `deadline`).
   void AwaitCatalogue(Clock::time_point deadline) const {
-    for (;;) {
-      int expected = 0;  // each service's objects are instances of their own
-      {
-        status_reader_.PurgeNotAlive();
-        const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
-        for (int i = 0; i < samples.size(); ++i) {
-          if (samples.info(i).valid_data) expected += samples[i].objects;
-        }
+    while (!CatalogueComplete() && Clock::now() < deadline) std::this_thread::sleep_for(kMatchPoll);
+  }
+
+  // At least as many catalogue entries known as the live services' statuses
+  // count (each service's objects are instances of their own).
+  bool CatalogueComplete() const {
+    int expected = 0;
+    {
+      status_reader_.PurgeNotAlive();
+      const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
+      for (int i = 0; i < samples.size(); ++i) {
+        if (samples.info(i).valid_data) expected += samples[i].objects;
       }
-      int known = 0;
-      {
-        catalogue_reader_.PurgeNotAlive();
-        known = catalogue_reader_.ReadAlive().size();
-      }
-      if (known >= expected || Clock::now() >= deadline) return;
-      std::this_thread::sleep_for(kMatchPoll);
     }
+    catalogue_reader_.PurgeNotAlive();
+    return catalogue_reader_.ReadAlive().size() >= expected;
   }
 
   std::vector<ObjectInfo> ReadCatalogue() const {
@@ -190,10 +193,11 @@ class ClientImpl {
   }
 
   // `holding`: the object the serving service must hold, when one does (empty:
-  // any service).
+  // any service). With require_holder the call waits a little for a holder to be
+  // known; without, only until the catalogue is complete.
   template <typename Reply, typename Encoder, typename Sample>
   Reply Call(Pending<Reply>& pending, Encoder& encoder, const dds::Writer<Sample>& writer, std::uint64_t id,
-             Clock::time_point deadline, const char* what, const std::string& holding) {
+             Clock::time_point deadline, const char* what, const std::string& holding, bool require_holder = true) {
     if (!WaitForService(deadline)) {
       throw TimeoutError(std::string("no graspd matched on DDS domain ") + std::to_string(options_.domain_id) +
                          " before the " + what + " timed out");
@@ -225,7 +229,8 @@ class ClientImpl {
       target = ChooseService(holding);
       // Settled once the chosen service is one known to hold the object (its
       // catalogue entry and its status may arrive in either order).
-      const bool settled = target != Id16{} && (holding.empty() || HoldersOf(holding).count(target) > 0);
+      const bool settled = target != Id16{} && (holding.empty() || HoldersOf(holding).count(target) > 0 ||
+                                                (!require_holder && CatalogueComplete()));
       if (settled || Clock::now() >= status_wait) break;
       std::this_thread::sleep_for(milliseconds(2));
     }
@@ -465,7 +470,8 @@ class ClientImpl {
   }
 
   template <typename Sample, typename Reply, typename Decode>
-  void Drain(const dds::Reader<Sample>& reader, Pending<Reply>& pending, Decode decode) {
+  void Drain(const dds::Reader<Sample>& reader, dds::WriterParticipants& repliers, Pending<Reply>& pending,
+             Decode decode) {
     const Id16 me = client_id();
     for (;;) {
       const dds::LoanedSamples<Sample> samples = reader.Take();
@@ -482,6 +488,7 @@ class ClientImpl {
           reply.status = ReplyStatus::kInternalError;
           reply.message = std::string("malformed reply: ") + e.what();
         }
+        reply.service_id = repliers.Find(samples.info(i).publication_handle).value_or(Id16{});
         std::lock_guard<std::mutex> lock(mutex_);
         const auto it = pending.find(s.request_id);
         if (it == pending.end()) continue;  // a duplicate reply to a retry, or timed out
@@ -495,9 +502,9 @@ class ClientImpl {
     auto* self = static_cast<ClientImpl*>(arg);
     try {
       if (reader == self->plan_reader_.handle()) {
-        self->Drain(self->plan_reader_, self->plan_pending_, wire::DecodePlanReply);
+        self->Drain(self->plan_reader_, self->plan_repliers_, self->plan_pending_, wire::DecodePlanReply);
       } else {
-        self->Drain(self->object_reader_, self->object_pending_, wire::DecodeObjectReply);
+        self->Drain(self->object_reader_, self->object_repliers_, self->object_pending_, wire::DecodeObjectReply);
       }
     } catch (const std::exception&) {
       // A failing take is retried on the next arrival; a lost reply, by the retry.
@@ -518,6 +525,8 @@ class ClientImpl {
   Pending<ObjectReply> object_pending_;
   std::atomic<std::uint64_t> next_id_{1};
   dds::MatchedParticipants plan_request_matched_, object_request_matched_;
+  // Which service wrote each reply (PlanReply::service_id).
+  dds::WriterParticipants plan_repliers_, object_repliers_;
   mutable std::mutex services_mutex_;
   std::set<Id16> lost_;
   std::deque<Id16> lost_order_;  // lost_ in the order of loss

@@ -49,6 +49,9 @@ struct PlanReply {
   PlanResult result;    ///< grasps are empty unless kOk
   double queue_ms{0};   ///< time waiting for a worker
   double service_ms{0}; ///< receipt to reply
+  /// The service that answered (its participant GUID, as ServiceInfo::service_id),
+  /// from the reply's writer; zero when not known. Not on the wire.
+  Id16 service_id{};
 };
 
 /// Load or unload an object (graspd::ObjectRequest).
@@ -76,6 +79,7 @@ struct ObjectReply {
   ReplyStatus status{ReplyStatus::kInternalError};
   std::string message;
   ObjectInfo object;  ///< kOk on load: the loaded object; on unload: name and id
+  Id16 service_id{};  ///< the service that answered, as PlanReply::service_id
 };
 
 /// Highest DDS domain id graspd and its clients accept: Cyclone's port mapping

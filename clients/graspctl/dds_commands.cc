@@ -312,18 +312,23 @@ int RunPlanOnline(Args args) {
   }
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
 
-  // The object's report comes from the catalogue, as plan --local prints its own.
+  // The object's report comes from the catalogue, as plan --local prints its own:
+  // the entry of the service that answered (with several services on a domain,
+  // one name may be loaded on more than one).
   grasp::ObjectReport report;
   report.name = *object;
+  bool from_answering = false;
   for (const grasp::ObjectInfo& info : client.Objects(std::min(left(), milliseconds(2000)))) {
-    if (info.report.name == *object) report = info.report;
+    if (info.report.name != *object || from_answering) continue;
+    report = info.report;
+    from_answering = reply.service_id != grasp::Id16{} && info.service_id == reply.service_id;
   }
   if (as_json) {
     json out = grasp::PlanResultToJson(reply.result, report);
     out["request"] = PlanRequestToJson(r);
     out["request"]["deadline_ms"] = call.deadline_ms;
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
-                      {"domain", options.domain_id}};
+                      {"domain", options.domain_id}, {"service_id", grasp::dds::ToHex(reply.service_id)}};
     std::cout << grasp::internal::DumpJson(out, 2) << "\n";
   } else {
     // graspd's own times close the line.

@@ -4,7 +4,9 @@
 
 #include <chrono>
 #include <csignal>
+#include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -12,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "grasp/dds_entities.h"
 #include "harness.h"
 
 namespace grasp::testing {
@@ -296,8 +299,12 @@ TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
 // and unload must still go to the holder (before the client waited for one, 6
 // of 12 such plans were answered UNKNOWN_OBJECT by the other service).
 TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
-  graspd_ = StartGraspd(domain_, {"--object", std::string("cylinder=") + kCylinderSpec});
-  const std::unique_ptr<ChildProcess> second = StartGraspd(domain_, {"--object", "ball=sphere:radius=0.05"});
+  // "both" names a different object on each service (loaded at start-up, as a
+  // deployment might): the report printed must be the answering service's.
+  graspd_ = StartGraspd(domain_, {"--object", std::string("cylinder=") + kCylinderSpec, "--object",
+                                  "both=sphere:radius=0.2"});
+  const std::unique_ptr<ChildProcess> second =
+      StartGraspd(domain_, {"--object", "ball=sphere:radius=0.05", "--object", "both=box:x=0.1,y=0.1,z=0.1"});
   ClientOptions options;
   options.domain_id = domain_;
   Client observer(options);
@@ -308,6 +315,22 @@ TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
       const CommandResult r = Run({"plan", "--object", object, "--mu", "0.5", "--candidates", "200", "--top", "1"});
       EXPECT_EQ(r.exit_code, 0) << "run " << run << ", " << object << ": " << r.err;
     }
+  }
+  std::map<std::string, double> length_of;  // service id (hex) -> L of its "both"
+  for (const ObjectInfo& info : observer.Objects(kStartTimeout)) {
+    if (info.report.name == "both") length_of[grasp::dds::ToHex(info.service_id)] = info.report.characteristic_length;
+  }
+  ASSERT_EQ(length_of.size(), 2u);
+  std::set<std::string> answered;
+  for (int run = 0; run < 6; ++run) {
+    const CommandResult r = Run({"plan", "--object", "both", "--mu", "0.5", "--candidates", "200", "--top", "1",
+                                 "--seed", std::to_string(run + 1), "--json"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json out = ParseJson(r);
+    const std::string service = out["service"]["service_id"].get<std::string>();
+    ASSERT_EQ(length_of.count(service), 1u) << service;
+    answered.insert(service);
+    EXPECT_EQ(out["object"]["characteristic_length"].get<double>(), length_of[service]) << "run " << run;
   }
   const CommandResult unload = Run({"unload", "--name", "ball"});
   EXPECT_EQ(unload.exit_code, 0) << unload.err;

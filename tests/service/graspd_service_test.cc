@@ -872,18 +872,39 @@ TEST_F(GraspdServiceTest, SeveralServicesKeepTheirOwnCatalogueEntries) {
   const std::vector<Id16> before = balls();
   ASSERT_EQ(before.size(), 2u);
   EXPECT_NE(before[0], before[1]);
+  const auto holder = [&](const std::string& name) {
+    for (const ObjectInfo& info : client().Objects(kCallTimeout)) {
+      if (info.report.name == name) return info.service_id;
+    }
+    return Id16{};
+  };
   // Each plan is routed to the one service that holds its object, also by a new
-  // client whose catalogue history is still arriving (as every graspctl run's).
+  // client whose catalogue history is still arriving (as every graspctl run's),
+  // and the reply says which service answered.
   for (const char* name : {"crate", "mug", "crate", "mug"}) {
     PlanCall call = SphereCall();
     call.object = name;
     const PlanReply reply = client().Plan(call, kCallTimeout);
     EXPECT_EQ(reply.status, ReplyStatus::kOk) << name << ": " << reply.message;
+    EXPECT_EQ(reply.service_id, holder(name)) << name;
     ClientOptions fresh_options;
     fresh_options.domain_id = domain_;
     Client fresh(fresh_options);
     const PlanReply fresh_reply = fresh.Plan(call, kCallTimeout);
     EXPECT_EQ(fresh_reply.status, ReplyStatus::kOk) << name << " from a new client: " << fresh_reply.message;
+    EXPECT_EQ(fresh_reply.service_id, holder(name)) << name << " from a new client";
+  }
+  // A load of a name one service holds goes to that one, which refuses it: one
+  // name must not come to mean two objects (the second service used to load it).
+  // (Each service holds one of the two names: one of them is not the service a
+  // load would go to otherwise.)
+  for (const char* name : {"mug", "crate", "mug", "crate"}) {
+    ClientOptions fresh_options;
+    fresh_options.domain_id = domain_;
+    Client fresh(fresh_options);
+    const ObjectReply again = fresh.LoadPrimitive(name, "box:x=0.1,y=0.1,z=0.1", kCallTimeout);
+    EXPECT_EQ(again.status, ReplyStatus::kBadRequest) << name << ": " << again.message;
+    EXPECT_EQ(again.service_id, holder(name)) << name;
   }
   const ObjectReply unloaded = client().Unload("ball", kCallTimeout);
   ASSERT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
