@@ -407,13 +407,14 @@ class ServiceImpl {
                                                     "object '" + call.object + "' is not in the catalogue"));
         return;
       }
-      // A full lane answers BUSY before the region checks, which scan every
-      // sample (ms on a large object): a flood is refused as fast as it comes.
       if (pool_.LaneFull(kPlanLane)) {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kBusy, BusyMessage("plan", pool_.capacity())));
         return;
       }
-      ValidatePlanRequest(*model, call.request);
+      // The empty-region check waits for the worker (Plan() makes it): it scans
+      // every sample, ms on a large object, and on this thread it held up every
+      // other client's requests, loads included.
+      ValidatePlanRequestFields(call.request);
       const Clock::time_point deadline =
           received + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
       WorkerPool::Job job;

@@ -333,6 +333,10 @@ TEST(PlannerTest, EmptyRegionNamesTheFinger) {
   request.fingers[1].radius = 0.1;
   ExpectInvalid([&] { Plan(*sphere, request); }, "finger 'index' region contains no surface sample");
   ExpectInvalid([&] { ValidatePlanRequest(*sphere, request); }, "finger 'index'");
+  EXPECT_NO_THROW(ValidatePlanRequestFields(request));  // needs the object's samples
+  request.mu = -0.5;
+  ExpectInvalid([&] { ValidatePlanRequestFields(request); }, "mu");
+  request.mu = 0.5;
   // A region that contains points but no normal within the approach cone is empty too.
   request = FourAnywhere();
   request.fingers[2].has_approach = true;

@@ -1222,6 +1222,8 @@ void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request) 
   BuildCandidates(object, request);
 }
 
+void ValidatePlanRequestFields(const PlanRequest& request) { CheckFields(request); }
+
 PlanResult Plan(const ObjectModel& object, const PlanRequest& request) {
   PlanScratch scratch;
   return Plan(object, request, &scratch);

@@ -257,6 +257,12 @@ inline constexpr double kDuplicateFraction = 0.01;
 /// from a non-unit quaternion), threads, method vs finger count.
 void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request);
 
+/// ValidatePlanRequest's checks that need no object: all but the empty-region
+/// one, which scans every surface sample (milliseconds on a large object; Plan()
+/// makes it anyway). For a receiver that must not stall on it. @throws as
+/// ValidatePlanRequest.
+void ValidatePlanRequestFields(const PlanRequest& request);
+
 /// Plan()'s per-thread solver scratch (as MuJoCo's mjData to its mjModel): a
 /// caller that plans repeatedly keeps one per thread and passes it, so the
 /// solvers' buffers (~2 MB each, one per search thread) are allocated once
