@@ -537,7 +537,23 @@ class ClientImpl {
 
 }  // namespace internal
 
-Client::Client(const ClientOptions& options) : impl_(std::make_unique<internal::ClientImpl>(options)) {}
+namespace {
+// Cyclone takes -1 as its default domain (0) and fails on others without a word.
+const ClientOptions& CheckedOptions(const ClientOptions& options) {
+  if (options.domain_id < 0 || options.domain_id > kMaxDomainId) {
+    throw std::invalid_argument("ClientOptions::domain_id " + std::to_string(options.domain_id) + " is not in 0.." +
+                                std::to_string(kMaxDomainId));
+  }
+  if (options.retry_interval <= std::chrono::milliseconds(0)) {
+    throw std::invalid_argument("ClientOptions::retry_interval " + std::to_string(options.retry_interval.count()) +
+                                " ms must be > 0");
+  }
+  return options;
+}
+}  // namespace
+
+Client::Client(const ClientOptions& options)
+    : impl_(std::make_unique<internal::ClientImpl>(CheckedOptions(options))) {}
 Client::~Client() = default;
 
 Id16 Client::client_id() const { return impl_->client_id(); }

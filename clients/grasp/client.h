@@ -75,7 +75,9 @@ class ClientImpl;
 class Client {
  public:
   /// Creates the participant, topics, readers and writers.
-  /// @throws grasp::dds::DdsError, std::runtime_error (no DDS configuration).
+  /// @throws std::invalid_argument for a domain_id outside 0..kMaxDomainId or a
+  ///         retry_interval <= 0; grasp::dds::DdsError; std::runtime_error (no
+  ///         DDS configuration).
   explicit Client(const ClientOptions& options = {});
   ~Client();
   Client(const Client&) = delete;

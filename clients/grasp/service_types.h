@@ -39,7 +39,12 @@ Id16 ObjectIdOf(const Id16& service_id, std::string_view name);
 /// A plan request as sent to graspd.
 struct PlanCall {
   std::string object;     ///< catalogue name
-  PlanRequest request;    ///< `threads` is not sent: the service sizes its own pool
+  /// Not sent, so the service's own: `threads` (ignored: the service sizes its
+  /// pool). Refused by the encoder unless at their defaults: `hard_limit_ms`
+  /// (deadline_ms is graspd's hard limit), `cancel`, `geometric`. X_PO's
+  /// rotation must be a rotation (ValidatePlanningRotation): the wire carries a
+  /// quaternion, which any other matrix would silently become.
+  PlanRequest request;
   double deadline_ms{0};  ///< longest time from receipt to reply; <= 0: service default
 };
 

@@ -116,6 +116,24 @@ PlanRequestEncoder::PlanRequestEncoder(const Id16& client_id, std::uint64_t requ
   sample_.request_id = request_id;
   CopyName(call.object, sample_.object_name, "object_name");
   ToArray(r.X_PO.translation(), sample_.X_PO.position);
+  // Fields the wire does not carry are refused rather than dropped unseen.
+  if (r.hard_limit_ms != 0.0) {
+    throw std::invalid_argument("hard_limit_ms " + internal::FormatNumber(r.hard_limit_ms) +
+                                " is not sent to graspd, whose deadline is the hard limit: set deadline_ms instead");
+  }
+  if (r.cancel != nullptr) {
+    throw std::invalid_argument("cancel is in-process only: a call on graspd ends at its timeout or deadline_ms");
+  }
+  const GeometricOptions kDefaultGeometric;
+  if (r.geometric.coplanar_tolerance != kDefaultGeometric.coplanar_tolerance ||
+      r.geometric.confirm_three_point != kDefaultGeometric.confirm_three_point) {
+    throw std::invalid_argument("geometric options are not sent to graspd, which uses the defaults "
+                                "(coplanar_tolerance 1e-9, confirm_three_point true)");
+  }
+  // The wire carries a quaternion, and Eigen makes one of any matrix: a scaled
+  // or mirrored X_PO would reach graspd as some rotation (often the identity)
+  // and be planned in that frame. (The rest of the pose graspd checks.)
+  ValidatePlanningRotation(r.X_PO.linear());
   const Eigen::Quaterniond q_PO(r.X_PO.linear());
   sample_.X_PO.qw = q_PO.w();
   sample_.X_PO.qx = q_PO.x();

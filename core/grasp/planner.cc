@@ -224,30 +224,7 @@ void CheckFields(const PlanRequest& request) {
     throw std::invalid_argument("plan request: threads " + std::to_string(request.threads) +
                                 " must be in 1.." + std::to_string(kMaxPlanThreads));
   }
-  const Eigen::Matrix4d& m = request.X_PO.matrix();
-  if (!m.allFinite()) {
-    throw std::invalid_argument("plan request: X_PO has a NaN or infinite entry");
-  }
-  const Eigen::Matrix3d R = request.X_PO.linear();
-  const double orthonormality = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  const double det = R.determinant();
-  if (orthonormality > kRotationTolerance || std::abs(det - 1.0) > kRotationTolerance) {
-    throw std::invalid_argument(
-        "plan request: X_PO rotation is not a rotation (max |R^T R - I| = " +
-        FormatNumber(orthonormality) + ", det = " + FormatNumber(det) +
-        "); build it from a unit quaternion (|q| = 1 to 1e-6)");
-  }
-  if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0.0) {
-    throw std::invalid_argument("plan request: X_PO's last row is not [0 0 0 1]");
-  }
-  // Far off, planning-frame points lose the object's detail in rounding (at
-  // 1e12 m the spacing of doubles is 1e-4 m), as contacts beyond it would.
-  const double offset = request.X_PO.translation().cwiseAbs().maxCoeff();
-  if (offset > kMaxCoordinate) {
-    throw std::invalid_argument("plan request: X_PO translation " + FormatVector(request.X_PO.translation()) +
-                                " m has a coordinate beyond " + FormatNumber(kMaxCoordinate) +
-                                " m; express the pose in a frame near the object");
-  }
+  ValidatePlanningPose(request.X_PO);
   ValidateForceClosureOptions(request.exact);
 }
 
@@ -1216,6 +1193,36 @@ double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, i
 }
 
 }  // namespace internal
+
+void ValidatePlanningRotation(const Eigen::Matrix3d& R_PO) {
+  const double orthonormality = (R_PO.transpose() * R_PO - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = R_PO.determinant();
+  if (!(orthonormality <= kRotationTolerance) || !(std::abs(det - 1.0) <= kRotationTolerance)) {
+    throw std::invalid_argument(
+        "plan request: X_PO rotation is not a rotation (max |R^T R - I| = " +
+        FormatNumber(orthonormality) + ", det = " + FormatNumber(det) +
+        "); build it from a unit quaternion (|q| = 1 to 1e-6)");
+  }
+}
+
+void ValidatePlanningPose(const Eigen::Isometry3d& X_PO) {
+  const Eigen::Matrix4d& m = X_PO.matrix();
+  if (!m.allFinite()) {
+    throw std::invalid_argument("plan request: X_PO has a NaN or infinite entry");
+  }
+  ValidatePlanningRotation(X_PO.linear());
+  if ((m.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 0.0) {
+    throw std::invalid_argument("plan request: X_PO's last row is not [0 0 0 1]");
+  }
+  // Far off, planning-frame points lose the object's detail in rounding (at
+  // 1e12 m the spacing of doubles is 1e-4 m), as contacts beyond it would.
+  const double offset = X_PO.translation().cwiseAbs().maxCoeff();
+  if (offset > kMaxCoordinate) {
+    throw std::invalid_argument("plan request: X_PO translation " + FormatVector(X_PO.translation()) +
+                                " m has a coordinate beyond " + FormatNumber(kMaxCoordinate) +
+                                " m; express the pose in a frame near the object");
+  }
+}
 
 void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request) {
   CheckFields(request);

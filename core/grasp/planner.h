@@ -257,6 +257,16 @@ inline constexpr double kDuplicateFraction = 0.01;
 /// from a non-unit quaternion), threads, method vs finger count.
 void ValidatePlanRequest(const ObjectModel& object, const PlanRequest& request);
 
+/// ValidatePlanRequest's checks of PlanRequest::X_PO: finite, a rotation to
+/// 1e-6 (orthonormal, det +1), last row [0 0 0 1], translation within
+/// kMaxCoordinate. @throws std::invalid_argument naming what is wrong.
+void ValidatePlanningPose(const Eigen::Isometry3d& X_PO);
+
+/// Its rotation check alone: R_PO orthonormal with det +1, to 1e-6 (a scaled,
+/// sheared or mirrored matrix, or one with NaN, is refused). @throws
+/// std::invalid_argument with both measures.
+void ValidatePlanningRotation(const Eigen::Matrix3d& R_PO);
+
 /// ValidatePlanRequest's checks that need no object: all but the empty-region
 /// one, which scans every surface sample (milliseconds on a large object; Plan()
 /// makes it anyway). For a receiver that must not stall on it. @throws as

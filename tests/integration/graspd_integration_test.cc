@@ -323,10 +323,7 @@ TEST_F(GraspdTest, EveryBadRequestGetsItsStatusAndTheServiceKeepsServing) {
        ReplyStatus::kBadRequest, {"deadline"}},
       {"cone edges 2", [](PlanCall& c, const ServiceLimits&) { c.request.exact.cone_edges = 2; },
        ReplyStatus::kBadRequest, {"cone_edges"}},
-      {"non-unit quaternion",
-       [](PlanCall& c, const ServiceLimits&) { c.request.X_PO.linear() = 1.1 * Eigen::Matrix3d::Identity(); },
-       ReplyStatus::kBadRequest, {"quaternion", "X_PO"}},
-  };
+  };  // (a non-unit quaternion, which the C++ client cannot send: RawRequestsAreCheckedOnReceipt)
   std::size_t sent = 0;
   for (const BadCase& bad : cases) {
     SCOPED_TRACE(bad.label);

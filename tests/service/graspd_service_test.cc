@@ -1063,6 +1063,25 @@ TEST_F(GraspdServiceTest, ACrashingMeshParserCostsOnlyThatLoad) {
   std::filesystem::remove(script);
 }
 
+// Options Cyclone would take silently (-1 is its default domain, 0) or fail
+// on with a bare return code are refused naming the field.
+TEST(GraspClient, RefusesOptionsOutOfRange) {
+  for (const int domain : {-1, kMaxDomainId + 1}) {
+    ClientOptions options;
+    options.domain_id = domain;
+    try {
+      Client client(options);
+      FAIL() << "domain " << domain << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), "ClientOptions::domain_id " + std::to_string(domain) + " is not in 0..232");
+    }
+  }
+  ClientOptions options;
+  options.domain_id = ClaimTestDomain();
+  options.retry_interval = milliseconds(0);
+  EXPECT_THROW(Client client(options), std::invalid_argument);
+}
+
 TEST(GraspClient, TimesOutWithoutAService) {
   ClientOptions options;
   options.domain_id = ClaimTestDomain();

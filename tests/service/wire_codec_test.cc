@@ -3,6 +3,7 @@
 #include "grasp/wire_codec.h"
 #include "grasp/dds_entities.h"
 
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -190,6 +191,50 @@ TEST(WireCodec, EncoderRefusesNamesOverTheirBound) {
   call.object = "ok";
   call.request.fingers.resize(6);
   EXPECT_THROW(PlanRequestEncoder(SomeId(0), 1, call), std::invalid_argument);
+}
+
+// What the wire cannot carry is refused, not silently changed: an X_PO that is
+// not a rotation (Eigen would make a unit quaternion of it, often the identity,
+// and graspd would plan in that frame) and the fields that are not sent.
+TEST(WireCodec, EncoderRefusesWhatTheWireCannotCarry) {
+  const auto error_of = [](const PlanCall& call) -> std::string {
+    try {
+      const PlanRequestEncoder encoder(SomeId(0), 1, call);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::mt19937_64 rng(5);
+  const PlanCall good = RandomCall(rng);
+  EXPECT_EQ(error_of(good), "");
+  const Eigen::Matrix3d R = good.request.X_PO.linear();
+  const Eigen::Matrix3d bad_linear[] = {
+      Eigen::Vector3d(1.2, 0.9, 0.9).asDiagonal(),        // scaled
+      Eigen::Vector3d(2.0, 2.0, -1.0).asDiagonal(),       // scaled and mirrored
+      Eigen::Vector3d(1.0, 1.0, -1.0).asDiagonal(),       // mirrored
+      R * 1.0004,                                         // a rotation times a scale
+      (Eigen::Matrix3d() << 1, 0.3, 0, 0.3, 1, 0, 0, 0, 1).finished(),  // sheared
+  };
+  for (const Eigen::Matrix3d& linear : bad_linear) {
+    PlanCall call = good;
+    call.request.X_PO.linear() = linear;
+    const std::string error = error_of(call);
+    EXPECT_NE(error.find("X_PO rotation is not a rotation"), std::string::npos) << linear << "\n" << error;
+  }
+  PlanCall call = good;
+  call.request.hard_limit_ms = 5.0;
+  EXPECT_NE(error_of(call).find("hard_limit_ms 5 is not sent to graspd"), std::string::npos) << error_of(call);
+  call = good;
+  std::atomic<bool> cancel{false};
+  call.request.cancel = &cancel;
+  EXPECT_NE(error_of(call).find("cancel is in-process only"), std::string::npos) << error_of(call);
+  call = good;
+  call.request.geometric.coplanar_tolerance = -1.0;
+  EXPECT_NE(error_of(call).find("geometric options are not sent"), std::string::npos) << error_of(call);
+  call = good;
+  call.request.threads = 7;  // ignored, as documented: the service sizes its pool
+  EXPECT_EQ(error_of(call), "");
 }
 
 // A foreign writer's samples are checked on receipt.
