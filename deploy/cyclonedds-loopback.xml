@@ -16,6 +16,11 @@
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>
+      <!-- The participant lease, as graspd's writers' liveliness lease (2 s): with
+           Cyclone's default of 10 s, a graspd that hangs (stopped, in a debugger) was
+           noticed after 2 s only the first time; once its writers had regained
+           liveliness, their loss waited for the participant lease. -->
+      <LeaseDuration>2s</LeaseDuration>
       <Peers>
         <Peer address="127.0.0.1"/>
       </Peers>

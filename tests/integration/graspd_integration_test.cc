@@ -797,6 +797,41 @@ TEST_F(GraspdTest, ServiceKilledDuringAPlanFailsTheCallSoonAndLaterCallsWork) {
   EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
 }
 
+// A graspd that hangs (stopped) during a plan fails the call within about the
+// 2 s lease, every time. A trial's client saw 9.9 s in most runs with Cyclone's
+// default participant lease (10 s), although the writers' liveliness lease is
+// 2 s; deploy's configs now set the participant lease to 2 s too. (This test's
+// timing did not hit that case on the development machine: it checks the bound.)
+TEST_F(GraspdTest, AServiceHungDuringAPlanFailsTheCallWithinTheLease) {
+  const auto graspd = StartWithDemoObjects();
+  constexpr std::chrono::milliseconds kNoticed{6000};  // the 2 s lease, and room for a loaded machine
+  for (int stop = 0; stop < 2; ++stop) {
+    // A new client, as each graspctl run, whose service hangs soon after it
+    // matched (before the service's first liveliness message for its writers).
+    Client client(OptionsFor(domain_, seconds(5)));  // graspctl's retry interval
+    ASSERT_TRUE(client.WaitForService(kStartTimeout));
+    PlanCall slow = SmallCall("cylinder");
+    slow.request.max_sets = 1000000;
+    slow.request.time_budget_ms = 20000;  // far longer than the stop
+    slow.deadline_ms = 30000;
+    std::future<PlanReply> pending = client.PlanAsync(slow, seconds(60));
+    std::this_thread::sleep_for(milliseconds(200));
+    graspd->Signal(SIGSTOP);
+    const auto stopped = std::chrono::steady_clock::now();
+    const bool failed = pending.wait_for(3 * kNoticed) == std::future_status::ready;
+    const auto noticed = std::chrono::duration_cast<milliseconds>(std::chrono::steady_clock::now() - stopped);
+    graspd->Signal(SIGCONT);
+    ASSERT_TRUE(failed) << "stop " << stop << ": the call still waits on a hung service";
+    EXPECT_THROW(pending.get(), ServiceLostError) << "stop " << stop;
+    EXPECT_LT(noticed, kNoticed) << "stop " << stop;
+    const auto resumed = std::chrono::steady_clock::now();
+    while (!client.ServiceAlive() && std::chrono::steady_clock::now() - resumed < kStartTimeout) {
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    ASSERT_TRUE(client.ServiceAlive()) << "stop " << stop << ": not alive again after SIGCONT";
+  }
+}
+
 TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
   const auto graspd = StartWithDemoObjects();
   {
