@@ -100,7 +100,10 @@ class Client {
   /// Client must outlive the future (wait for it before destroying the Client).
   /// Keep at most 16 plans outstanding: graspd keeps 32 unacknowledged replies
   /// per client and caches 16, so beyond that a reply can be lost (a timeout) and
-  /// its retry planned again (README, topics).
+  /// its retry planned again (README, topics). Fewer may already be answered
+  /// BUSY: graspd queues at most ServiceInfo::limits' plan lane capacity (4 per
+  /// plan worker by default) besides those running, across all clients. BUSY is
+  /// a reply, not retried here: retry later with a new call.
   std::future<PlanReply> PlanAsync(const PlanCall& call, std::chrono::milliseconds timeout);
 
   /// Sends a load or unload request and waits for its reply.

@@ -7,8 +7,8 @@
 //    for grasps produced by the planner), in metres.
 //  - Contact normals n_O are unit vectors pointing INTO the object (the paper's
 //    convention): a finger pushes along +n.
-//  - mu is the Coulomb friction coefficient (dimensionless, finite, > 0). The
-//    friction cone is circular with half-angle atan(mu).
+//  - mu is the Coulomb friction coefficient (dimensionless, in [kMinFriction,
+//    kMaxFriction] = [1e-4, 1000]). The friction cone is circular with half-angle atan(mu).
 
 #include <array>
 #include <cstddef>
