@@ -1353,6 +1353,27 @@ TEST(ObjectModelWarnings, SeparatePiecesAreCounted) {
   const auto two = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, second.str(), faces), "obj", LengthUnit::kMetre);
   EXPECT_TRUE(HasWarning(two->report(), "mesh has 2 separate pieces")) << AllWarnings(two->report());
   EXPECT_TRUE(two->report().watertight);
+  EXPECT_FALSE(HasWarning(two->report(), "overlap")) << AllWarnings(two->report());  // 0.1 m apart
+  // The second cube 0.06 m along x: the two interpenetrate (a trial found
+  // contacts on faces buried inside another piece of such meshes).
+  std::ostringstream near;
+  for (int i = 0; i < 8; ++i) {
+    near << "v " << (0.06 + ((i & 1) ? 0.05 : -0.05)) << " " << ((i & 2) ? 0.05 : -0.05) << " "
+         << ((i & 4) ? 0.05 : -0.05) << "\n";
+  }
+  const auto overlapping = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, near.str(), faces), "obj", LengthUnit::kMetre);
+  EXPECT_TRUE(HasWarning(overlapping->report(),
+                         "2 pieces overlap another's bounding box: where pieces interpenetrate, contacts may lie on "
+                         "faces inside another piece, out of a finger's reach"))
+      << AllWarnings(overlapping->report());
+  // Touching along a face is no overlap.
+  std::ostringstream touching;
+  for (int i = 0; i < 8; ++i) {
+    touching << "v " << (0.1 + ((i & 1) ? 0.05 : -0.05)) << " " << ((i & 2) ? 0.05 : -0.05) << " "
+             << ((i & 4) ? 0.05 : -0.05) << "\n";
+  }
+  const auto touch = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, touching.str(), faces), "obj", LengthUnit::kMetre);
+  EXPECT_FALSE(HasWarning(touch->report(), "overlap")) << AllWarnings(touch->report());
 }
 
 // A file in millimetres loaded as metres makes a building-sized object.

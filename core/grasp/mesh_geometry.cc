@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <unordered_map>
 #include <utility>
 
 #include <Eigen/Geometry>
@@ -162,6 +163,42 @@ VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices_in,
   }
   return out;
 }
+
+namespace {
+
+// Pieces (by their vertices' root in `root`) whose bounding box overlaps another
+// piece's by more than 1e-6 of the mesh's size: a sweep along x over boxes
+// sorted by their low x. Beyond kMaxPairChecks box pairs the count stops (a
+// lower bound; meshes of many small overlapping pieces reach it at once).
+template <typename Root>
+std::int64_t CountOverlappingPieces(const std::vector<Eigen::Vector3d>& vertices, const Root& root) {
+  constexpr std::int64_t kMaxPairChecks = 10'000'000;
+  std::unordered_map<int, Eigen::AlignedBox3d> boxes;
+  Eigen::AlignedBox3d all;
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    boxes[root(static_cast<int>(i))].extend(vertices[i]);
+    all.extend(vertices[i]);
+  }
+  const double margin = 1e-6 * all.diagonal().norm();
+  std::vector<Eigen::AlignedBox3d> sorted;
+  sorted.reserve(boxes.size());
+  for (const auto& [piece, box] : boxes) sorted.push_back(box);
+  std::sort(sorted.begin(), sorted.end(),
+            [](const Eigen::AlignedBox3d& a, const Eigen::AlignedBox3d& b) { return a.min().x() < b.min().x(); });
+  std::vector<char> overlaps(sorted.size(), 0);
+  std::int64_t checks = 0;
+  for (std::size_t i = 0; i < sorted.size() && checks < kMaxPairChecks; ++i) {
+    for (std::size_t j = i + 1; j < sorted.size() && sorted[j].min().x() < sorted[i].max().x() - margin; ++j) {
+      if (++checks >= kMaxPairChecks) break;
+      const Eigen::Vector3d low = sorted[i].min().cwiseMax(sorted[j].min());
+      const Eigen::Vector3d high = sorted[i].max().cwiseMin(sorted[j].max());
+      if (((high - low).array() > margin).all()) overlaps[i] = overlaps[j] = 1;
+    }
+  }
+  return std::count(overlaps.begin(), overlaps.end(), 1);
+}
+
+}  // namespace
 
 MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
                          std::vector<Eigen::Vector3i>* triangles_in, double degenerate_rel_area) {
@@ -393,6 +430,7 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
   for (std::size_t i = 0; i < parent.size(); ++i) {
     if (root(static_cast<int>(i)) == static_cast<int>(i)) ++out.components;
   }
+  if (out.components > 1) out.overlapping_components = CountOverlappingPieces(vertices, root);
   return out;
 }
 

@@ -19,6 +19,9 @@ struct MeshAnalysis {
   std::int64_t rewound_triangles{0};      ///< re-wound to agree with their neighbours
   bool flipped{false};  ///< the (made consistent) winding was inward-facing
   std::int64_t components{0};  ///< pieces: triangles connected through shared vertices
+  /// Pieces whose bounding box overlaps another piece's (beyond 1e-6 of the
+  /// mesh's size): such pieces may interpenetrate, hiding faces inside others.
+  std::int64_t overlapping_components{0};
   double area{0.0};
   double volume{0.0};   ///< |signed volume|; meaningful for closed meshes only
   Eigen::Vector3d p_OAreaCentroid{Eigen::Vector3d::Zero()};

@@ -993,6 +993,13 @@ struct ObjectModelBuilder {
                                 " separate pieces (no shared vertex between them); they are planned as one "
                                 "rigid body, centroid and L of the whole");
     }
+    if (analysis.overlapping_components > 0) {
+      // Overlapping parts (a molecule's atoms, a CAD assembly's bodies): faces
+      // buried inside another part are sampled as surface like any other.
+      report.warnings.push_back(std::to_string(analysis.overlapping_components) +
+                                " pieces overlap another's bounding box: where pieces interpenetrate, contacts "
+                                "may lie on faces inside another piece, out of a finger's reach");
+    }
     if (closed) {
       report.volume = analysis.volume;
       report.centroid_kind = "volume";
