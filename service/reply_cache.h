@@ -7,8 +7,9 @@
 // A client id is one participant's: requests under it from another participant
 // (a client restarted with the same id, within the old one's lease) start afresh,
 // and the old participant's replies still being computed are not to be sent, as
-// the new one may reuse their ids. (Where the participant is unknown, zero, this
-// is not checked.) Thread-safe.
+// the new one may reuse their ids; they stay recorded as in progress until they
+// end, so the client is not dropped meanwhile. (Where the participant is
+// unknown, zero, this is not checked.) Thread-safe.
 
 #include <cstdint>
 #include <deque>
@@ -30,25 +31,31 @@ class ReplyCache {
 
   /// Looks (client, id) up, sent by `participant`. A new id is recorded as in
   /// progress; a finished one returns its reply in `*cached`. A participant other
-  /// than the client's last one drops everything recorded for the client.
+  /// than the client's last one drops the client's finished replies; its ids
+  /// still in progress stay recorded (as in progress, so the client is never
+  /// dropped meanwhile) unless this participant reuses one: then it is its own.
   State Begin(const Id16& client, std::uint64_t id, std::shared_ptr<const Reply>* cached,
               const Id16& participant = Id16{}) {
     std::lock_guard<std::mutex> lock(mutex_);
     ClientEntries& entries = Touch(client);
     if (participant != Id16{}) {
       if (entries.participant != Id16{} && entries.participant != participant) {
-        entries.replies.clear();
+        for (const std::uint64_t done : entries.done) entries.replies.erase(done);
         entries.done.clear();
       }
       entries.participant = participant;
     }
     const auto it = entries.replies.find(id);
     if (it != entries.replies.end()) {
-      if (!it->second) return State::kInProgress;
-      *cached = it->second;
+      if (Others(it->second.participant, participant)) {
+        it->second = Entry{nullptr, participant};  // the old participant's run is dropped when it ends
+        return State::kNew;
+      }
+      if (!it->second.reply) return State::kInProgress;
+      *cached = it->second.reply;
       return State::kDone;
     }
-    entries.replies.emplace(id, nullptr);
+    entries.replies.emplace(id, Entry{nullptr, participant});
     return State::kNew;
   }
 
@@ -59,8 +66,12 @@ class ReplyCache {
               const Id16& participant = Id16{}) {
     std::lock_guard<std::mutex> lock(mutex_);
     ClientEntries& entries = Touch(client);
-    if (Superseded(entries, participant)) return false;
-    entries.replies[id] = std::move(reply);
+    const auto it = entries.replies.find(id);
+    if (Others(entries.participant, participant) || (it != entries.replies.end() && Others(it->second.participant, participant))) {
+      return false;
+    }
+    if (it != entries.replies.end() && it->second.reply) return true;  // (not begun twice: keep the first)
+    entries.replies[id] = Entry{std::move(reply), participant};
     entries.done.push_back(id);
     while (static_cast<int>(entries.done.size()) > per_client_) {
       entries.replies.erase(entries.done.front());
@@ -73,10 +84,14 @@ class ReplyCache {
   /// e.g. BUSY). @returns false as Finish() does (and then forgets nothing).
   bool Forget(const Id16& client, std::uint64_t id, const Id16& participant = Id16{}) {
     std::lock_guard<std::mutex> lock(mutex_);
-    const auto it = clients_.find(client);
-    if (it == clients_.end()) return true;
-    if (Superseded(it->second, participant)) return false;
-    it->second.replies.erase(id);
+    const auto client_it = clients_.find(client);
+    if (client_it == clients_.end()) return true;
+    ClientEntries& entries = client_it->second;
+    const auto it = entries.replies.find(id);
+    if (Others(entries.participant, participant) || (it != entries.replies.end() && Others(it->second.participant, participant))) {
+      return false;
+    }
+    if (it != entries.replies.end() && !it->second.reply) entries.replies.erase(it);  // only in progress: done ids stay in `done`
     return true;
   }
 
@@ -97,8 +112,12 @@ class ReplyCache {
   }
 
  private:
+  struct Entry {
+    std::shared_ptr<const Reply> reply;  // null: in progress
+    Id16 participant{};                  // that sent it, zero if unknown
+  };
   struct ClientEntries {
-    std::unordered_map<std::uint64_t, std::shared_ptr<const Reply>> replies;  // null: in progress
+    std::unordered_map<std::uint64_t, Entry> replies;
     std::deque<std::uint64_t> done;  // finished ids, oldest first
     std::uint64_t last_seen{0};
     Id16 participant{};  // of the client's last request, zero if unknown
@@ -106,9 +125,8 @@ class ReplyCache {
     bool HasInProgress() const { return replies.size() > done.size(); }
   };
 
-  static bool Superseded(const ClientEntries& entries, const Id16& participant) {
-    return participant != Id16{} && entries.participant != Id16{} && entries.participant != participant;
-  }
+  // Two known participants that differ.
+  static bool Others(const Id16& a, const Id16& b) { return a != Id16{} && b != Id16{} && a != b; }
 
   ClientEntries& Touch(const Id16& client) {
     ClientEntries& entries = clients_[client];

@@ -153,6 +153,39 @@ TEST(ReplyCacheTest, AClientIdUsedByAnotherParticipantStartsAfresh) {
   EXPECT_TRUE(cache.Finish(client, 3, std::make_shared<const std::string>("box")));
 }
 
+// The old participant's requests still running keep the client from being
+// dropped (else their late replies would be cached under a fresh entry and
+// served to the new participant), and its retry of one of them is not run twice.
+TEST(ReplyCacheTest, AReplacedParticipantsRunningRequestsStayUntilTheyEnd) {
+  using State = ReplyCache<int>::State;
+  ReplyCache<int> cache(4, 2);
+  const Id16 client{9}, first{1}, second{2};
+  std::shared_ptr<const int> cached;
+  ASSERT_EQ(cache.Begin(client, 7, &cached, first), State::kNew);  // long-running
+  ASSERT_EQ(cache.Begin(client, 1, &cached, second), State::kNew);
+  EXPECT_TRUE(cache.Finish(client, 1, std::make_shared<const int>(1), second));
+  for (std::uint8_t c = 20; c < 30; ++c) {  // many other clients: the cache holds 2
+    cache.Begin(Id16{c}, 1, &cached);
+    cache.Finish(Id16{c}, 1, std::make_shared<const int>(c));
+  }
+  EXPECT_EQ(cache.Begin(client, 1, &cached, second), State::kDone) << "the client was dropped";
+  // The old participant's run ends: not recorded nor sent, and the new
+  // participant's 7 is its own.
+  EXPECT_FALSE(cache.Finish(client, 7, std::make_shared<const int>(-7), first));
+  EXPECT_EQ(cache.Begin(client, 7, &cached, second), State::kNew);
+  EXPECT_TRUE(cache.Finish(client, 7, std::make_shared<const int>(7), second));
+  ASSERT_EQ(cache.Begin(client, 7, &cached, second), State::kDone);
+  EXPECT_EQ(*cached, 7);
+  // Two live participants on one id (against the contract): a retry of the old
+  // one's running request is not run twice, and as the latest requester it gets
+  // its reply.
+  ReplyCache<int> shared(4, 4);
+  ASSERT_EQ(shared.Begin(client, 5, &cached, first), State::kNew);
+  ASSERT_EQ(shared.Begin(client, 1, &cached, second), State::kNew);
+  EXPECT_EQ(shared.Begin(client, 5, &cached, first), State::kInProgress);
+  EXPECT_TRUE(shared.Finish(client, 5, std::make_shared<const int>(5), first));
+}
+
 TEST(ReplyCacheTest, BoundedPerClientAndInClients) {
   ReplyCache<int> cache(2, 3);
   const Id16 a{1};
