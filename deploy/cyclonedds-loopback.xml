@@ -19,8 +19,11 @@
       <!-- The participant lease, as graspd's writers' liveliness lease (2 s): with
            Cyclone's default of 10 s, a graspd that hangs (stopped, in a debugger) was
            noticed after 2 s only the first time; once its writers had regained
-           liveliness, their loss waited for the participant lease. -->
+           liveliness, their loss waited for the participant lease. Participants
+           announce themselves every 0.5 s (Cyclone's default: 80 % of the lease, which
+           would leave an idle client 0.4 s of slack on a loaded machine). -->
       <LeaseDuration>2s</LeaseDuration>
+      <SPDPInterval>500ms</SPDPInterval>
       <Peers>
         <Peer address="127.0.0.1"/>
       </Peers>

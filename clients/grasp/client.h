@@ -101,8 +101,8 @@ class Client {
   /// Keep at most 16 plans outstanding: graspd keeps 32 unacknowledged replies
   /// per client and caches 16, so beyond that a reply can be lost (a timeout) and
   /// its retry planned again (README, topics). Fewer may already be answered
-  /// BUSY: graspd queues at most ServiceInfo::limits' plan lane capacity (4 per
-  /// plan worker by default) besides those running, across all clients. BUSY is
+  /// BUSY: graspd queues at most ServiceInfo::queue_capacity / 2 plans (its plan
+  /// lane; 4 per plan worker by default) besides those running, across all clients. BUSY is
   /// a reply, not retried here: retry later with a new call.
   std::future<PlanReply> PlanAsync(const PlanCall& call, std::chrono::milliseconds timeout);
 
@@ -120,7 +120,8 @@ class Client {
   /// the catalogue holds at least as many objects as the statuses count (its
   /// transient-local history arrives after matching); returns what is known then
   /// (possibly nothing). Plan() and Unload() go to a live service holding the
-  /// object when one is known.
+  /// object when one is known, and so does a load of a name one holds (which
+  /// refuses it: one name, one object).
   std::vector<ObjectInfo> Objects(std::chrono::milliseconds timeout);
 
   /// The latest status of each live service, waiting up to `timeout` for at least

@@ -328,7 +328,8 @@ int RunPlanOnline(Args args) {
     out["request"] = PlanRequestToJson(r);
     out["request"]["deadline_ms"] = call.deadline_ms;
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
-                      {"domain", options.domain_id}, {"service_id", grasp::dds::ToHex(reply.service_id)}};
+                      {"domain", options.domain_id},
+                      {"service_id", reply.service_id == grasp::Id16{} ? json(nullptr) : json(grasp::dds::ToHex(reply.service_id))}};
     std::cout << grasp::internal::DumpJson(out, 2) << "\n";
   } else {
     // graspd's own times close the line.

@@ -171,7 +171,7 @@ namespace {
 // sorted by their low x. Beyond kMaxPairChecks box pairs the count stops (a
 // lower bound; meshes of many small overlapping pieces reach it at once).
 template <typename Root>
-std::int64_t CountOverlappingPieces(const std::vector<Eigen::Vector3d>& vertices, const Root& root) {
+std::int64_t CountOverlappingPieces(const std::vector<Eigen::Vector3d>& vertices, const Root& root, bool* capped) {
   constexpr std::int64_t kMaxPairChecks = 10'000'000;
   std::unordered_map<int, Eigen::AlignedBox3d> boxes;
   Eigen::AlignedBox3d all;
@@ -195,6 +195,7 @@ std::int64_t CountOverlappingPieces(const std::vector<Eigen::Vector3d>& vertices
       if (((high - low).array() > margin).all()) overlaps[i] = overlaps[j] = 1;
     }
   }
+  *capped = checks >= kMaxPairChecks;
   return std::count(overlaps.begin(), overlaps.end(), 1);
 }
 
@@ -430,7 +431,9 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
   for (std::size_t i = 0; i < parent.size(); ++i) {
     if (root(static_cast<int>(i)) == static_cast<int>(i)) ++out.components;
   }
-  if (out.components > 1) out.overlapping_components = CountOverlappingPieces(vertices, root);
+  if (out.components > 1) {
+    out.overlapping_components = CountOverlappingPieces(vertices, root, &out.overlapping_components_capped);
+  }
   return out;
 }
 

@@ -22,6 +22,7 @@ struct MeshAnalysis {
   /// Pieces whose bounding box overlaps another piece's (beyond 1e-6 of the
   /// mesh's size): such pieces may interpenetrate, hiding faces inside others.
   std::int64_t overlapping_components{0};
+  bool overlapping_components_capped{false};  ///< the count stopped early: a lower bound
   double area{0.0};
   double volume{0.0};   ///< |signed volume|; meaningful for closed meshes only
   Eigen::Vector3d p_OAreaCentroid{Eigen::Vector3d::Zero()};

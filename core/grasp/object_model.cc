@@ -996,7 +996,8 @@ struct ObjectModelBuilder {
     if (analysis.overlapping_components > 0) {
       // Overlapping parts (a molecule's atoms, a CAD assembly's bodies): faces
       // buried inside another part are sampled as surface like any other.
-      report.warnings.push_back(std::to_string(analysis.overlapping_components) +
+      report.warnings.push_back((analysis.overlapping_components_capped ? "at least " : "") +
+                                std::to_string(analysis.overlapping_components) +
                                 " pieces overlap another's bounding box: where pieces interpenetrate, contacts "
                                 "may lie on faces inside another piece, out of a finger's reach");
     }

@@ -77,11 +77,12 @@ constexpr double kOneSidedMargin = 1e-12;
 // instruction counts. Every set starts with the axes' bound (no steps); a set's
 // turn in the ranking refines its bound until it is below this fraction of the
 // next set's (or below the epsilon it would have to beat), so most sets take far
-// fewer steps than the cap.
+// fewer steps than the cap. (0.85 rather than 0.9: -12 % on a three-finger hand
+// with small regions and approach cones, within 1 % on the paper's cases.)
 constexpr double kUpperBoundStep = 1.0;
 constexpr int kBoundIterations = 120;
 constexpr int kBoundStarts = 5;
-constexpr double kRefineBelowNext = 0.9;
+constexpr double kRefineBelowNext = 0.85;
 constexpr double kPolyakFactor = 2.0;
 // A set not yet given the exact test gets it once its descent has taken this
 // many steps (about a verdict's cost) without proving it open: an open set whose

@@ -6,7 +6,6 @@
 #include <csignal>
 #include <map>
 #include <optional>
-#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -321,7 +320,6 @@ TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
     if (info.report.name == "both") length_of[grasp::dds::ToHex(info.service_id)] = info.report.characteristic_length;
   }
   ASSERT_EQ(length_of.size(), 2u);
-  std::set<std::string> answered;
   for (int run = 0; run < 6; ++run) {
     const CommandResult r = Run({"plan", "--object", "both", "--mu", "0.5", "--candidates", "200", "--top", "1",
                                  "--seed", std::to_string(run + 1), "--json"});
@@ -329,7 +327,6 @@ TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
     const json out = ParseJson(r);
     const std::string service = out["service"]["service_id"].get<std::string>();
     ASSERT_EQ(length_of.count(service), 1u) << service;
-    answered.insert(service);
     EXPECT_EQ(out["object"]["characteristic_length"].get<double>(), length_of[service]) << "run " << run;
   }
   const CommandResult unload = Run({"unload", "--name", "ball"});

@@ -601,9 +601,9 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   WaitForInFlight();
   slow.request.time_budget_ms = 100;
   for (int i = 0; i < 4; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
-  // A full queue is found before the region checks, which scan every sample (ms
-  // on a large object): a flood is refused as fast as it comes. Later, with room,
-  // the same request gets its BAD_REQUEST.
+  // A full queue is found at once (the region checks, which scan every sample,
+  // ms on a large object, wait for the worker): a flood is refused as fast as it
+  // comes. Later, with room, the same request gets its BAD_REQUEST from a worker.
   PlanCall nowhere = SphereCall();
   nowhere.request.fingers[1].shape = FingerRegion::Shape::kSphere;
   nowhere.request.fingers[1].center_P = Eigen::Vector3d(5, 0, 0);
