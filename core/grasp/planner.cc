@@ -78,7 +78,7 @@ constexpr double kOneSidedMargin = 1e-12;
 // turn in the ranking refines its bound until it is below this fraction of the
 // next set's (or below the epsilon it would have to beat), so most sets take far
 // fewer steps than the cap. (0.85 rather than 0.9: -12 % on a three-finger hand
-// with small regions and approach cones, within 1 % on the paper's cases.)
+// with small regions and approach cones, within 3 % on the paper's cases.)
 constexpr double kUpperBoundStep = 1.0;
 constexpr int kBoundIterations = 120;
 constexpr int kBoundStarts = 5;
