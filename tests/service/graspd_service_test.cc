@@ -902,6 +902,9 @@ TEST_F(GraspdServiceTest, SeveralServicesKeepTheirOwnCatalogueEntries) {
     ClientOptions fresh_options;
     fresh_options.domain_id = domain_;
     Client fresh(fresh_options);
+    // (Its catalogue first: a load waits for it only 0.5 s, which a loaded test
+    // machine may take.)
+    ASSERT_FALSE(fresh.Objects(kCallTimeout).empty());
     const ObjectReply again = fresh.LoadPrimitive(name, "box:x=0.1,y=0.1,z=0.1", kCallTimeout);
     EXPECT_EQ(again.status, ReplyStatus::kBadRequest) << name << ": " << again.message;
     EXPECT_EQ(again.service_id, holder(name)) << name;
