@@ -11,6 +11,7 @@
 // end, so the client is not dropped meanwhile. (Where the participant is
 // unknown, zero, this is not checked.) Thread-safe.
 
+#include <cassert>
 #include <cstdint>
 #include <deque>
 #include <map>
@@ -67,10 +68,8 @@ class ReplyCache {
     std::lock_guard<std::mutex> lock(mutex_);
     ClientEntries& entries = Touch(client);
     const auto it = entries.replies.find(id);
-    if (Others(entries.participant, participant) || (it != entries.replies.end() && Others(it->second.participant, participant))) {
-      return false;
-    }
-    if (it != entries.replies.end() && it->second.reply) return true;  // (not begun twice: keep the first)
+    if (Superseded(entries, it, participant)) return false;
+    assert(it == entries.replies.end() || !it->second.reply);  // Begin() gave kNew once for it
     entries.replies[id] = Entry{std::move(reply), participant};
     entries.done.push_back(id);
     while (static_cast<int>(entries.done.size()) > per_client_) {
@@ -88,9 +87,7 @@ class ReplyCache {
     if (client_it == clients_.end()) return true;
     ClientEntries& entries = client_it->second;
     const auto it = entries.replies.find(id);
-    if (Others(entries.participant, participant) || (it != entries.replies.end() && Others(it->second.participant, participant))) {
-      return false;
-    }
+    if (Superseded(entries, it, participant)) return false;
     if (it != entries.replies.end() && !it->second.reply) entries.replies.erase(it);  // only in progress: done ids stay in `done`
     return true;
   }
@@ -127,6 +124,13 @@ class ReplyCache {
 
   // Two known participants that differ.
   static bool Others(const Id16& a, const Id16& b) { return a != Id16{} && b != Id16{} && a != b; }
+  // Whether `participant`'s run of the id at `it` is no longer the client's: another
+  // participant has used the client id since, or taken over that id.
+  using EntryIt = typename std::unordered_map<std::uint64_t, Entry>::const_iterator;
+  static bool Superseded(const ClientEntries& entries, EntryIt it, const Id16& participant) {
+    return Others(entries.participant, participant) ||
+           (it != entries.replies.end() && Others(it->second.participant, participant));
+  }
 
   ClientEntries& Touch(const Id16& client) {
     ClientEntries& entries = clients_[client];

@@ -745,16 +745,19 @@ TEST(ForceClosureMinFrictionTest, BracketsTheBoundary) {
 
 // The bisection's verdicts start from the last one's support directions; a
 // reference bisection of cold verdicts, each by a fresh solver on the grasp at
-// that friction, must find the same boundary.
+// that friction, must find the same boundary. One solver serves every grasp:
+// what it decided before must not carry over.
 TEST(ForceClosureMinFrictionTest, WarmStartedVerdictsMatchColdOnes) {
   constexpr double kRelTol = 1e-3;  // the verdict margin's size, above the search's 1e-4
   std::mt19937_64 rng(31);
   int checked = 0, identical = 0;
+  ForceClosureSolver exact_solver(ForceClosureOptions{.cone_edges = 0});
+  ForceClosureSolver pyramid_solver(ForceClosureOptions{.cone_edges = 8});
   for (int trial = 0; trial < 150; ++trial) {
     const Grasp g = RandomGrasp(rng, 3 + trial % 3, 0.5, 0.6, 0.6);  // one mu: as the bisection
     for (int edges : {0, 8}) {
       const ForceClosureOptions options{.cone_edges = edges};
-      ForceClosureSolver solver(options);
+      ForceClosureSolver& solver = edges == 0 ? exact_solver : pyramid_solver;
       const double min_mu = solver.CalcMinFriction(g);
       if (std::isnan(min_mu)) continue;
       const auto cold_closes = [&](double mu) { return ForceClosureSolver(options).CalcForceClosure(g.WithFriction(mu)); };

@@ -1343,36 +1343,31 @@ TEST(ObjectModelSpec, MeshSpecsSplitIntoFileAndUnit) {
 TEST(ObjectModelWarnings, SeparatePiecesAreCounted) {
   const auto one = ObjectModel::LoadMeshFromMemory(CubeObj(0.05), "obj", LengthUnit::kMetre);
   EXPECT_FALSE(HasWarning(one->report(), "separate pieces")) << AllWarnings(one->report());
-  // A second cube 0.2 m along x (its vertices 9..16).
-  std::ostringstream second;
-  for (int i = 0; i < 8; ++i) {
-    second << "v " << (0.2 + ((i & 1) ? 0.05 : -0.05)) << " " << ((i & 2) ? 0.05 : -0.05) << " "
-           << ((i & 4) ? 0.05 : -0.05) << "\n";
-  }
-  const std::string faces = "f 9 11 12 10\nf 13 14 16 15\nf 9 10 14 13\nf 11 15 16 12\nf 9 13 15 11\nf 10 12 16 14\n";
-  const auto two = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, second.str(), faces), "obj", LengthUnit::kMetre);
+  // A second cube of the same size centred at (x, y, 0) (its vertices 9..16).
+  const auto two_cubes = [](double x, double y) {
+    std::ostringstream second;
+    for (int i = 0; i < 8; ++i) {
+      second << "v " << (x + ((i & 1) ? 0.05 : -0.05)) << " " << (y + ((i & 2) ? 0.05 : -0.05)) << " "
+             << ((i & 4) ? 0.05 : -0.05) << "\n";
+    }
+    const std::string faces = "f 9 11 12 10\nf 13 14 16 15\nf 9 10 14 13\nf 11 15 16 12\nf 9 13 15 11\nf 10 12 16 14\n";
+    return ObjectModel::LoadMeshFromMemory(CubeObj(0.05, second.str(), faces), "obj", LengthUnit::kMetre);
+  };
+  const auto two = two_cubes(0.2, 0.0);
   EXPECT_TRUE(HasWarning(two->report(), "mesh has 2 separate pieces")) << AllWarnings(two->report());
   EXPECT_TRUE(two->report().watertight);
   EXPECT_FALSE(HasWarning(two->report(), "overlap")) << AllWarnings(two->report());  // 0.1 m apart
   // The second cube 0.06 m along x: the two interpenetrate (a trial found
   // contacts on faces buried inside another piece of such meshes).
-  std::ostringstream near;
-  for (int i = 0; i < 8; ++i) {
-    near << "v " << (0.06 + ((i & 1) ? 0.05 : -0.05)) << " " << ((i & 2) ? 0.05 : -0.05) << " "
-         << ((i & 4) ? 0.05 : -0.05) << "\n";
-  }
-  const auto overlapping = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, near.str(), faces), "obj", LengthUnit::kMetre);
+  const auto overlapping = two_cubes(0.06, 0.0);
   EXPECT_TRUE(HasWarning(overlapping->report(),
                          "2 pieces overlap another's bounding box: where pieces interpenetrate, contacts may lie on "
                          "faces inside another piece, out of a finger's reach"))
       << AllWarnings(overlapping->report());
-  // Touching along a face is no overlap.
-  std::ostringstream touching;
-  for (int i = 0; i < 8; ++i) {
-    touching << "v " << (0.1 + ((i & 1) ? 0.05 : -0.05)) << " " << ((i & 2) ? 0.05 : -0.05) << " "
-             << ((i & 4) ? 0.05 : -0.05) << "\n";
-  }
-  const auto touch = ObjectModel::LoadMeshFromMemory(CubeObj(0.05, touching.str(), faces), "obj", LengthUnit::kMetre);
+  // Touching along part of a face (shifted in y, so that no vertex is shared and
+  // the pieces stay two) is no overlap.
+  const auto touch = two_cubes(0.1, 0.03);
+  EXPECT_TRUE(HasWarning(touch->report(), "mesh has 2 separate pieces")) << AllWarnings(touch->report());
   EXPECT_FALSE(HasWarning(touch->report(), "overlap")) << AllWarnings(touch->report());
 }
 

@@ -224,8 +224,8 @@ bool ForceClosureSolver::CalcForceClosure(const Grasp& grasp) {
 }
 
 double ForceClosureSolver::CalcMinFriction(const Grasp& grasp) {
-  internal::ForceClosureScratch* s = scratch_.get();
   if (!CalcForceClosure(grasp)) return std::numeric_limits<double>::quiet_NaN();
+  internal::ForceClosureScratch* s = scratch_.get();
   const double length =
       internal::CalcCharacteristicLength(grasp, options_.characteristic_length);
   const auto closes_at = [&](double mu) {

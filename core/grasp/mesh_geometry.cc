@@ -167,19 +167,16 @@ VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices_in,
 namespace {
 
 // Pieces (by their vertices' root in `root`) whose bounding box overlaps another
-// piece's by more than 1e-6 of the mesh's size: a sweep along x over boxes
+// piece's by more than 1e-6 of the mesh's size (its bounding box's diagonal): a sweep along x over boxes
 // sorted by their low x. Beyond kMaxPairChecks box pairs the count stops (a
 // lower bound; meshes of many small overlapping pieces reach it at once).
 template <typename Root>
-std::int64_t CountOverlappingPieces(const std::vector<Eigen::Vector3d>& vertices, const Root& root, bool* capped) {
+std::int64_t CountOverlappingPieces(const std::vector<Eigen::Vector3d>& vertices, const Root& root, double size,
+                                    bool* capped) {
   constexpr std::int64_t kMaxPairChecks = 10'000'000;
   std::unordered_map<int, Eigen::AlignedBox3d> boxes;
-  Eigen::AlignedBox3d all;
-  for (std::size_t i = 0; i < vertices.size(); ++i) {
-    boxes[root(static_cast<int>(i))].extend(vertices[i]);
-    all.extend(vertices[i]);
-  }
-  const double margin = 1e-6 * all.diagonal().norm();
+  for (std::size_t i = 0; i < vertices.size(); ++i) boxes[root(static_cast<int>(i))].extend(vertices[i]);
+  const double margin = 1e-6 * size;
   std::vector<Eigen::AlignedBox3d> sorted;
   sorted.reserve(boxes.size());
   for (const auto& [piece, box] : boxes) sorted.push_back(box);
@@ -432,7 +429,8 @@ MeshAnalysis AnalyseMesh(std::vector<Eigen::Vector3d>* vertices_in,
     if (root(static_cast<int>(i)) == static_cast<int>(i)) ++out.components;
   }
   if (out.components > 1) {
-    out.overlapping_components = CountOverlappingPieces(vertices, root, &out.overlapping_components_capped);
+    out.overlapping_components = CountOverlappingPieces(vertices, root, (out.bbox_max_O - out.bbox_min_O).norm(),
+                                                        &out.overlapping_components_capped);
   }
   return out;
 }

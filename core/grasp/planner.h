@@ -135,9 +135,8 @@ struct PlanRequest {
   /// than that 60% is thus cut to it; a shorter one binds alone); the first
   /// bounds of sets not reached by then are left out; at 90% the ranking stops,
   /// leaving the rest for min_mu, and an epsilon search running then stops too,
-  /// its set left out), min_mu
-  /// is left NaN for returned grasps it still has no time for, and
-  /// PlanStats::limit_cut says so. Plan() then overruns it by a first work item
+  /// its set left out), min_mu is left NaN for returned grasps it still has no
+  /// time for, and PlanStats::limit_cut says so. Plan() then overruns it by a first work item
   /// of sets and one first-bound block per worker at most, a few microseconds
   /// of an epsilon search, one min_mu, plus the final O(sets found) merging.
   /// A limit of a year or more is none.

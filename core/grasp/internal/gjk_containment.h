@@ -148,10 +148,6 @@ inline void RemovePoint(GjkScratch* g, int i) {
   g->factored = std::min(g->factored, std::max(i - 1, 0));
 }
 
-}  // namespace gjk_detail
-
-namespace gjk_detail {
-
 // Wolfe's iteration from the corral g->y[0..size) with convex weights g->lambda.
 // With minor_first the first major step is skipped: the corral is a seed whose
 // weights need not be its minimum-norm point's yet.
@@ -236,7 +232,6 @@ inline Containment Iterate(const WrenchSpace& ws, const Vector6d& q, int max_ite
   }
   return Containment::kUndecided;
 }
-
 
 }  // namespace gjk_detail
 
