@@ -11,6 +11,8 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "expect_invalid.h"
+
 namespace grasp {
 namespace {
 
@@ -94,6 +96,41 @@ TEST(EvaluationTest, BadOptionsNameTheField) {
   options.threads = 1;
   options.exact.cone_edges = 2;
   EXPECT_THROW(EvaluateGrasps({}, options), std::invalid_argument);
+  using testing::ExpectInvalid;
+  // Refused up front on any thread count: thrown on a worker thread of its own,
+  // it once terminated the process.
+  const std::vector<Grasp> grasps = RandomSphereGrasps();
+  options = EvaluationOptions{};
+  options.threads = 2;
+  options.geometric.coplanar_tolerance = std::nan("");
+  ExpectInvalid([&] { EvaluateGrasps(grasps, options); }, "coplanar_tolerance nan is not a finite number >= 0");
+  options.geometric.coplanar_tolerance = -1;
+  ExpectInvalid([&] { ValidateEvaluationOptions(options); }, "coplanar_tolerance -1");
+  // The paper's yes is no proof under linearised cones, so it cannot stand alone.
+  options = EvaluationOptions{};
+  options.method = EvaluationMethod::kGeometric;
+  options.exact.cone_edges = 8;
+  ExpectInvalid([&] { EvaluateGrasps(grasps, options); },
+                "method geometric decides with circular friction cones; cone_edges 8 (linearised cones) needs "
+                "method exact or all");
+  options.method = EvaluationMethod::kAll;
+  EXPECT_EQ(EvaluateGrasps(grasps, options).size(), grasps.size());
+}
+
+// More threads than grasps: each grasp once, in order, as on one thread.
+TEST(EvaluationTest, MoreThreadsThanGraspsEvaluateEachOnce) {
+  std::vector<Grasp> grasps = RandomSphereGrasps();
+  grasps.resize(3);
+  EvaluationOptions options;
+  const std::vector<GraspEvaluation> one = EvaluateGrasps(grasps, options);
+  options.threads = 1000;
+  const std::vector<GraspEvaluation> many = EvaluateGrasps(grasps, options);
+  ASSERT_EQ(many.size(), one.size());
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(many[i].force_closure, one[i].force_closure) << i;
+    EXPECT_EQ(many[i].geometric.rejected_by, one[i].geometric.rejected_by) << i;
+    EXPECT_EQ(many[i].quality.epsilon, one[i].quality.epsilon) << i;
+  }
 }
 
 }  // namespace

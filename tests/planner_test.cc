@@ -446,6 +446,16 @@ TEST(PlannerTest, BadRequestsNameTheField) {
   r = FourAnywhere();
   r.exact.cone_edges = 2;
   EXPECT_THROW(Plan(*sphere, r), std::invalid_argument);
+  r = FourAnywhere();
+  r.method = Method::kGeometric;
+  r.exact.cone_edges = 8;
+  ExpectInvalid(plan(r), "plan request: method geometric decides with circular friction cones; exact.cone_edges 8 "
+                         "(linearised cones) needs method exact");
+  r = FourAnywhere();
+  r.geometric.coplanar_tolerance = -1;
+  ExpectInvalid(plan(r), "coplanar_tolerance -1 is not a finite number >= 0");
+  r.geometric.coplanar_tolerance = std::numeric_limits<double>::quiet_NaN();
+  ExpectInvalid(plan(r), "coplanar_tolerance nan");
   ExpectInvalid([] { MakeUnconstrainedFingers(6); }, "fingers: 6 requested");
   ExpectInvalid([] { ParseMethod("fast"); }, "method 'fast'");
   EXPECT_EQ(ParseMethod("geometric"), Method::kGeometric);
@@ -538,6 +548,39 @@ TEST(PlannerTest, FiveFingersUseTheExactTest) {
   const PlanResult geometric = Plan(*sphere, request);
   ExpectValidGrasps(*sphere, request, geometric);
   EXPECT_EQ(geometric.stats.force_closure, geometric.stats.geometric);
+}
+
+// The paper's yes is a proof for circular cones only: with 3-edge pyramids some
+// of the sets it accepts are open (57 of 508 on this box at 20,000 sets, which
+// were once returned with epsilon 0). Every grasp returned, down to the last of
+// a long list, must close under the pyramids, whether the exact test runs on
+// every set or only on those that rank.
+TEST(PlannerTest, LinearisedConesGiveThePapersYesTheExactTest) {
+  const auto box = ObjectModel::MakeBox(Vector3d(0.08, 0.06, 0.04), SamplingOptions{4000, 7});
+  for (const bool classify_all : {true, false}) {
+    SCOPED_TRACE(classify_all ? "classify_all" : "lazy");
+    PlanRequest request = FourAnywhere(0.5, 6000);
+    request.exact.cone_edges = 3;
+    request.top_k = 2000;
+    request.seed = 3;
+    request.classify_all = classify_all;
+    const PlanResult result = Plan(*box, request);
+    // Not cut by top_k: every closed set (near-duplicates merged) is returned, so
+    // an open one taken for closed would be too.
+    ASSERT_LT(result.grasps.size(), static_cast<std::size_t>(request.top_k));
+    ExpectValidGrasps(*box, request, result);  // closure, epsilon and min_mu under the pyramids
+    const PlanStats& s = result.stats;
+    EXPECT_GT(s.geometric, 0);
+    EXPECT_EQ(s.force_closure, s.exact);
+    EXPECT_TRUE(std::any_of(result.grasps.begin(), result.grasps.end(),
+                            [](const PlannedGrasp& g) { return g.geometric; }));
+  }
+  // With circular cones the same yes decides: no exact test for those sets.
+  PlanRequest circular = FourAnywhere(0.5, 6000);
+  circular.seed = 3;
+  circular.classify_all = true;
+  const PlanStats s = Plan(*box, circular).stats;
+  EXPECT_EQ(s.force_closure, s.geometric + s.exact);
 }
 
 TEST(PlannerTest, TwoAndThreeFingers) {
@@ -1344,9 +1387,11 @@ TEST(PlannerTest, LazyRankingMatchesBruteForceOnRandomRequests) {
     EXPECT_LE(lazy.stats.exact, all.stats.exact);
     EXPECT_LE(all.stats.exact, lazy.stats.exact + lazy.stats.unverified);
     EXPECT_GE(lazy.stats.cheap_rejected, all.stats.cheap_rejected);
-    EXPECT_EQ(lazy.stats.force_closure, lazy.stats.geometric + lazy.stats.exact);
-    EXPECT_LE(lazy.stats.geometric + lazy.stats.cheap_rejected + lazy.stats.exact + lazy.stats.unverified,
-              lazy.stats.sets);
+    // With linearised cones the paper's yes decides nothing: its sets go down the
+    // funnel with the rest.
+    const std::int64_t paper_closed = request.exact.cone_edges == 0 ? lazy.stats.geometric : 0;
+    EXPECT_EQ(lazy.stats.force_closure, paper_closed + lazy.stats.exact);
+    EXPECT_LE(paper_closed + lazy.stats.cheap_rejected + lazy.stats.exact + lazy.stats.unverified, lazy.stats.sets);
     ++compared;
     ranked += lazy.grasps.empty() ? 0 : 1;
   }

@@ -1,11 +1,11 @@
 #include "grasp/evaluation.h"
+#include "grasp/internal/run_workers.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cstddef>
 #include <stdexcept>
 #include <string>
-#include <thread>
 #include <vector>
 
 namespace grasp {
@@ -13,25 +13,21 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// Workers of `threads` that get at least one of `count` items (at least one).
+std::size_t WorkerCount(std::size_t count, int threads) {
+  return std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(threads), count));
+}
+
 // Runs body(worker, begin, end) over [0, count) split into contiguous chunks,
 // one per worker, on `threads` threads (the calling thread is worker 0).
 template <typename Body>
 void ParallelChunks(std::size_t count, int threads, Body&& body) {
-  const std::size_t workers =
-      std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(threads), count));
-  if (workers == 1) {
-    body(0, 0, count);
-    return;
-  }
-  std::vector<std::jthread> pool;
-  pool.reserve(workers - 1);
-  const std::size_t chunk = (count + workers - 1) / workers;
-  for (std::size_t w = 1; w < workers; ++w) {
-    const std::size_t begin = std::min(count, w * chunk);
-    const std::size_t end = std::min(count, begin + chunk);
-    pool.emplace_back([&body, w, begin, end] { body(w, begin, end); });
-  }
-  body(0, 0, std::min(count, chunk));
+  const std::size_t workers = WorkerCount(count, threads);
+  const std::size_t chunk = workers == 1 ? count : (count + workers - 1) / workers;
+  internal::RunWorkers(static_cast<int>(workers), [&](int w) {
+    const std::size_t begin = std::min(count, static_cast<std::size_t>(w) * chunk);
+    body(static_cast<std::size_t>(w), begin, std::min(count, begin + chunk));
+  });
 }
 
 }  // namespace
@@ -42,6 +38,14 @@ void ValidateEvaluationOptions(const EvaluationOptions& options) {
                                 " must be >= 1");
   }
   ValidateForceClosureOptions(options.exact);
+  ValidateGeometricOptions(options.geometric);
+  // A geometric-only run takes the paper's yes as closure, which holds for
+  // circular cones only (see geometric_test.h).
+  if (options.method == EvaluationMethod::kGeometric && options.exact.cone_edges != 0) {
+    throw std::invalid_argument("method geometric decides with circular friction cones; cone_edges " +
+                                std::to_string(options.exact.cone_edges) +
+                                " (linearised cones) needs method exact or all");
+  }
 }
 
 std::vector<GraspEvaluation> EvaluateGrasps(std::span<const Grasp> grasps,
@@ -52,9 +56,10 @@ std::vector<GraspEvaluation> EvaluateGrasps(std::span<const Grasp> grasps,
   const bool run_geometric = options.method != EvaluationMethod::kExact;
   const bool run_exact = options.method != EvaluationMethod::kGeometric;
 
-  // Solvers (and so their scratch) are built before the clock starts.
+  // Solvers (and so their scratch) are built before the clock starts, one per
+  // worker that has grasps to evaluate.
   std::vector<ForceClosureSolver> solvers;
-  for (int w = 0; w < options.threads; ++w) solvers.emplace_back(options.exact);
+  for (std::size_t w = 0; w < WorkerCount(grasps.size(), options.threads); ++w) solvers.emplace_back(options.exact);
 
   const Clock::time_point classify_start = Clock::now();
   ParallelChunks(grasps.size(), options.threads,

@@ -19,14 +19,17 @@ enum class EvaluationMethod {
 };
 
 struct EvaluationOptions {
+  /// kGeometric takes the paper's yes as closure, so it needs circular cones
+  /// (exact.cone_edges 0): the paper's test says nothing of linearised ones.
   EvaluationMethod method{EvaluationMethod::kAll};
   GeometricOptions geometric;
   ForceClosureOptions exact;
   bool quality{true};  ///< compute epsilon and min_mu of force-closure grasps
-  int threads{1};      ///< >= 1 worker threads
+  int threads{1};      ///< >= 1 worker threads (no more are started than grasps)
 };
 
-/// Validates options. @throws std::invalid_argument naming the field and value.
+/// Validates options (the cone model, the paper's test's options, the method
+/// with the cone model). @throws std::invalid_argument naming the field and value.
 void ValidateEvaluationOptions(const EvaluationOptions& options);
 
 struct GraspEvaluation {

@@ -4,8 +4,9 @@
 // (Section 3), with the equations as restored in the project's reading notes.
 //
 // Contact 0 is the thumb (the paper's P1), contacts 1..3 are P2..P4. The test is
-// SUFFICIENT only: a "yes" is always force closure under the grasp's friction
-// cones, a "no" means "not shown", and the result names the step that gave up.
+// SUFFICIENT only: a "yes" is always force closure under the grasp's circular
+// friction cones (not under a linearised model's inscribed pyramids, which are
+// smaller), a "no" means "not shown", and the result names the step that gave up.
 // The paper's three-point condition (eqs. 25-26) fixes the force directions to the
 // projected normals and so cannot guarantee concurrent lines of action; by default
 // each plane's verdict is therefore confirmed by an exact planar check within the
@@ -46,8 +47,10 @@ struct GeometricOptions {
   /// When true (the default), a plane accepted by the paper's simplified
   /// three-point condition is confirmed by an exact check that forces inside the
   /// three friction fans can balance every in-plane wrench. When false, the
-  /// condition is used as printed; that variant is NOT sound and exists only so
-  /// that benchmarks can report how often the paper's shortcut errs.
+  /// condition is used as printed; its planar step can then accept a plane that
+  /// is not in planar closure (no three-dimensional counterexample is known, but
+  /// none is ruled out), and it exists only so that benchmarks can report how
+  /// often the paper's shortcut errs.
   bool confirm_three_point{true};
 };
 

@@ -1,5 +1,6 @@
 #include "grasp/planner.h"
 #include "grasp/internal/error_format.h"
+#include "grasp/internal/run_workers.h"
 #include "grasp/text_escape.h"
 
 #include <algorithm>
@@ -8,16 +9,13 @@
 #include <cassert>
 #include <cmath>
 #include <cstdio>
-#include <exception>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <new>
 #include <numbers>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
-#include <thread>
 #include <type_traits>
 
 namespace grasp {
@@ -108,6 +106,7 @@ double MsSince(Clock::time_point start) {
 
 using internal::FormatVector;
 using internal::FormatNumber;
+using internal::RunWorkers;
 
 // Degrees from radians for messages: 6 digits, so that the 30 deg a user wrote
 // does not come back as 29.999999999999996.
@@ -227,6 +226,14 @@ void CheckFields(const PlanRequest& request) {
   }
   ValidatePlanningPose(request.X_PO);
   ValidateForceClosureOptions(request.exact);
+  ValidateGeometricOptions(request.geometric);
+  // The paper's yes is a statement about circular cones; the inscribed pyramids
+  // of a linearised model are smaller, so it says nothing of them.
+  if (request.method == Method::kGeometric && request.exact.cone_edges != 0) {
+    throw std::invalid_argument("plan request: method geometric decides with circular friction cones; exact.cone_edges " +
+                                std::to_string(request.exact.cone_edges) +
+                                " (linearised cones) needs method exact, which tests every set with them");
+  }
 }
 
 // One finger's candidates: the object's samples inside its region, or all of
@@ -333,32 +340,6 @@ std::vector<FingerCandidates> BuildCandidates(const ObjectModel& object, const P
   return candidates;
 }
 
-// Runs fn(worker) on `threads` workers (worker 0 on the calling thread) and
-// rethrows the first exception once all have finished.
-template <typename Fn>
-void RunWorkers(int threads, Fn&& fn) {
-  if (threads == 1) {
-    fn(0);
-    return;
-  }
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  auto guarded = [&](int worker) {
-    try {
-      fn(worker);
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
-    }
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(threads - 1));
-  for (int w = 1; w < threads; ++w) pool.emplace_back(guarded, w);
-  guarded(0);
-  for (std::thread& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
-}
-
 // Contacts made from the object's samples on the fly (about the centroid, with
 // the request's mu): cheaper than a per-plan table of every sample's contact,
 // whose first touch of ~1 MB cost more than the whole candidate stage.
@@ -463,6 +444,7 @@ struct SearchInput {
   // Fingers closer than this (squared, in metres^2) are one contact.
   double min_separation2{0.0};
   double length{1.0};  // L of the exact test and its bounds, metres
+  bool paper_decides{true};  // the paper's yes is closure (circular cones)
 };
 
 // Sets drawn and found by all workers so far, and the first bounds timed (for
@@ -504,6 +486,10 @@ bool SearchBudgetSpent(double budget_ms, Clock::time_point start, Clock::time_po
   }
   return elapsed_ms + bounds_ms >= kSearchAndBoundsShareOfBudget * budget_ms;
 }
+
+// Whether the paper's yes decides a set: it proves closure under circular cones,
+// not under a linearised model's inscribed pyramids.
+bool PaperDecides(const PlanRequest& request) { return request.exact.cone_edges == 0; }
 
 // Two fingers within sqrt(min_separation2) of each other.
 bool HasCoincidentFingers(const Grasp& grasp, double min_separation2) {
@@ -618,11 +604,12 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         ++counts.cheap_rejected;
         continue;
       }
-      bool closure = geometric;
+      // The paper's yes proves closure under circular cones only: with linearised
+      // ones (pyramids inside them) the set goes on to the exact test as the rest.
+      counts.geometric += geometric ? 1 : 0;
+      bool closure = geometric && in.paper_decides;
       Found::Verdict verdict = Found::Verdict::kClosed;
-      if (geometric) {
-        ++counts.geometric;
-      } else if (exact) {
+      if (!closure && exact) {
         if (internal::IsCheaplyNotForceClosure(grasp)) {
           ++counts.cheap_rejected;
           continue;
@@ -1286,6 +1273,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   input.start = start;
   input.search_start = classify_start;
   input.length = solver_options.characteristic_length;
+  input.paper_decides = PaperDecides(request);
   // Near-duplicate grasps (merged in the ranking) and coincident fingers (never
   // drawn into a set) share one tolerance.
   const double tolerance = kDuplicateFraction * report.characteristic_length;
@@ -1685,7 +1673,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   stats.antipodal = counts.antipodal;
   stats.geometric = counts.geometric;
   stats.exact = counts.exact;
-  stats.force_closure = counts.geometric + counts.exact;
+  stats.force_closure = (PaperDecides(request) ? counts.geometric : 0) + counts.exact;
   assert(stats.force_closure == closed_sets);
   (void)closed_sets;
   stats.cancelled = cancelled();

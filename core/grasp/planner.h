@@ -19,8 +19,12 @@
 //     bound is negative has a wrench direction no contact can push along, so it
 //     is not force closure either (counted with the cheap rejections).
 //     PlanRequest::classify_all runs the exact test on every set instead.
+// The paper's yes proves closure under circular friction cones. With linearised
+// cones (exact.cone_edges > 0; inscribed pyramids, smaller than the circular
+// cones) it proves nothing, so the sets it accepts go on through steps 2 and 3
+// like the rest, and every grasp returned is closed under the model asked for.
 // Method::kGeometric runs step 1 alone on every set, so its coplanar/antipodal/
-// geometric counts are the paper's Table 1 columns.
+// geometric counts are the paper's Table 1 columns; it needs circular cones.
 // Ranking is best first on a cheap upper bound of epsilon (the descent of
 // internal::CalcEpsilonUpperBound, resumed turn by turn): the set with the
 // highest bound has its bound refined, or once refined its epsilon computed, by
@@ -56,7 +60,7 @@
 namespace grasp {
 
 enum class Method {
-  kGeometric,  ///< the paper's sufficient test alone (four or five fingers)
+  kGeometric,  ///< the paper's sufficient test alone (four or five fingers; circular cones only)
   kExact,      ///< the paper's test, cheap rejections, then the exact test
 };
 
@@ -155,7 +159,8 @@ struct PlanRequest {
   /// need (the same grasps either way) and half of a small request's time.
   bool classify_all{false};
   /// Cone model and L for the exact test and the quality measures;
-  /// characteristic_length <= 0 means the object's (ObjectReport).
+  /// characteristic_length <= 0 means the object's (ObjectReport). cone_edges > 0
+  /// (linearised cones) needs Method::kExact (see the pipeline above).
   ForceClosureOptions exact;
   GeometricOptions geometric;         ///< options of the paper's test
   /// Optional cancellation: when non-null and set (by any thread), the search
@@ -182,7 +187,9 @@ struct PlannedGrasp {
   /// Smallest closing friction; NaN if the solver found none, or if a hard
   /// budget ran out before it was computed.
   double min_mu{0.0};
-  bool geometric{false};  ///< accepted by the paper's test
+  /// Accepted by the paper's test (a proof of closure under circular cones; with
+  /// linearised ones the grasp was also given the exact test with them).
+  bool geometric{false};
   std::int64_t set{0};    ///< index of the drawn set (reproduce with the same seed)
   std::vector<PlannedContact> contacts;  ///< one per finger, in request order
 };
@@ -202,12 +209,15 @@ struct PlannedGrasp {
 /// in geometric; such sets are never returned.
 /// Under kGeometric nothing else is cheaply rejected, nothing is unverified and
 /// exact is 0.
+/// With linearised cones (exact.cone_edges > 0) the paper's yes decides nothing:
+/// geometric still counts it (the Table 1 column), but those sets also go down
+/// the funnel (cheap_rejected, unverified, exact), and force_closure = exact.
 /// coplanar/antipodal are counted for four and five fingers only (five: all
 /// points coplanar / some thumb subset antipodal).
 struct PlanStats {
   std::int64_t sets{0}, cheap_rejected{0}, coplanar{0}, antipodal{0}, geometric{0}, exact{0};
   std::int64_t unverified{0};     ///< left without a verdict, see above
-  std::int64_t force_closure{0};  ///< geometric + exact
+  std::int64_t force_closure{0};  ///< geometric + exact (exact alone with linearised cones)
   /// Known force-closure sets left after merging near-duplicates, counted in
   /// draw order (the returned grasps are merged in quality order; the counts
   /// agree up to the order-dependence of greedy merging). -1: not counted, as
