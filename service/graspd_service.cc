@@ -271,6 +271,7 @@ class ServiceImpl {
     pool_.Shutdown();   // queued: SHUTTING_DOWN; running: cancelled and answered
     DrainRequests();
     StopReplier();      // flushes every reply
+    AwaitReplyAcks();   // before any writer goes (see there)
     PublishStatus();
     Log("stopped after " + std::to_string(served_.load()) + " served, " + std::to_string(errors_.load()) +
         " errors");
@@ -915,6 +916,33 @@ class ServiceImpl {
     wire::FromId16(client, object_key.client_id);
     dds_unregister_instance(object_writer_.handle(), &object_key);
   }
+
+  // Waits (a bounded time) until every matched reader has acknowledged every
+  // reply. Seen in about 1 of 150 stops with requests in flight: deleting one of
+  // our writers, whose liveliness lease equals the participant's (2 s with
+  // deploy's configs, dds::kServiceLease), made a reader take this whole
+  // participant for expired (Cyclone 0.10 sets the replacement lease to expire
+  // at once: ddsi proxy_participant_remove_pwr_lease_locked). It rediscovered
+  // graspd at the next announcement (0.5 s) and got an unacknowledged reply a
+  // second time; a client may instead fail the call as ServiceLostError. With
+  // every reply acknowledged before the first writer goes, nothing is left to
+  // lose or repeat.
+  void AwaitReplyAcks() {
+    const Clock::time_point deadline = Clock::now() + kReplyAckWait;
+    for (const dds_entity_t writer : {plan_writer_.handle(), object_writer_.handle()}) {
+      const auto left = std::max(Clock::duration::zero(), deadline - Clock::now());
+      const dds_return_t rc =
+          dds_wait_for_acks(writer, std::chrono::duration_cast<std::chrono::nanoseconds>(left).count());
+      if (rc == DDS_RETCODE_TIMEOUT) {
+        Log("some replies were not acknowledged within " + std::to_string(kReplyAckWait.count()) +
+            " ms of the stop (a stopped or stuck client?)");
+      } else if (rc < 0) {
+        Log(std::string("waiting for reply acknowledgements failed: ") + dds_strretcode(rc));
+      }
+    }
+  }
+  // As Cyclone's default writer linger duration: what a deleted writer would wait anyway.
+  static constexpr std::chrono::milliseconds kReplyAckWait{1000};
 
   void StopReplier() {
     {

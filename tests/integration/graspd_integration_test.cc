@@ -323,6 +323,12 @@ TEST_F(GraspdTest, EveryBadRequestGetsItsStatusAndTheServiceKeepsServing) {
        ReplyStatus::kBadRequest, {"deadline"}},
       {"cone edges 2", [](PlanCall& c, const ServiceLimits&) { c.request.exact.cone_edges = 2; },
        ReplyStatus::kBadRequest, {"cone_edges"}},
+      {"method geometric with linearised cones",
+       [](PlanCall& c, const ServiceLimits&) {
+         c.request.method = Method::kGeometric;
+         c.request.exact.cone_edges = 8;
+       },
+       ReplyStatus::kBadRequest, {"method geometric decides with circular friction cones; exact.cone_edges 8"}},
   };  // (a non-unit quaternion, which the C++ client cannot send: RawRequestsAreCheckedOnReceipt)
   std::size_t sent = 0;
   for (const BadCase& bad : cases) {
