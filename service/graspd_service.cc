@@ -104,6 +104,15 @@ std::string Format(double value) {
 
 void Log(const std::string& line) { std::cerr << "graspd: " << line << std::endl; }
 
+// `text` with every `from` replaced by `to`.
+std::string ReplaceAll(std::string text, const std::string& from, const std::string& to) {
+  if (from.empty()) return text;
+  for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) {
+    text.replace(at, from.size(), to);
+  }
+  return text;
+}
+
 int ResolveThreads(int threads) {
   if (threads > 0) return threads;
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
@@ -663,9 +672,17 @@ class ServiceImpl {
           break;
         case ObjectCall::Operation::kLoadFile: {
           const fs::path path = ResolveUnderRoot(canonical_root_, call.source);
-          model = LoadMeshSandboxed(MeshSource::FromFile(path.string()), call.unit, sampling, call.name,
-                                    options_.mesh_sandbox, &cancel_loads_);
           source = fs::relative(path, canonical_root_).string();
+          // The client named the file relative to the root: its messages do too,
+          // and keep the service's own layout to itself.
+          try {
+            model = LoadMeshSandboxed(MeshSource::FromFile(path.string()), call.unit, sampling, call.name,
+                                      options_.mesh_sandbox, &cancel_loads_);
+          } catch (const std::invalid_argument& e) {
+            throw std::invalid_argument(ReplaceAll(e.what(), path.string(), source));
+          } catch (const std::runtime_error& e) {
+            throw std::runtime_error(ReplaceAll(e.what(), path.string(), source));
+          }
           break;
         }
         case ObjectCall::Operation::kLoadMesh:

@@ -31,6 +31,11 @@ constexpr milliseconds kRetryPoll{50};
 // How long a call waits for a matched service's status before sending to any service.
 constexpr milliseconds kStatusWait{500};
 constexpr std::size_t kMaxLostServices = 1024;
+// A killed graspd stops renewing its participant's lease, so it is noticed when
+// that ends (not at its writers' liveliness lease): the lease is the config's.
+constexpr const char* kLostWhen =
+    " (a killed graspd is noticed when its participant's lease ends: LeaseDuration in the Cyclone config, 2 s in "
+    "deploy's, 10 s by default)";
 
 class ClientImpl {
  public:
@@ -264,15 +269,13 @@ class ClientImpl {
       if (target == Id16{} && options_.fail_when_service_lost && !sent_to.empty() && AllLost(sent_to)) {
         if (future.wait_for(milliseconds(0)) == std::future_status::ready) return future.get();
         throw ServiceLostError("every graspd matched when " + std::string(what) + " " + std::to_string(id) +
-                               " was sent left or lost liveliness (lease " +
-                               std::to_string(dds::kServiceLease.count()) + " ms) before answering");
+                               " was sent left or lost liveliness before answering" + kLostWhen);
       }
       if (target != Id16{} && Lost(target)) {
         if (options_.fail_when_service_lost) {
           if (future.wait_for(milliseconds(0)) == std::future_status::ready) return future.get();
-          throw ServiceLostError("graspd " + dds::ToHex(target) + " left or lost liveliness (lease " +
-                                 std::to_string(dds::kServiceLease.count()) + " ms) before it answered " + what +
-                                 " " + std::to_string(id));
+          throw ServiceLostError("graspd " + dds::ToHex(target) + " left or lost liveliness before it answered " +
+                                 what + " " + std::to_string(id) + kLostWhen);
         }
         const Id16 next = ChooseService(holding);
         if (next != Id16{} && next != target) next_send = Clock::now();  // another live service: move there

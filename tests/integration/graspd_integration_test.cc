@@ -786,7 +786,7 @@ TEST_F(GraspdTest, ServiceKilledDuringAPlanFailsTheCallSoonAndLaterCallsWork) {
   ASSERT_TRUE(WaitForStatus(client, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   graspd->Signal(SIGKILL);
   ASSERT_TRUE(graspd->WaitExit(kStartTimeout).has_value());
-  // The liveliness lease is 2 s; the call's timeout 60 s.
+  // The participant lease is 2 s (deploy's config); the call's timeout 60 s.
   constexpr milliseconds kSoon = seconds(15);
   ASSERT_EQ(pending.wait_for(kSoon), std::future_status::ready) << "the call waited on a dead service";
   try {
@@ -795,6 +795,8 @@ TEST_F(GraspdTest, ServiceKilledDuringAPlanFailsTheCallSoonAndLaterCallsWork) {
   } catch (const ServiceLostError& e) {
     EXPECT_NE(std::string(e.what()).find("graspd "), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find(" lost"), std::string::npos) << e.what();
+    // What decides how soon: the participant's lease, which the config sets.
+    EXPECT_NE(std::string(e.what()).find("participant's lease ends: LeaseDuration"), std::string::npos) << e.what();
   }
   graspd = StartWithDemoObjects();  // back: new calls are served again
   const Id16 killed = services[0].service_id;

@@ -1014,6 +1014,18 @@ TEST_F(GraspdServiceTest, LoadAndUnloadObjects) {
   const ObjectReply from_file = client().Object(file, kCallTimeout);
   ASSERT_EQ(from_file.status, ReplyStatus::kOk) << from_file.message;
   EXPECT_EQ(from_file.object.report.source, "tetra.stl");
+  // A file that does not parse is named as the client named it, without the
+  // service's root (its layout is not the client's business).
+  {
+    std::ofstream out(root / "notamesh.txt");
+    out << "no mesh format holds this\n";
+  }
+  file.name = "notamesh";
+  file.source = "notamesh.txt";
+  const ObjectReply unparsed = client().Object(file, kCallTimeout);
+  EXPECT_EQ(unparsed.status, ReplyStatus::kBadRequest);
+  EXPECT_NE(unparsed.message.find("cannot load mesh 'notamesh.txt'"), std::string::npos) << unparsed.message;
+  EXPECT_EQ(unparsed.message.find(std::filesystem::canonical(root).string()), std::string::npos) << unparsed.message;
 
   const ObjectReply unloaded = client().Unload("can", kCallTimeout);
   EXPECT_EQ(unloaded.status, ReplyStatus::kOk) << unloaded.message;
