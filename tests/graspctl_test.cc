@@ -185,6 +185,34 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
   }
 }
 
+// load refuses what graspd would ignore for its source (a primitive stays in
+// metres whatever --unit says) and what the wire cannot carry, before any DDS
+// entity is made (--timeout-ms 1 bounds a regression that sends the request).
+TEST(LoadOptionsTest, OptionsThatDoNotApplyAreRefused) {
+  struct Case {
+    std::string arguments, expected;
+  };
+  const Case cases[] = {
+      {"load --name ball --primitive sphere:radius=0.1 --unit mm",
+       "option --unit applies to mesh files (--file, --mesh); primitive dimensions are metres"},
+      {"load --name ball --primitive sphere:radius=0.1 --format stl",
+       "option --format applies to --mesh only: a primitive is not a file"},
+      {"load --name mug --file mug.stl --format obj",
+       "option --format applies to --mesh only: graspd tells a --file's format from its name and content"},
+      {"load --name ball --primitive sphere:radius=0.1 --sample-seed -1", "option --sample-seed must be >= 0, got -1"},
+      {"load --name mug --file mug.stl --unit inch", "option --unit: length unit 'inch' is not one of m, cm, mm"},
+  };
+  for (const Case& c : cases) {
+    const CommandRun run = RunGraspctl(c.arguments + " --timeout-ms 1");
+    EXPECT_EQ(run.status, 2) << c.arguments << "\n" << run.err;
+    EXPECT_NE(run.err.find(c.expected), std::string::npos) << c.arguments << ": expected '" << c.expected
+                                                           << "' in: " << run.err;
+  }
+  const CommandRun help = RunGraspctl("load --help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("--sample-seed S   seed of the samples, >= 0"), std::string::npos) << help.out;
+}
+
 // The table prints a tiny epsilon readably while --json keeps full precision,
 // and a search that drew every set has no note.
 TEST(PlanOptionsTest, LocalTableOfLowFriction) {

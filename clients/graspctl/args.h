@@ -8,6 +8,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -30,5 +31,20 @@ class ArgParser {
  private:
   std::map<std::string, std::string> values_;  // each option at most once
 };
+
+/// The value of option `name` parsed by `parse` (e.g. grasp::ParseMethod), whose
+/// std::invalid_argument gets "option --NAME: " in front: the core's messages
+/// name the value, not the option it came from.
+template <typename Parse>
+auto ParseOption(const ArgParser& parser, const std::string& name, Parse parse)
+    -> std::optional<decltype(parse(std::string()))> {
+  const std::optional<std::string> text = parser.String(name);
+  if (!text) return std::nullopt;
+  try {
+    return parse(*text);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument("option --" + name + ": " + e.what());
+  }
+}
 
 }  // namespace graspctl

@@ -86,7 +86,10 @@ constexpr const char* kLoadHelp =
     "  --file PATH       a mesh file on graspd's machine, under its model root\n"
     "  --mesh FILE       a local mesh file, uploaded (format from --format or its extension)\n"
     "  --primitive SPEC  sphere:radius=R | cylinder:radius=R,height=H | box:x=X,y=Y,z=Z\n"
-    "  --unit U          length unit of the mesh file: m (default), cm, mm\n"
+    "  --unit U          length unit of the mesh file: m (default), cm, mm (not with --primitive)\n"
+    "  --format EXT      format of the --mesh upload (default: its extension); --mesh only\n"
+    "  --samples N       surface samples (default 0: graspd's, 20000 unless configured)\n"
+    "  --sample-seed S   seed of the samples, >= 0 (default 1; 0 means 1 too)\n"
     "  --timeout-ms T    give up when graspd has not answered within T ms (default 45000:\n"
     "                    longer than graspd's 30 s limit on parsing a mesh, so that its\n"
     "                    error is shown rather than a timeout)\n"
@@ -379,13 +382,26 @@ int RunLoad(Args args) {
   const int sources = static_cast<int>(parser.Has("file")) + static_cast<int>(parser.Has("mesh")) +
                       static_cast<int>(parser.Has("primitive"));
   if (sources != 1) throw UsageError{"give exactly one of --file PATH, --mesh LOCAL_FILE, --primitive SPEC"};
+  // graspd ignores what does not apply to the source: a primitive given
+  // "--unit mm" would silently stay in metres.
+  if (parser.Has("primitive") && parser.Has("unit")) {
+    throw UsageError{"option --unit applies to mesh files (--file, --mesh); primitive dimensions are metres"};
+  }
+  if (!parser.Has("mesh") && parser.Has("format")) {
+    throw UsageError{parser.Has("file") ? "option --format applies to --mesh only: graspd tells a --file's format "
+                                          "from its name and content"
+                                        : "option --format applies to --mesh only: a primitive is not a file"};
+  }
   grasp::ObjectCall call;
   call.name = *name;
-  if (const std::optional<std::string> unit = parser.String("unit")) call.unit = grasp::ParseLengthUnit(*unit);
+  call.unit = ParseOption(parser, "unit", grasp::ParseLengthUnit).value_or(call.unit);
   const std::int64_t samples = parser.Int("samples").value_or(0);
   if (samples < 0 || samples > INT32_MAX) throw UsageError{"option --samples must be in 0..2^31-1, got " + std::to_string(samples)};
   call.sample_count = static_cast<int>(samples);
-  call.sample_seed = static_cast<std::uint64_t>(parser.Int("sample-seed").value_or(0));
+  // As plan --local: a negative seed would be cast to a huge one.
+  const std::int64_t sample_seed = parser.Int("sample-seed").value_or(0);
+  if (sample_seed < 0) throw UsageError{"option --sample-seed must be >= 0, got " + std::to_string(sample_seed)};
+  call.sample_seed = static_cast<std::uint64_t>(sample_seed);
   if (const std::optional<std::string> file = parser.String("file")) {
     call.operation = grasp::ObjectCall::Operation::kLoadFile;
     call.source = *file;
