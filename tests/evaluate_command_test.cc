@@ -251,5 +251,26 @@ TEST(EvaluateCommandTest, UnknownKeysAreNamedWithTheirPlace) {
   EXPECT_EQ(out.at("grasps").size(), 1u);
 }
 
+// A key given twice is refused, as in workspace files: the JSON reader would
+// keep the last, so the first "mu" below would be silently dropped.
+TEST(EvaluateCommandTest, DuplicateKeysAreRefused) {
+  const std::string two = R"([{"point":[0.3,0,0],"normal":[-1,0,0]},{"point":[-0.3,0,0],"normal":[1,0,0]}])";
+  const BadInput cases[] = {
+      {R"({"mu": 0.2, "mu": 0.6, "grasps": [)" + two + "]}", "", "input has the key 'mu' twice in one object"},
+      {R"({"mu": 0.5, "grasps": [[{"point":[0.3,0,0],"normal":[-1,0,0],"point":[0,0,0]},)"
+       R"({"point":[-0.3,0,0],"normal":[1,0,0]}]]})",
+       "", "input has the key 'point' twice in one object"},
+  };
+  for (const BadInput& c : cases) {
+    const auto path = WriteTempFile("evaluate_duplicate_key.json", c.document);
+    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c.options);
+    EXPECT_EQ(run.status, 2) << c.expected << "\n" << run.err;
+    EXPECT_NE(run.err.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << run.err;
+    EXPECT_TRUE(run.out.empty()) << run.out;
+  }
+  // The same key in different objects is no duplicate.
+  EXPECT_EQ(Evaluate(R"({"mu": 0.5, "grasps": [)" + two + "," + two + "]}").at("grasps").size(), 2u);
+}
+
 }  // namespace
 }  // namespace grasp

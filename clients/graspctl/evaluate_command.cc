@@ -76,12 +76,9 @@ std::optional<double> ReadMu(const json& object, const std::string& what) {
 }
 
 std::vector<grasp::Grasp> ParseGrasps(const std::string& text, std::optional<double> mu_override) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::exception& e) {  // syntax errors and number overflow (1e999)
-    throw std::invalid_argument(std::string("input is not valid JSON: ") + e.what());
-  }
+  // Duplicate keys are refused, as in workspace files: nlohmann keeps the last,
+  // so {"mu": 0.2, "mu": 0.6} would run with 0.6 unnoticed.
+  const json doc = grasp::internal::ParseJsonWithoutDuplicateKeys(text, "input");
   if (!doc.is_object()) throw std::invalid_argument("input must be a JSON object");
   CheckKeys(doc, {"mu", "grasps"}, "input");
   const std::optional<double> top_mu = ReadMu(doc, "input");
