@@ -148,6 +148,22 @@ TEST(EvaluateCommandTest, MethodsThreadsAndNoQuality) {
   EXPECT_EQ(threaded.at("summary").at("cone_edges"), 32);
 }
 
+// More threads than grasps do no work: the summary reports the threads used.
+TEST(EvaluateCommandTest, ThreadsAreAtMostOnePerGrasp) {
+  const std::string doc = R"({"mu": 0.5, "grasps": [)" + TetrahedronGrasp() + "," + TiltedEquatorGrasp() + "," +
+                          TetrahedronGrasp(2.0) + "]}";
+  EXPECT_EQ(Evaluate(doc, "--threads 1000").at("summary").at("threads"), 3);
+  EXPECT_EQ(Evaluate(doc, "--threads 2").at("summary").at("threads"), 2);
+  EXPECT_EQ(Evaluate(doc).at("summary").at("threads"), 1);
+}
+
+TEST(EvaluateCommandTest, HelpNamesTheDefaults) {
+  const testing::CommandRun help = RunGraspctl("evaluate --help");
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("or all (default)"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("1..1024 (default 1)"), std::string::npos) << help.out;
+}
+
 TEST(EvaluateCommandTest, HugeButValidNormalsAreNormalised) {
   // The tetrahedron grasp with its normals scaled by 1e200 and 1e-200: only
   // their directions count, so verdict and quality are those of unit normals.
@@ -199,9 +215,20 @@ TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
        "", "1e999"},
       {R"({"grasps": [)" + good + "]}", "", "grasp 0, contact 0: no friction coefficient"},
       {R"({"mu": 0.6, "grasps": [)", "", "not valid JSON"},
-      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--cone-edges 2", "cone_edges"},
-      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--threads 0", "threads"},
-      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--method fastest", "--method"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--cone-edges 2", "option --cone-edges must be 0 or in 3..64, got 2"},
+      // Not wrapped to 32 bits (4294967299 became 3 edges, 4294967297 one thread).
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--cone-edges 4294967299",
+       "option --cone-edges must be 0 or in 3..64, got 4294967299"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--threads 0", "option --threads must be in 1..1024, got 0"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--threads 4294967297",
+       "option --threads must be in 1..1024, got 4294967297"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--method fastest",
+       "option --method must be geometric, exact or all, got 'fastest'"},
+      // One message for every length out of range; leaving --length out is how L is computed.
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--length 0",
+       "option --length must be in 1e-06..1e+06 m (leave it out for the largest contact distance), got 0"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--length 9e-7", "option --length must be in 1e-06..1e+06 m"},
+      {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--length 2e6", "got 2e+06"},
       {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--mu nan", "--mu"},
       {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--bogus 1", "unknown option --bogus"},
   };

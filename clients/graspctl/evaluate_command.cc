@@ -7,6 +7,7 @@
 // Output: one JSON object on stdout (see README.md, "graspctl evaluate").
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <initializer_list>
 #include <iostream>
 #include <limits>
@@ -20,6 +21,9 @@
 #include "commands.h"
 #include "input_files.h"
 #include "grasp/evaluation.h"
+#include "grasp/force_closure.h"
+#include "grasp/internal/error_format.h"
+#include "grasp/planner.h"
 #include "grasp/workspace_json.h"
 
 namespace graspctl {
@@ -30,9 +34,13 @@ using nlohmann::json;
 constexpr const char* kEvaluateHelp =
     "usage: graspctl evaluate --input FILE|- [--mu X] [--method geometric|exact|all]\n"
     "                         [--cone-edges N] [--length L] [--threads N] [--no-quality]\n"
+    "  --mu X          friction coefficient of every contact, over the file's\n"
+    "  --method M      geometric (the paper's test), exact, or all (default): both\n"
     "  --cone-edges N  0 = exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
-    "  --length L      characteristic length (m) dividing torques; default: the largest\n"
-    "                  contact distance from the reference point in the whole input\n";
+    "  --length L      characteristic length (m) dividing torques, 1e-06..1e+06; default: the\n"
+    "                  largest contact distance from the reference point in the whole input\n"
+    "  --threads N     worker threads, 1..1024 (default 1); at most one per grasp is used\n"
+    "  --no-quality    verdicts only: epsilon and min_mu null\n";
 
 Eigen::Vector3d ReadVector(const json& contact, const char* field, const std::string& what) {
   const auto it = contact.find(field);
@@ -148,16 +156,32 @@ int RunEvaluate(Args args) {
   } else if (method == "all") {
     options.method = grasp::EvaluationMethod::kAll;
   } else {
-    throw UsageError{"--method must be geometric, exact or all, got '" + method + "'"};
+    throw UsageError{"option --method must be geometric, exact or all, got '" + method + "'"};
   }
-  options.exact.cone_edges = static_cast<int>(parser.Int("cone-edges").value_or(0));
-  options.threads = static_cast<int>(parser.Int("threads").value_or(1));
+  // Checked here, in plan's ranges, before the cast to int (4294967299 cone edges became 3).
+  const std::int64_t cone_edges = parser.Int("cone-edges").value_or(0);
+  if (cone_edges != 0 && (cone_edges < 3 || cone_edges > grasp::kMaxConeEdges)) {
+    throw UsageError{"option --cone-edges must be 0 or in 3.." + std::to_string(grasp::kMaxConeEdges) + ", got " +
+                     std::to_string(cone_edges)};
+  }
+  options.exact.cone_edges = static_cast<int>(cone_edges);
+  const std::int64_t threads = parser.Int("threads").value_or(1);
+  if (threads < 1 || threads > grasp::kMaxPlanThreads) {
+    throw UsageError{"option --threads must be in 1.." + std::to_string(grasp::kMaxPlanThreads) + ", got " +
+                     std::to_string(threads)};
+  }
+  options.threads = static_cast<int>(threads);
   options.quality = !parser.Has("no-quality");
   const std::optional<double> mu_override = parser.Double("mu");
   if (mu_override) grasp::ValidateFriction(*mu_override, "--mu");
   std::optional<double> length = parser.Double("length");
-  if (length && !(*length > 0.0)) {
-    throw UsageError{"--length must be a length > 0 in metres, got " + std::to_string(*length)};
+  // Without --length, L is computed; the core's "<= 0 for automatic" is not how
+  // it is asked for here.
+  if (length && !(*length >= grasp::kMinCharacteristicLength && *length <= grasp::kMaxCharacteristicLength)) {
+    throw UsageError{"option --length must be in " + grasp::internal::FormatNumber(grasp::kMinCharacteristicLength) +
+                     ".." + grasp::internal::FormatNumber(grasp::kMaxCharacteristicLength) +
+                     " m (leave it out for the largest contact distance), got " +
+                     grasp::internal::FormatNumber(*length)};
   }
   grasp::ValidateEvaluationOptions(options);
 
@@ -171,6 +195,9 @@ int RunEvaluate(Args args) {
     length = largest > 0.0 ? largest : 1.0;
   }
   options.exact.characteristic_length = *length;
+  // At most one thread per grasp does work: the summary reports those used,
+  // and no solver is built for an idle one.
+  options.threads = std::max(1, std::min(options.threads, static_cast<int>(grasps.size())));
 
   grasp::EvaluationTimings timings;
   const std::vector<grasp::GraspEvaluation> results =
