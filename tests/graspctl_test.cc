@@ -173,6 +173,7 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --json --json", "option --json is given twice"},
       {"plan --object ball --mu 0.5 --deadline-ms 0", "option --deadline-ms must be > 0 (leave it out for graspd's default), got 0"},
       {"load --name '' --primitive sphere:radius=0.1", "option --name: an object name must not be empty"},
+      {"plan --object ball --mu 0.5 --method all", "option --method: method 'all' is not one of geometric, exact"},
       // Ignored online, but held to --local's range.
       {"plan --object ball --mu 0.5 --threads 0", "option --threads must be in 1..1024, got 0"},
       {"plan --object ball --mu 0.5 --threads 100000", "option --threads must be in 1..1024, got 100000"},

@@ -269,7 +269,7 @@ int RunPlanOnline(Args args) {
     if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
     r.seed = static_cast<std::uint64_t>(*seed);
   }
-  if (const std::optional<std::string> method = parser.String("method")) r.method = grasp::ParseMethod(*method);
+  r.method = ParseOption(parser, "method", grasp::ParseMethod).value_or(r.method);
   r.exact.cone_edges = int32_option("cone-edges", 0);
   call.deadline_ms = parser.Double("deadline-ms").value_or(0.0);  // 0: graspd's default
   if (parser.Has("deadline-ms") && !(call.deadline_ms > 0.0)) {

@@ -68,9 +68,16 @@ std::int64_t PositiveInt(const ArgParser& parser, const char* name, std::int64_t
                          std::int64_t max = std::numeric_limits<std::int32_t>::max(), std::int64_t min = 1) {
   const std::optional<std::int64_t> value = parser.Int(name);
   if (!value) return fallback;
+  // Without a limit of the option's own, 2147483647 is only the int's: not
+  // named as the option's range (as plan on graspd says).
+  const bool own_max = max != std::numeric_limits<std::int32_t>::max();
+  if (*value > max && !own_max) {
+    throw UsageError{"option --" + std::string(name) + " " + std::to_string(*value) + " does not fit 32 bits"};
+  }
   if (*value < min || *value > max) {
-    throw UsageError{"option --" + std::string(name) + " must be in " + std::to_string(min) + ".." +
-                     std::to_string(max) + ", got " + std::to_string(*value)};
+    const std::string range = own_max ? "in " + std::to_string(min) + ".." + std::to_string(max)
+                                      : ">= " + std::to_string(min);
+    throw UsageError{"option --" + std::string(name) + " must be " + range + ", got " + std::to_string(*value)};
   }
   return *value;
 }
@@ -91,7 +98,7 @@ int RunPlanLocal(Args args) {
     if (spec->find(":scale=") != std::string::npos) {
       throw UsageError{"give the mesh unit once: --object " + *spec + " already has :scale="};
     }
-    grasp::ParseLengthUnit(*scale);  // names a bad unit before any file is read
+    ParseOption(parser, "scale", grasp::ParseLengthUnit);  // names a bad unit before any file is read
     *spec += ":scale=" + *scale;
   }
 
@@ -112,13 +119,11 @@ int RunPlanLocal(Args args) {
     if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};
     request.seed = static_cast<std::uint64_t>(*seed);
   }
-  if (const std::optional<std::string> method = parser.String("method")) {
-    request.method = grasp::ParseMethod(*method);
-  }
+  request.method = ParseOption(parser, "method", grasp::ParseMethod).value_or(request.method);
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   request.threads = static_cast<int>(PositiveInt(parser, "threads", cores, grasp::kMaxPlanThreads));
   if (const std::optional<std::int64_t> edges = parser.Int("cone-edges")) {
-    if (*edges < 0 || *edges > grasp::kMaxConeEdges) {
+    if (*edges != 0 && (*edges < 3 || *edges > grasp::kMaxConeEdges)) {
       throw UsageError{"option --cone-edges must be 0 or in 3.." +
                        std::to_string(grasp::kMaxConeEdges) + ", got " + std::to_string(*edges)};
     }
