@@ -351,6 +351,7 @@ TEST(PlanCommandTest, BadInputExitsTwoNamingTheProblem) {
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.out.find("--workspace"), std::string::npos);
   EXPECT_NE(help.out.find("budget of the search and ranking together"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("point and normal are in the object frame O"), std::string::npos) << help.out;
 }
 
 // Each verb's help lists the options it takes, and only those.
@@ -371,6 +372,13 @@ TEST(PlanCommandTest, OnlineHelpListsWhatEachVerbTakes) {
   EXPECT_NE(load.out.find("default 45000"), std::string::npos) << load.out;
   const CommandRun plan = RunGraspctl("plan --help");
   EXPECT_NE(plan.out.find("budget of the search and ranking together"), std::string::npos) << plan.out;
+  // The top-level usage lists every plan option but those of --local alone.
+  const CommandRun usage = RunGraspctl("--help");
+  EXPECT_EQ(usage.status, 0);
+  for (const char* option : {"--fingers", "--cone-edges", "--classify-all", "--deadline-ms", "--timeout-ms",
+                             "--workspace", "--threads", "--seed", "--top", "--time-ms"}) {
+    EXPECT_NE(usage.out.find(option), std::string::npos) << option << " missing in:\n" << usage.out;
+  }
 }
 
 }  // namespace

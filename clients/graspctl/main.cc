@@ -15,8 +15,9 @@ constexpr const char* kUsage =
     "  evaluate --input FILE|- [--mu X] [--method geometric|exact|all] [--cone-edges N]\n"
     "           [--length L] [--threads N] [--no-quality]\n"
     "  plan     --local --object SPEC | [--domain ID] --object NAME   --mu X [--candidates N]\n"
-    "           [--time-ms T] [--top K]\n"
-    "           [--seed S] [--method geometric|exact] [--workspace FILE.json] [--threads N] [--json]\n"
+    "           [--time-ms T] [--top K] [--seed S] [--method geometric|exact]\n"
+    "           [--workspace FILE.json | --fingers N] [--cone-edges N] [--threads N] [--classify-all]\n"
+    "           [--json]; on graspd also [--deadline-ms T] [--timeout-ms T]\n"
     "  objects | load | unload | status   (online verbs, see README.md)\n"
     "run 'graspctl VERB --help' for a verb's options\n";
 

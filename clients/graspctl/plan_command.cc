@@ -43,7 +43,8 @@ constexpr const char* kPlanLocalHelp =
     "                  only --time-ms)\n"
     "  --time-ms T     wall-time budget of the search and ranking together, ms, > 0\n"
     "                  (results then depend on speed)\n"
-    "  --top K         grasps reported (default 10)\n"
+    "  --top K         grasps reported (default 10; graspd takes at most its max_top_k, 64\n"
+    "                  by default, --local any)\n"
     "  --seed S        same seed, same grasps, whatever --threads (default 1)\n"
     "  --method M      geometric: the paper's test alone (4-5 fingers); exact (default):\n"
     "                  cheap rejections, the paper's test, then the exact test\n"
@@ -51,9 +52,13 @@ constexpr const char* kPlanLocalHelp =
     "                  planning frame, --fingers fingers (default 4) anywhere on the surface\n"
     "  --threads N     worker threads (default: all cores)\n"
     "  --cone-edges N  0 exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
-    "  --samples N     surface samples of the object (default 20000), --sample-seed S their seed\n"
+    "  --samples N     surface samples of the object (default 20000; any >= 1, where graspd's\n"
+    "                  loads take 16..200000), --sample-seed S their seed (default 1)\n"
     "  --classify-all  exact test on every set, for complete statistics (default: only on the\n"
-    "                  sets that could rank; the same grasps)\n";
+    "                  sets that could rank; the same grasps)\n"
+    "  --json          one JSON object; a contact's point and normal are in the object frame O\n"
+    "                  (the mesh file's coordinates), point_planning and normal_planning in the\n"
+    "                  planning frame P; NaN (e.g. a min_mu a deadline cut) is null (table: nan)\n";
 
 constexpr std::int64_t kDefaultSets = 10000;
 
