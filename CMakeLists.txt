@@ -22,6 +22,11 @@ find_package(assimp REQUIRED)
 find_package(Qhull REQUIRED)  # convex-hull reference in tests and benchmarks only
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# The project's assert()s check its own invariants, none of them in a per-set
+# loop: kept in every build type, so that the tests and CI (Release builds) run
+# them. Eigen's own per-coefficient checks stay off.
+add_compile_options(-UNDEBUG)
+add_compile_definitions(EIGEN_NO_DEBUG)
 
 add_subdirectory(core)
 if(GRASPD_BUILD_SERVICE)

@@ -139,6 +139,31 @@ TEST(GeometricTest, CoplanarContactsAreRejectedFirst) {
   EXPECT_EQ(result.RejectedByName(), "coplanar");
 }
 
+// Two coincident fingers make four points coplanar, but with a tolerance of 0
+// rounding can still pass them (the triple product of (P3-P1) with itself is
+// not exactly 0), and then a contact plane has no normal. Never a yes, never a
+// failed assertion.
+TEST(GeometricTest, CoincidentPointsWithZeroToleranceAreNeverAccepted) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  GeometricOptions exact_zero;
+  exact_zero.coplanar_tolerance = 0.0;
+  int past_coplanarity = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::array<Vector3d, 4> p, n;
+    for (std::size_t i = 0; i < 3; ++i) {
+      p[i] = Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+      n[i] = -p[i];
+    }
+    p[3] = p[2];
+    n[3] = n[2];
+    const GeometricResult result = CalcGeometricForceClosure(MakeGrasp(p, n, 1.0), exact_zero);
+    EXPECT_FALSE(result.force_closure) << "trial " << trial;
+    past_coplanarity += result.coplanar ? 0 : 1;
+  }
+  EXPECT_GT(past_coplanarity, 0) << "no set reached the plane steps";
+}
+
 TEST(GeometricTest, CoplanarToleranceIsRelative) {
   // Lifting one point by h gives |triple| ~ h s^2; the verdict must not depend
   // on the grasp's scale.

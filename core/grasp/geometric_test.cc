@@ -246,7 +246,9 @@ GeometricStep CalcPlaneStep(const Grasp& grasp, const std::array<int, 3>& ids,
   // Plane normal n_k (eq. 7), left unnormalised: only signs and ratios are used.
   const Vector3d n_k = (pb - pa).cross(pc - pb);
   const double n_k2 = n_k.squaredNorm();
-  assert(n_k2 > 0.0 && "non-coplanar points give non-degenerate contact planes");
+  // Non-coplanar points span every contact plane, but with coplanar_tolerance 0
+  // rounding can pass two coincident points as non-coplanar: no plane, no fan.
+  if (!(n_k2 > 0.0)) return GeometricStep::kNoFrictionFan;
 
   // Friction fans (eqs. 7-9): phi_i = |pi/2 - lambda_i| < theta, i.e.
   // sin^2(phi_i) = (n_k.n_i)^2 / |n_k|^2 < sin^2(theta) = 1 - cos^2(theta).
