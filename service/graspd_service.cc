@@ -707,6 +707,9 @@ class ServiceImpl {
                                      "loading '" + call.name + "' stopped: the service is shutting down");
     } catch (const std::invalid_argument& e) {
       reply = MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what());
+    } catch (const std::system_error& e) {
+      // The host's (descriptors, I/O, threads), not the request's: worth a retry.
+      reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
     } catch (const std::runtime_error& e) {
       // An unreadable or unsupported mesh is the request's fault.
       reply = MakeError<ObjectReply>(ReplyStatus::kBadRequest, e.what());

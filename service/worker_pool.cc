@@ -1,11 +1,28 @@
 #include "worker_pool.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <exception>
+#include <functional>
 #include <numeric>
 #include <stdexcept>
 #include <string>
 
 namespace grasp::service {
+namespace {
+
+// Runs fn; an exception it lets out is reported, not propagated.
+void RunGuarded(const std::function<void()>& fn, const char* what) {
+  try {
+    fn();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "graspd: internal error: %s failed: %s\n", what, e.what());
+  } catch (...) {
+    std::fprintf(stderr, "graspd: internal error: %s failed\n", what);
+  }
+}
+
+}  // namespace
 
 WorkerPool::WorkerPool(int threads, int queue_capacity, std::array<int, 2> lane_workers)
     : capacity_(queue_capacity), lane_limit_(lane_workers) {
@@ -78,11 +95,7 @@ void WorkerPool::Expire() {
     if (!due.empty()) {
       lock.unlock();
       for (Job& job : due) {
-        try {
-          job.expire();  // replies: outside the lock
-        } catch (...) {
-          // The job's own reply failed; the timer must go on for the others.
-        }
+        RunGuarded(job.expire, "an expired job's reply");  // outside the lock; the timer goes on
       }
       due.clear();
       lock.lock();
@@ -111,7 +124,7 @@ void WorkerPool::Shutdown() {
   deadline_changed_.notify_all();
   if (timer_.joinable()) timer_.join();
   for (Job& job : rejected) {
-    if (job.reject) job.reject();
+    if (job.reject) RunGuarded(job.reject, "a rejected job's reply");
   }
   for (std::thread& worker : workers_) worker.join();
   std::lock_guard<std::mutex> lock(mutex_);
@@ -164,7 +177,9 @@ void WorkerPool::Work() {
       ++running_;
       ++lane_running_[lane];
     }
-    job.run();  // jobs catch their own exceptions (the service boundary)
+    // Jobs catch their own exceptions (the service boundary); one that still
+    // escapes (its reply failed) must not take the worker, and the service, down.
+    RunGuarded(job.run, "a job");
     bool was_full = false;
     {
       std::lock_guard<std::mutex> lock(mutex_);

@@ -93,7 +93,9 @@ class ClientImpl {
     const Clock::time_point deadline = Clock::now() + timeout;
     const std::uint64_t id = next_id_++;
     wire::PlanRequestEncoder encoder(client_id(), id, call);  // throws before anything is sent
-    return Call(plan_pending_, encoder, plan_writer_, id, deadline, "plan request", call.object);
+    PlanReply reply = Call(plan_pending_, encoder, plan_writer_, id, deadline, "plan request", call.object);
+    reply.max_sets = encoder.sample().max_sets;
+    return reply;
   }
 
   ObjectReply Object(const ObjectCall& call, milliseconds timeout) {
@@ -239,7 +241,7 @@ class ClientImpl {
       if (settled || Clock::now() >= status_wait) break;
       std::this_thread::sleep_for(milliseconds(2));
     }
-    encoder.set_service_id(target);
+    Address(encoder, target);
     WaitForTarget(writer, target, deadline);
     bool unmatched = false;  // no service matched since the last send
     std::set<Id16> sent_to;  // sent to any service: those that could answer it
@@ -248,7 +250,7 @@ class ClientImpl {
       if (Clock::now() >= next_send) {
         if (target == Id16{} || Lost(target)) {  // a retry goes to a live service
           target = ChooseService(holding);
-          encoder.set_service_id(target);
+          Address(encoder, target);
           WaitForTarget(writer, target, deadline);
         }
         writer.Write(encoder.sample());  // first send, or a retry with the same id (idempotent)
@@ -427,6 +429,23 @@ class ClientImpl {
       if (samples.info(i).valid_data && object == samples[i].name) holders.insert(wire::ToId16(samples[i].service_id));
     }
     return holders;
+  }
+
+  // Addresses the request to `target` (all zero: any service).
+  void Address(wire::ObjectRequestEncoder& encoder, const Id16& target) const { encoder.set_service_id(target); }
+  void Address(wire::PlanRequestEncoder& encoder, const Id16& target) const {
+    encoder.set_service_id(target);
+    if (!encoder.sets_up_to_limit()) return;
+    // The target's own limit, or for any service the smallest known.
+    std::int64_t limit = 0;
+    std::lock_guard<std::mutex> lock(services_mutex_);
+    const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
+    for (int i = 0; i < samples.size(); ++i) {
+      if (!samples.info(i).valid_data || samples[i].max_sets < 1) continue;
+      if (target != Id16{} && wire::ToId16(samples[i].service_id) != target) continue;
+      limit = limit == 0 ? samples[i].max_sets : std::min<std::int64_t>(limit, samples[i].max_sets);
+    }
+    if (limit > 0) encoder.set_max_sets(limit);
   }
 
   // The live service with the fewest requests queued and running (then the

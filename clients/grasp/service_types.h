@@ -46,6 +46,11 @@ struct PlanCall {
   /// quaternion, which any other matrix would silently become.
   PlanRequest request;
   double deadline_ms{0};  ///< longest time from receipt to reply; <= 0: service default
+  /// Draw as many sets as the serving service accepts: request.max_sets is
+  /// replaced by that service's limits.max_sets when the request is addressed
+  /// to it (to any service: the smallest limit known; none known: max_sets).
+  /// With a time budget, "as many sets as time allows" whichever service serves.
+  bool sets_up_to_limit{false};
 };
 
 struct PlanReply {
@@ -57,6 +62,9 @@ struct PlanReply {
   /// The service that answered (its participant GUID, as ServiceInfo::service_id),
   /// from the reply's writer; zero when not known. Not on the wire.
   Id16 service_id{};
+  /// The max_sets of the request as last sent (see PlanCall::sets_up_to_limit).
+  /// Not on the wire.
+  std::int64_t max_sets{0};
 };
 
 /// Load or unload an object (graspd::ObjectRequest).

@@ -298,13 +298,9 @@ int RunPlanOnline(Args args) {
   };
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);
-  if (parser.Has("time-ms") && !parser.Has("candidates")) {
-    // As plan --local, a time budget alone means "as many sets as time allows":
-    // here as many as the service accepts.
-    const std::vector<grasp::ServiceInfo> services = client.Services(left());
-    if (services.empty()) return TimedOut("plan", timeout, options.domain_id, parser.Has("json"));
-    r.max_sets = services.front().limits.max_sets;
-  }
+  // As plan --local, a time budget alone means "as many sets as time allows":
+  // here as many as the serving service accepts.
+  call.sets_up_to_limit = parser.Has("time-ms") && !parser.Has("candidates");
   grasp::PlanReply reply;
   try {
     reply = client.Plan(call, left());
@@ -314,6 +310,7 @@ int RunPlanOnline(Args args) {
     return TimedOut("plan", timeout, options.domain_id, parser.Has("json"));
   }
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
+  r.max_sets = reply.max_sets;  // as sent (the service's limit with sets_up_to_limit)
 
   // The object's report comes from the catalogue, as plan --local prints its own:
   // the entry of the service that answered (with several services on a domain,

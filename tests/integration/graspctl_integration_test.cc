@@ -333,6 +333,35 @@ TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
   EXPECT_EQ(unload.exit_code, 0) << unload.err;
 }
 
+// A time budget alone asks for as many sets as the service accepts: with two
+// services of different limits, the limit of the one that serves (each holds
+// its own object, so which serves is known).
+TEST_F(GraspctlTest, TimeBudgetAloneDrawsUpToTheServingServicesLimit) {
+  constexpr std::int64_t kSmallLimit = 5000;
+  const TempDir dir;
+  const std::filesystem::path config =
+      dir.Write("small.json", R"({"limits": {"max_sets": )" + std::to_string(kSmallLimit) + "}}");
+  graspd_ = StartGraspd(domain_, {"--object", "large=sphere:radius=0.1"});
+  const std::unique_ptr<ChildProcess> small =
+      StartGraspd(domain_, {"--config", config.string(), "--object", std::string("cylinder=") + kCylinderSpec});
+  ClientOptions options;
+  options.domain_id = domain_;
+  Client observer(options);
+  ASSERT_TRUE(WaitForStatus(observer, [&](const ServiceInfo&) { return observer.Services(kStartTimeout).size() == 2; },
+                            kStartTimeout));
+  std::int64_t large_limit = 0;
+  for (const ServiceInfo& s : observer.Services(kStartTimeout)) large_limit = std::max(large_limit, s.limits.max_sets);
+  ASSERT_GT(large_limit, kSmallLimit);
+  for (int run = 0; run < 3; ++run) {
+    for (const auto& [object, limit] : {std::pair<std::string, std::int64_t>{"cylinder", kSmallLimit}, {"large", large_limit}}) {
+      const CommandResult r = Run({"plan", "--object", object, "--mu", "0.5", "--time-ms", "20", "--top", "1",
+                                   "--seed", std::to_string(run + 1), "--json"});
+      ASSERT_EQ(r.exit_code, 0) << "run " << run << ", " << object << ": " << r.err;
+      EXPECT_EQ(ParseJson(r)["request"]["max_sets"].get<std::int64_t>(), limit) << "run " << run << ", " << object;
+    }
+  }
+}
+
 TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
   // Nothing runs on this test's domain.
   for (const std::vector<std::string>& verb :

@@ -392,6 +392,37 @@ TEST(WorkerPoolTest, QueuedJobsExpireAtTheirDeadline) {
   EXPECT_EQ(expired_late.load(), 0);
 }
 
+// A job that lets an exception out (its own reply failed) costs neither the
+// worker nor the process: the next job still runs, and a rejected or expired
+// one that throws does not stop the others.
+TEST(WorkerPoolTest, AJobThatThrowsLeavesThePoolServing) {
+  using Clock = std::chrono::steady_clock;
+  WorkerPool pool(1, 4);
+  std::promise<void> second;
+  ASSERT_TRUE(pool.TrySubmit({[] { throw std::runtime_error("reply failed"); }, nullptr}));
+  ASSERT_TRUE(pool.TrySubmit({[&] { second.set_value(); }, nullptr}));
+  ASSERT_EQ(second.get_future().wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  HeldWorker held(&pool);
+  std::atomic<int> rejected{0};
+  std::promise<void> expired;
+  ASSERT_TRUE(pool.TrySubmit({nullptr, nullptr, [] { throw std::runtime_error("expire failed"); },
+                              Clock::now() + std::chrono::milliseconds(10)}));
+  ASSERT_TRUE(pool.TrySubmit({nullptr, nullptr, [&] { expired.set_value(); }, Clock::now() + std::chrono::milliseconds(20)}));
+  ASSERT_EQ(expired.get_future().wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  ASSERT_TRUE(pool.TrySubmit({[] {}, [] { throw std::runtime_error("reject failed"); }}));
+  ASSERT_TRUE(pool.TrySubmit({[] {}, [&] { ++rejected; }}));
+  // Shutdown rejects both queued jobs, then waits for the held worker: released
+  // once the second rejection has run (or after a while, to fail rather than hang).
+  std::thread releaser([&] {
+    const Clock::time_point give_up = Clock::now() + std::chrono::seconds(30);
+    while (rejected.load() == 0 && Clock::now() < give_up) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    held.Release();
+  });
+  pool.Shutdown();
+  releaser.join();
+  EXPECT_EQ(rejected.load(), 1);
+}
+
 TEST(WorkerPoolTest, RefusesBadSizes) {
   EXPECT_NE(ErrorOf([] { WorkerPool(0, 1); }).find("worker threads 0"), std::string::npos);
   EXPECT_NE(ErrorOf([] { WorkerPool(1, 0); }).find("queue capacity 0"), std::string::npos);

@@ -28,11 +28,15 @@ void RunWorkers(int threads, Fn&& fn) {
       if (!error) error = std::current_exception();
     }
   };
-  std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(threads - 1));
-  for (int w = 1; w < threads; ++w) pool.emplace_back(guarded, w);
-  guarded(0);
-  for (std::thread& t : pool) t.join();
+  {
+    // jthreads join on destruction: a thread that fails to start (its
+    // std::system_error propagates) leaves the started ones joined, not
+    // destroyed while running.
+    std::vector<std::jthread> pool;
+    pool.reserve(static_cast<std::size_t>(threads - 1));
+    for (int w = 1; w < threads; ++w) pool.emplace_back(guarded, w);
+    guarded(0);
+  }
   if (error) std::rethrow_exception(error);
 }
 
