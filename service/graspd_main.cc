@@ -61,8 +61,9 @@ class SignalWatcher {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // Keep freed memory in the process: each plan allocates and frees its solver
-  // scratch (~2 MB) and result vectors, and glibc's default gives such blocks
+  // Keep freed memory in the process: each plan allocates and frees its
+  // per-plan tables and result vectors (solver scratch, ~2 MB, was among them
+  // before each worker kept its own), and glibc's default gives such blocks
   // back to the kernel, so every plan page-faulted them in afresh (measured
   // ~150 faults per 4,000-set plan, which made graspd's plans 1.5-3x slower
   // than the same plan in a benchmark's loop on a virtual machine). 32 MiB is the

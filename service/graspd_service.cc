@@ -40,6 +40,12 @@ namespace {
 constexpr int kMinSampleCount = 16;
 }  // namespace
 
+std::string Format(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
+
 void ValidateServiceOptions(const ServiceOptions& o) {
   const auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
     throw std::invalid_argument("service option " + field + " " + value + " " + rule);
@@ -52,22 +58,22 @@ void ValidateServiceOptions(const ServiceOptions& o) {
   const ServiceLimits& l = o.limits;
   if (l.max_sets < 1) fail("limits.max_sets", std::to_string(l.max_sets), "must be >= 1");
   if (!(l.max_time_budget_ms > 0) || !std::isfinite(l.max_time_budget_ms)) {
-    fail("limits.max_time_budget_ms", std::to_string(l.max_time_budget_ms), "must be finite and > 0");
+    fail("limits.max_time_budget_ms", Format(l.max_time_budget_ms), "must be finite and > 0");
   }
   if (!(l.max_deadline_ms > 0) || !std::isfinite(l.max_deadline_ms)) {
-    fail("limits.max_deadline_ms", std::to_string(l.max_deadline_ms), "must be finite and > 0");
+    fail("limits.max_deadline_ms", Format(l.max_deadline_ms), "must be finite and > 0");
   }
   if (!(l.default_deadline_ms > 0) || l.default_deadline_ms > l.max_deadline_ms) {
     std::ostringstream max;
     max << l.max_deadline_ms;
-    fail("limits.default_deadline_ms", std::to_string(l.default_deadline_ms),
+    fail("limits.default_deadline_ms", Format(l.default_deadline_ms),
          "must be in (0, " + max.str() + "] (max_deadline_ms)");
   }
   if (l.max_top_k < 1 || l.max_top_k > graspd_MAX_GRASPS) {
-    fail("limits.max_top_k", std::to_string(l.max_top_k), "must be in 1..64");
+    fail("limits.max_top_k", std::to_string(l.max_top_k), "must be in 1.." + std::to_string(graspd_MAX_GRASPS));
   }
   if (l.max_mesh_bytes < 0 || l.max_mesh_bytes > graspd_MAX_MESH_BYTES) {
-    fail("limits.max_mesh_bytes", std::to_string(l.max_mesh_bytes), "must be in 0..16777216");
+    fail("limits.max_mesh_bytes", std::to_string(l.max_mesh_bytes), "must be in 0.." + std::to_string(graspd_MAX_MESH_BYTES));
   }
   if (l.max_objects < 1 || l.max_objects > kMaxCatalogueObjects) {
     fail("limits.max_objects", std::to_string(l.max_objects),
@@ -94,12 +100,6 @@ namespace fs = std::filesystem;
 
 double MsBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
-}
-
-std::string Format(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
 }
 
 void Log(const std::string& line) { std::cerr << "graspd: " << line << std::endl; }
@@ -490,7 +490,7 @@ class ServiceImpl {
                                   Format(l.max_deadline_ms));
     }
     if (r.fingers.size() > static_cast<std::size_t>(graspd_MAX_FINGERS)) {
-      throw std::invalid_argument("fingers: " + std::to_string(r.fingers.size()) + " fingers, more than 5");
+      throw std::invalid_argument("fingers: " + std::to_string(r.fingers.size()) + " fingers, more than " + std::to_string(graspd_MAX_FINGERS));
     }
     return call.deadline_ms > 0 ? call.deadline_ms : l.default_deadline_ms;
   }

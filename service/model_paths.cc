@@ -21,14 +21,21 @@ fs::path ResolveUnderRoot(const fs::path& root, const std::string& requested) {
   const fs::path canonical_root = fs::canonical(root, ec);
   if (ec) throw std::invalid_argument("model root '" + root.string() + "' is not accessible: " + ec.message());
   const fs::path joined = fs::path(requested).is_absolute() ? fs::path(requested) : canonical_root / requested;
+  // Component-wise prefix test: "/models-evil" must not pass for root "/models".
+  const auto under = [](const fs::path& base, const fs::path& path) {
+    const auto [base_end, path_it] = std::mismatch(base.begin(), base.end(), path.begin(), path.end());
+    return base_end == base.end() && path_it != path.end();
+  };
+  const std::invalid_argument outside("source '" + requested + "' is outside the model root");
+  // Decided on the text first (under the root as given or as resolved), so that
+  // a path out of the root gets one answer whether or not it exists: a client
+  // cannot probe the host's files...
+  const fs::path lexical = joined.lexically_normal();
+  if (!under(canonical_root, lexical) && !under(root.lexically_normal(), lexical)) throw outside;
   const fs::path target = fs::canonical(joined, ec);
   if (ec) throw std::invalid_argument("source '" + requested + "': no such file under the model root");
-  // Component-wise prefix test: "/models-evil" must not pass for root "/models".
-  const auto [root_end, target_it] =
-      std::mismatch(canonical_root.begin(), canonical_root.end(), target.begin(), target.end());
-  if (root_end != canonical_root.end() || target_it == target.end()) {
-    throw std::invalid_argument("source '" + requested + "' is outside the model root");
-  }
+  // ... then on the file, whose symbolic links may lead out.
+  if (!under(canonical_root, target)) throw outside;
   if (!fs::is_regular_file(target, ec)) {
     throw std::invalid_argument("source '" + requested + "' is not a regular file");
   }

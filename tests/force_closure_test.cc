@@ -641,6 +641,47 @@ TEST(ForceClosureEpsilonTest, ExactConesBracketedAndRotationInvariant) {
   EXPECT_GT(compared, 30);
 }
 
+// Symmetric grasps (two antipodal pairs at right angles, contacts on a cube's
+// face centres) grow polytopes of many near-coplanar facets; searches on them
+// once stopped at the polytope's capacity in 40 % of cases, up to 1.4 % below
+// the truth. Each must now reach its tolerance: the exact pyramid value (Qhull)
+// with linearised cones, a bracket within kEpsilonRelTolExact with exact ones,
+// and no search stopped on capacity.
+TEST(ForceClosureEpsilonTest, SymmetricGraspsReachTheirTolerance) {
+  constexpr double kQhullRelTol = 1e-5;  // as MatchesQhullOnLinearisedCones
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0), friction(0.2, 1.2);
+  const std::vector<std::vector<Eigen::Vector3d>> layouts = {
+      {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}},
+      {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}},
+      {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}}};
+  ForceClosureSolver exact;
+  // 24 edges: the fewest that stopped short before (29 of 300 such grasps).
+  constexpr int kEdges = 24;
+  ForceClosureSolver linear(ForceClosureOptions{.cone_edges = kEdges});
+  for (int trial = 0; trial < 30; ++trial) {
+    SCOPED_TRACE("trial " + std::to_string(trial));
+    const Eigen::Matrix3d R =
+        Eigen::Quaterniond(uni(rng), uni(rng), uni(rng), uni(rng)).normalized().toRotationMatrix();
+    const double mu = friction(rng);
+    std::vector<Contact> contacts;
+    for (const Eigen::Vector3d& p : layouts[static_cast<std::size_t>(trial % 3)]) contacts.push_back(MakeContact(R * p, -(R * p), mu));
+    const Grasp g(contacts);
+    exact.ResetStats();
+    const GraspQuality q = exact.CalcQuality(g);
+    EXPECT_EQ(exact.stats().epsilon_capped, 0);
+    ASSERT_GT(q.epsilon, 0.0);
+    EXPECT_LE(q.epsilon_upper - q.epsilon, kEpsilonRelTolExact * q.epsilon * (1 + 1e-9));
+    linear.ResetStats();
+    const double eps_linear = linear.CalcEpsilon(g);
+    EXPECT_EQ(linear.stats().epsilon_capped, 0);
+    EXPECT_LE(eps_linear, q.epsilon_upper * (1 + 1e-9));  // the pyramids lie inside the cones
+    if (trial % 3 != 0) continue;  // Qhull: four contacts only (its time grows fast with points)
+    const double ref = testing::QhullEpsilon(testing::EdgeWrenches(g, kEdges, testing::ReferenceLength(g)));
+    EXPECT_NEAR(eps_linear, ref, kQhullRelTol * ref);
+  }
+}
+
 TEST(ForceClosureEpsilonTest, UnlessBelowProvesOrComputesEpsilon) {
   // Thresholds around the true epsilon: below it the answer must be a bound under
   // the threshold (and above the true value); above it, CalcEpsilon's value.

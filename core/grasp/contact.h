@@ -80,7 +80,8 @@ class Grasp {
   int size_{0};
 };
 
-/// Checks an already built contact (normal of unit length, finite values, mu > 0).
+/// Checks an already built contact (normal of unit length, finite values, mu in
+/// [kMinFriction, kMaxFriction]).
 /// @throws std::invalid_argument naming `what` and the offending field and value.
 void ValidateContact(const Contact& contact, const std::string& what);
 

@@ -161,7 +161,7 @@ class ForceClosureSolver {
   /// The search also gives up once the steady clock passes `stop_at` (a caller's
   /// deadline, looked at every few microseconds of search): then *timed_out (if
   /// non-null) is set, *below is false, and the value returned is only a lower
-  /// bound of epsilon, short of the usual precision.
+  /// bound of epsilon, short of the usual precision. `below` must not be null.
   double CalcEpsilonUnlessBelow(const Grasp& grasp, double threshold, bool* below,
                                 bool* closed = nullptr,
                                 std::chrono::steady_clock::time_point stop_at =

@@ -712,10 +712,13 @@ class CellTable {
 class DuplicateIndex {
  public:
   // `expected`: grasps likely kept, allocated up front (more are still taken).
+  // Cells are counted from the centroid: within a few L of it, their int
+  // indices cannot overflow, as they could from O for an object far from it.
   DuplicateIndex(const std::vector<Found>& found, const std::vector<SurfaceSample>& samples,
-                 int fingers, int key_finger, double tolerance, std::size_t expected)
+                 const Eigen::Vector3d& p_OCentroid, int fingers, int key_finger, double tolerance, std::size_t expected)
       : found_(found),
         samples_(samples),
+        p_OCentroid_(p_OCentroid),
         fingers_(fingers),
         key_finger_(key_finger),
         tolerance2_(tolerance * tolerance),
@@ -728,7 +731,7 @@ class DuplicateIndex {
   // point meets its own cell and, per axis, at most the neighbour on the side
   // of the cell's half it lies in: 8 cells, not 27.
   bool IsNearKept(int r) const {
-    const Eigen::Vector3d scaled = Point(r, key_finger_) / cell_size_;
+    const Eigen::Vector3d scaled = (Point(r, key_finger_) - p_OCentroid_) / cell_size_;
     const Eigen::Vector3d floor = scaled.array().floor();
     const Eigen::Vector3i cell = floor.cast<int>();
     Eigen::Vector3i side;
@@ -761,7 +764,7 @@ class DuplicateIndex {
     return samples_[static_cast<std::size_t>(s)].p_OS;
   }
   Eigen::Vector3i CellOf(int r) const {
-    return (Point(r, key_finger_) / cell_size_).array().floor().cast<int>();
+    return ((Point(r, key_finger_) - p_OCentroid_) / cell_size_).array().floor().cast<int>();
   }
   bool Near(int a, int b) const {
     for (int f = 0; f < fingers_; ++f) {
@@ -772,6 +775,7 @@ class DuplicateIndex {
 
   const std::vector<Found>& found_;
   const std::vector<SurfaceSample>& samples_;
+  const Eigen::Vector3d p_OCentroid_;
   int fingers_, key_finger_;
   double tolerance2_, cell_size_;
   CellTable table_;
@@ -1427,7 +1431,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   std::vector<double> best;
   best.reserve(top_k);
   std::vector<int> kept;
-  DuplicateIndex kept_index(found, samples, n, key_finger, tolerance, top_k);
+  DuplicateIndex kept_index(found, samples, report.p_OCentroid, n, key_finger, tolerance, top_k);
   double kth = 0.0;  // epsilon of the top_k-th kept grasp
   std::int64_t open_after_budget = 0;  // exact tests that found open sets once the budget was spent
   int open_verdicts = 0, closed_verdicts = 0;  // of the ranking's exact tests
@@ -1642,7 +1646,7 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
         std::count_if(found.begin(), found.end(), [](const Found& g) { return g.verdict == Found::Verdict::kClosed; }));
     // With hundreds of thousands of closed sets this takes seconds: a statistic
     // must not hold the answer past its budget or limit, so it is given up then.
-    DuplicateIndex index(found, samples, n, key_finger, tolerance, closed);
+    DuplicateIndex index(found, samples, report.p_OCentroid, n, key_finger, tolerance, closed);
     for (std::size_t r = 0; r < found.size(); ++r) {
       if (r % kCancelCheckPeriod == 0 && no_time_for_unique()) {
         stats.unique = -1;

@@ -108,7 +108,7 @@ struct PlanRequest {
   /// Pose of O in P. Its rotation must be orthonormal with det +1 (to 1e-6).
   Eigen::Isometry3d X_PO{Eigen::Isometry3d::Identity()};
   std::vector<FingerRegion> fingers;  ///< thumb first, 2..5 fingers
-  double mu{0.5};                     ///< friction coefficient, finite, > 0
+  double mu{0.5};                     ///< friction coefficient in [kMinFriction, kMaxFriction]
   /// Budget of contact sets drawn (> 0), at random with repetition. When the
   /// regions allow at most this many distinct sets (the product of the fingers'
   /// sample counts), and at most 2^32, each of them is drawn once instead

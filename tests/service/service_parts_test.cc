@@ -72,6 +72,15 @@ TEST_F(ModelRoot, RefusesPathsLeavingTheRoot) {
             std::string::npos);
   EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "/etc/passwd"); }).find("'/etc/passwd' is outside"),
             std::string::npos);
+  // Files that do not exist out there get the same answer: the host's files
+  // cannot be probed.
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "../no-such.stl"); }).find("'../no-such.stl' is outside"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "/etc/no-such"); }).find("'/etc/no-such' is outside"),
+            std::string::npos);
+  // The root as given (not only as resolved) holds an absolute path under it.
+  EXPECT_EQ(ResolveUnderRoot(root() / "up" / "models", (root() / "up" / "models" / "sub" / "part.stl").string()),
+            fs::canonical(root() / "sub" / "part.stl"));
 }
 
 TEST_F(ModelRoot, RefusesMissingFilesDirectoriesAndNoRoot) {
