@@ -680,6 +680,8 @@ class ServiceImpl {
                                       options_.mesh_sandbox, &cancel_loads_);
           } catch (const std::invalid_argument& e) {
             throw std::invalid_argument(ReplaceAll(e.what(), path.string(), source));
+          } catch (const std::system_error& e) {  // kept apart: the host's fault, not the request's
+            throw std::system_error(e.code(), ReplaceAll(e.what(), path.string(), source));
           } catch (const std::runtime_error& e) {
             throw std::runtime_error(ReplaceAll(e.what(), path.string(), source));
           }
@@ -945,8 +947,9 @@ class ServiceImpl {
   // at once: ddsi proxy_participant_remove_pwr_lease_locked). It rediscovered
   // graspd at the next announcement (0.5 s) and got an unacknowledged reply a
   // second time; a client may instead fail the call as ServiceLostError. With
-  // every reply acknowledged before the first writer goes, nothing is left to
-  // lose or repeat.
+  // every reply acknowledged before the first writer goes, no reply is left to
+  // lose or repeat (the final status, written after, may be; it is superseded
+  // by the writer's disposal anyway).
   void AwaitReplyAcks() {
     const Clock::time_point deadline = Clock::now() + kReplyAckWait;
     for (const dds_entity_t writer : {plan_writer_.handle(), object_writer_.handle()}) {

@@ -442,7 +442,8 @@ class ClientImpl {
     const dds::LoanedSamples<graspd_ServiceStatus> samples = status_reader_.ReadAlive();
     for (int i = 0; i < samples.size(); ++i) {
       if (!samples.info(i).valid_data || samples[i].max_sets < 1) continue;
-      if (target != Id16{} && wire::ToId16(samples[i].service_id) != target) continue;
+      const Id16 id = wire::ToId16(samples[i].service_id);
+      if (target != Id16{} ? id != target : samples[i].state != graspd_STATE_RUNNING || lost_.count(id) > 0) continue;
       limit = limit == 0 ? samples[i].max_sets : std::min<std::int64_t>(limit, samples[i].max_sets);
     }
     if (limit > 0) encoder.set_max_sets(limit);

@@ -60,8 +60,9 @@ struct ClientOptions {
   int domain_id{0};  ///< DDS domain of the service (0..kMaxDomainId, as graspd accepts)
   /// Interval after which a request still unanswered is sent again (same id).
   std::chrono::milliseconds retry_interval{std::chrono::seconds(5)};
-  /// When the service serving a pending call leaves or loses its liveliness (its
-  /// lease, grasp::dds::kServiceLease, passes without a sign of life): true: the call
+  /// When the service serving a pending call leaves or loses its liveliness (a
+  /// killed or hung service: once its participant's lease ends, LeaseDuration in
+  /// the Cyclone config, 2 s in deploy's, 10 s by default): true: the call
   /// fails at once with ServiceLostError; false: it is re-sent to another live
   /// service as soon as there is one (e.g. the restarted service), until its
   /// timeout. Later calls go to live services either way.

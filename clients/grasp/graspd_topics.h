@@ -9,8 +9,10 @@
 
 namespace grasp::dds {
 
-/// Liveliness lease of the service's writers: clients learn of a dead service
-/// within about this long.
+/// Liveliness lease of the service's writers. A killed or hung service stops
+/// renewing its participant's lease too, and clients learn of it when the first
+/// of the two ends: with deploy's configs (participant lease 2 s) within about
+/// this long, with Cyclone's default (10 s) only after the participant's.
 inline constexpr std::chrono::milliseconds kServiceLease{2000};
 
 /// Requests and replies: reliable and KEEP_ALL, because no request or reply may be
@@ -30,7 +32,8 @@ inline constexpr int kRepliesKeptPerClient = 32;
 /// every client's reader acknowledges every reply; a keep-all writer keeps each
 /// unacknowledged sample and, past Cyclone's write-history watermark, blocks
 /// every write for every client until one stuck client (a stopped process, a full
-/// reader) acknowledges or its participant lease (10 s) ends. A keep-last writer
+/// reader) acknowledges or its participant lease (2 s with deploy's configs,
+/// 10 s by default) ends. A keep-last writer
 /// never blocks (Cyclone: unbounded watermarks for keep-last), and its history is
 /// bounded per client. The depth is far above the replies one client can have
 /// unacknowledged on loopback; a reply dropped from it anyway is recovered by

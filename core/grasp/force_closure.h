@@ -123,7 +123,8 @@ namespace internal {
 struct ForceClosureScratch;
 }  // namespace internal
 
-/// Solver with preallocated per-worker scratch (about 2 MB, built once; ~40 us):
+/// Solver with preallocated per-worker scratch (about 18 MB of address space,
+/// touched only as far as a search needs; built once, ~20-40 us):
 /// construct one per thread and reuse it; its Calc* methods do not allocate.
 /// Not thread-safe; cheap to move (a moved-from solver must not be used).
 /// `grasp` arguments are assumed valid (as built by Grasp's constructor).

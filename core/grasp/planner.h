@@ -194,7 +194,8 @@ struct PlannedGrasp {
   std::vector<PlannedContact> contacts;  ///< one per finger, in request order
 };
 
-/// Per-stage counts. Stages form a funnel under Method::kExact:
+/// Per-stage counts. Stages form a funnel under Method::kExact (with circular
+/// cones; for linearised ones see the end):
 /// sets -> (paper's test: coplanar, antipodal, geometric yes) -> cheap_rejected
 /// among the rest -> unverified (never given the exact test: their epsilon
 /// bound could not rank) -> exact yes among the rest. So sets = geometric +
@@ -284,7 +285,7 @@ void ValidatePlanRequestFields(const PlanRequest& request);
 
 /// Plan()'s per-thread solver scratch (as MuJoCo's mjData to its mjModel): a
 /// caller that plans repeatedly keeps one per thread and passes it, so the
-/// solvers' buffers (~2 MB each, one per search thread) are allocated once
+/// solvers' buffers (~18 MB of address space each, one per search thread) are allocated once
 /// rather than per plan. Not thread-safe: one plan at a time. Move-only.
 class PlanScratch {
  public:

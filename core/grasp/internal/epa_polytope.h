@@ -15,8 +15,8 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
-#include <cstdlib>
 #include <limits>
 #include <memory>
 #include <new>
@@ -48,7 +48,7 @@ struct EpaScratch {
   // centres) grow a polytope of many near-coplanar facets: with 16,384 facets
   // and a link table for horizons of 819 ridges, 40 % of such searches stopped
   // short, up to 1.4 % off; with these none did (of 300 each), at the same
-  // speed. Only the slots in use are touched, so the rest costs address space.
+  // speed. Only the slots in use are touched: the rest costs address space.
   static constexpr int kMaxVertices = 512;  // ridge keys pack 9-bit vertex ids
   static constexpr int kMaxFacets = 65536;
   static constexpr int kMaxHeap = 2 * kMaxFacets;
@@ -72,28 +72,64 @@ struct EpaScratch {
     std::int32_t ridge;
     std::uint32_t stamp;
   };
+  // Entries are stale unless their stamp is this round's, so a table slot must
+  // hold stamp 0 before its first use: only the prefix a round's mask reaches is
+  // cleared, when it is first reached (a fresh solver clears 256 entries, not
+  // 2^18: plans and evaluations that build solvers per call pay nothing more).
+  void ClearLinksUpTo(std::uint32_t count) {
+    for (; links_cleared < count; ++links_cleared) links[links_cleared].stamp = 0;
+  }
+
+  EpaScratch() {
+    std::byte* next = block_.get();
+    vertices = Carve<Vector6d>(&next, kMaxVertices);
+    facets = Carve<EpaFacet>(&next, kMaxFacets);
+    free_list = Carve<std::int32_t>(&next, kMaxFacets);
+    heap = Carve<HeapEntry>(&next, kMaxHeap);
+    stack = Carve<std::int32_t>(&next, kMaxFacets);
+    visible_list = Carve<std::int32_t>(&next, kMaxFacets);
+    horizon = Carve<Horizon>(&next, kMaxFacets);
+    links = Carve<Link>(&next, 1 << kLinkBits);
+  }
+  EpaScratch(const EpaScratch&) = delete;
+  EpaScratch& operator=(const EpaScratch&) = delete;
+
+ private:
+  // All arrays in one block, left uninitialised (only slots in use are read):
+  // as eight blocks of these sizes, each its own mmap and munmap in glibc, a
+  // solver took 10x longer to build and free (~250 us, not ~20 us).
+  static constexpr std::size_t kAlign = 64;
   template <typename T>
-  static std::unique_ptr<T[]> Uninitialised(int n) {
-    return std::unique_ptr<T[]>(new T[static_cast<std::size_t>(n)]);
+  static constexpr std::size_t Bytes(int n) {
+    return (static_cast<std::size_t>(n) * sizeof(T) + kAlign - 1) / kAlign * kAlign;
   }
-  // The link table must start zeroed (stamp 0 is stale); calloc's fresh pages
-  // are zero without being touched, so its unused part costs nothing.
-  struct FreeDeleter {
-    void operator()(void* p) const { std::free(p); }
+  static std::size_t BlockBytes() {
+    static_assert(alignof(EpaFacet) <= kAlign && alignof(Vector6d) <= kAlign);
+    return Bytes<Vector6d>(kMaxVertices) + Bytes<EpaFacet>(kMaxFacets) + 3 * Bytes<std::int32_t>(kMaxFacets) +
+           Bytes<HeapEntry>(kMaxHeap) + Bytes<Horizon>(kMaxFacets) + Bytes<Link>(1 << kLinkBits);
+  }
+  struct AlignedDelete {
+    void operator()(std::byte* p) const { ::operator delete[](p, std::align_val_t{kAlign}); }
   };
-  static std::unique_ptr<Link[], FreeDeleter> ZeroedLinks() {
-    void* p = std::calloc(std::size_t{1} << kLinkBits, sizeof(Link));
-    if (p == nullptr) throw std::bad_alloc();
-    return std::unique_ptr<Link[], FreeDeleter>(static_cast<Link*>(p));
+  template <typename T>
+  static T* Carve(std::byte** next, int n) {
+    T* array = std::uninitialized_default_construct_n(reinterpret_cast<T*>(*next), static_cast<std::size_t>(n)) - n;
+    *next += Bytes<T>(n);
+    return array;
   }
-  std::unique_ptr<Vector6d[]> vertices = Uninitialised<Vector6d>(kMaxVertices);
-  std::unique_ptr<EpaFacet[]> facets = Uninitialised<EpaFacet>(kMaxFacets);
-  std::unique_ptr<std::int32_t[]> free_list = Uninitialised<std::int32_t>(kMaxFacets);
-  std::unique_ptr<HeapEntry[]> heap = Uninitialised<HeapEntry>(kMaxHeap);
-  std::unique_ptr<std::int32_t[]> stack = Uninitialised<std::int32_t>(kMaxFacets);
-  std::unique_ptr<std::int32_t[]> visible_list = Uninitialised<std::int32_t>(kMaxFacets);
-  std::unique_ptr<Horizon[]> horizon = Uninitialised<Horizon>(kMaxFacets);
-  std::unique_ptr<Link[], FreeDeleter> links = ZeroedLinks();
+  std::unique_ptr<std::byte[], AlignedDelete> block_{
+      static_cast<std::byte*>(::operator new[](BlockBytes(), std::align_val_t{kAlign}))};
+
+ public:
+  Vector6d* vertices;
+  EpaFacet* facets;
+  std::int32_t* free_list;
+  HeapEntry* heap;
+  std::int32_t* stack;
+  std::int32_t* visible_list;
+  Horizon* horizon;
+  Link* links;
+  std::uint32_t links_cleared{0};  // entries [0, links_cleared) hold valid stamps
   Vector6d z{Vector6d::Zero()};  // interior point
   int vertex_count{0};
   int facet_slots{0};  // slots ever used
@@ -127,12 +163,12 @@ inline bool PushHeap(EpaScratch* e, int facet) {
       if (f.alive && f.version == h.version) e->heap[static_cast<std::size_t>(kept++)] = h;
     }
     e->heap_size = kept;
-    std::make_heap(e->heap.get(), e->heap.get() + kept, HeapLess);
+    std::make_heap(e->heap, e->heap + kept, HeapLess);
     if (kept == EpaScratch::kMaxHeap) return false;
   }
   const EpaFacet& f = e->facets[static_cast<std::size_t>(facet)];
   e->heap[static_cast<std::size_t>(e->heap_size++)] = {f.offset, facet, f.version};
-  std::push_heap(e->heap.get(), e->heap.get() + e->heap_size, HeapLess);
+  std::push_heap(e->heap, e->heap + e->heap_size, HeapLess);
   return true;
 }
 
@@ -142,7 +178,7 @@ inline int PopClosest(EpaScratch* e) {
     const EpaScratch::HeapEntry top = e->heap[0];
     const EpaFacet& f = e->facets[static_cast<std::size_t>(top.facet)];
     if (f.alive && f.version == top.version) return top.facet;
-    std::pop_heap(e->heap.get(), e->heap.get() + e->heap_size, HeapLess);
+    std::pop_heap(e->heap, e->heap + e->heap_size, HeapLess);
     --e->heap_size;
   }
   return -1;
@@ -291,7 +327,7 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
     if (++e->stamp == 0) {
       // Wrapped (a long-lived solver, ~4e9 rounds): 0 is what fresh facets and
       // the cleared table hold, so clear the table again and start over at 1.
-      for (int i = 0; i < (1 << EpaScratch::kLinkBits); ++i) e->links[static_cast<std::size_t>(i)].stamp = 0;
+      for (std::uint32_t i = 0; i < e->links_cleared; ++i) e->links[i].stamp = 0;
       e->stamp = 1;
     }
     const std::uint32_t stamp = e->stamp;
@@ -324,6 +360,7 @@ inline EpaResult CalcEpaDepth(const WrenchSpace& ws, const std::array<Vector6d, 
     std::uint32_t link_mask = 255;
     while (link_mask < static_cast<std::uint32_t>(20 * horizon_count)) link_mask = 2 * link_mask + 1;
     if (link_mask >= (1u << EpaScratch::kLinkBits)) return result;
+    e->ClearLinksUpTo(link_mask + 1);
     int unpaired = 0;
     for (int k = 0; k < horizon_count; ++k) {
       const EpaScratch::Horizon hz = e->horizon[static_cast<std::size_t>(k)];
