@@ -211,6 +211,20 @@ TEST(PlanCommandTest, LocalJsonOnASphere) {
   }
 }
 
+// --sample-seed 0 is read as graspd reads it (0 on the wire: the default, 1), so a
+// local plan and a load of the same object sample the same points.
+TEST(PlanCommandTest, SampleSeedZeroIsTheDefaultAsOnGraspd) {
+  const auto plan = [](const std::string& seed) {
+    const CommandRun run = RunGraspctl("plan --local --object box:x=0.1,y=0.08,z=0.06 --mu 0.5 --candidates 300 "
+                                       "--top 2 --threads 1 --samples 500 --json" + seed);
+    EXPECT_EQ(run.status, 0) << run.err;
+    return json::parse(run.out).at("grasps");
+  };
+  const json zero = plan(" --sample-seed 0"), one = plan(" --sample-seed 1"), two = plan(" --sample-seed 2");
+  EXPECT_EQ(zero, one);
+  EXPECT_NE(zero, two);
+}
+
 // A time budget alone draws at most graspd's default limit of sets, not without
 // bound (memory grew past 1 GB in 30 s); --candidates still sets the count.
 TEST(PlanCommandTest, ATimeBudgetAloneDrawsBoundedSets) {

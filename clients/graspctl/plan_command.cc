@@ -53,7 +53,8 @@ constexpr const char* kPlanLocalHelp =
     "  --threads N     worker threads (default: all cores)\n"
     "  --cone-edges N  0 exact circular cones (default), N >= 3 inscribed N-edge pyramids\n"
     "  --samples N     surface samples of the object (default 20000; any >= 1, where graspd's\n"
-    "                  loads take 16..200000), --sample-seed S their seed (default 1)\n"
+    "                  loads take 16..200000), --sample-seed S their seed (default 1; 0 means 1,\n"
+    "                  as on graspd)\n"
     "  --classify-all  exact test on every set, for complete statistics (default: only on the\n"
     "                  sets that could rank; the same grasps)\n"
     "  --json          one JSON object; a contact's point and normal are in the object frame O\n"
@@ -151,7 +152,9 @@ int RunPlanLocal(Args args) {
   sampling.count = static_cast<int>(PositiveInt(parser, "samples", sampling.count));
   if (const std::optional<std::int64_t> seed = parser.Int("sample-seed")) {
     if (*seed < 0) throw UsageError{"option --sample-seed must be >= 0, got " + std::to_string(*seed)};
-    sampling.seed = static_cast<std::uint64_t>(*seed);
+    // As graspd reads it (the wire's 0 is "the default"), so that --local and
+    // load give one object the same samples.
+    sampling.seed = *seed == 0 ? grasp::SamplingOptions{}.seed : static_cast<std::uint64_t>(*seed);
   }
 
   // Locally an unreadable or broken mesh is bad input (exit 2), like a bad spec.
