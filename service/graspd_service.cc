@@ -323,13 +323,10 @@ class ServiceImpl {
   }
 
   void StartIntake() {
-    dds_listener_t* listener = dds_create_listener(this);
-    dds_lset_data_available(listener, &ServiceImpl::OnRequests);
-    const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
-    const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
-    dds_delete_listener(listener);
-    dds::Check(plan_rc, "dds_set_listener");
-    dds::Check(object_rc, "dds_set_listener");
+    const dds::Listener listener(this);
+    dds_lset_data_available(listener.get(), &ServiceImpl::OnRequests);
+    dds::Check(dds_set_listener(plan_reader_.handle(), listener.get()), "dds_set_listener");
+    dds::Check(dds_set_listener(object_reader_.handle(), listener.get()), "dds_set_listener");
     DrainRequests();  // what arrived before the listeners were set
   }
 

@@ -56,13 +56,15 @@ class ClientImpl {
     // Replies are taken by data-available listeners on the Cyclone thread that
     // delivers them and handed straight to the waiting call: one thread wake-up
     // fewer per reply than a receiving thread of our own.
-    dds_listener_t* listener = dds_create_listener(this);
-    dds_lset_data_available(listener, &ClientImpl::OnReplies);
-    dds_lset_liveliness_changed(listener, &ClientImpl::OnReplyWriterLiveliness);
-    dds_lset_subscription_matched(listener, &ClientImpl::OnReplyWriterMatched);
-    const dds_return_t plan_rc = dds_set_listener(plan_reader_.handle(), listener);
-    const dds_return_t object_rc = dds_set_listener(object_reader_.handle(), listener);
-    dds_delete_listener(listener);
+    dds_return_t plan_rc = 0, object_rc = 0;
+    {
+      const dds::Listener listener(this);
+      dds_lset_data_available(listener.get(), &ClientImpl::OnReplies);
+      dds_lset_liveliness_changed(listener.get(), &ClientImpl::OnReplyWriterLiveliness);
+      dds_lset_subscription_matched(listener.get(), &ClientImpl::OnReplyWriterMatched);
+      plan_rc = dds_set_listener(plan_reader_.handle(), listener.get());
+      object_rc = dds_set_listener(object_reader_.handle(), listener.get());
+    }
     try {
       dds::Check(plan_rc, "dds_set_listener");
       dds::Check(object_rc, "dds_set_listener");

@@ -84,6 +84,23 @@ class Entity {
 };
 
 /// QoS builder (owns a dds_qos_t).
+/// Listener callbacks (an owned dds_listener_t). dds_set_listener copies them,
+/// so one may go once set.
+class Listener {
+ public:
+  /// `arg` is passed to every callback.
+  explicit Listener(void* arg) : listener_(dds_create_listener(arg)) {
+    if (listener_ == nullptr) throw DdsError("dds_create_listener", DDS_RETCODE_OUT_OF_RESOURCES);
+  }
+  ~Listener() { dds_delete_listener(listener_); }
+  Listener(const Listener&) = delete;
+  Listener& operator=(const Listener&) = delete;
+  dds_listener_t* get() const { return listener_; }
+
+ private:
+  dds_listener_t* listener_;
+};
+
 class Qos {
  public:
   Qos() : qos_(dds_create_qos()) {}
