@@ -168,10 +168,11 @@ class LoanedSamples {
   /// DDS_ALIVE_INSTANCE_STATE), by loan. `buffer_size` must be at least the
   /// largest max_samples ever used on this reader: Cyclone 0.10 fills the pointer
   /// array up to the size of the reader's cached loan, whatever bufsz says.
+  /// max_samples is clamped to 1..buffer_size.
   LoanedSamples(dds_entity_t reader, int buffer_size, int max_samples, Access access, std::uint32_t mask)
-      : reader_(reader), ptrs_(static_cast<std::size_t>(buffer_size), nullptr),
-        infos_(static_cast<std::size_t>(buffer_size)) {
-    const auto max = static_cast<std::uint32_t>(max_samples);
+      : reader_(reader), ptrs_(static_cast<std::size_t>(std::max(1, buffer_size)), nullptr),
+        infos_(static_cast<std::size_t>(std::max(1, buffer_size))) {
+    const auto max = static_cast<std::uint32_t>(std::clamp(max_samples, 1, static_cast<int>(ptrs_.size())));
     const dds_return_t n = access == Access::kTake
                                ? dds_take_mask(reader, ptrs_.data(), infos_.data(), max, max, mask)
                                : dds_read_mask(reader, ptrs_.data(), infos_.data(), max, max, mask);

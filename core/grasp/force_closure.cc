@@ -29,6 +29,9 @@ struct ForceClosureScratch {
 
 }  // namespace internal
 
+// The wrench space's edge tables hold every cone model the options accept.
+static_assert(internal::kMaxWrenchConeEdges >= kMaxConeEdges);
+
 namespace {
 
 using internal::Containment;
