@@ -95,8 +95,8 @@ TEST(EvaluationTest, BadOptionsNameTheField) {
   }
   options.threads = 1;
   options.exact.cone_edges = 2;
-  EXPECT_THROW(EvaluateGrasps({}, options), std::invalid_argument);
   using testing::ExpectInvalid;
+  ExpectInvalid([&] { EvaluateGrasps({}, options); }, "cone_edges 2 must be 0 (exact cones) or between 3 and 64");
   // Refused up front on any thread count: thrown on a worker thread of its own,
   // it once terminated the process.
   const std::vector<Grasp> grasps = RandomSphereGrasps();

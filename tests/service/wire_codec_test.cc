@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_invalid.h"
+
 namespace grasp::wire {
 namespace {
 
@@ -190,7 +192,7 @@ TEST(WireCodec, EncoderRefusesNamesOverTheirBound) {
   }
   call.object = "ok";
   call.request.fingers.resize(6);
-  EXPECT_THROW(PlanRequestEncoder(SomeId(0), 1, call), std::invalid_argument);
+  grasp::testing::ExpectInvalid([&] { PlanRequestEncoder(SomeId(0), 1, call); }, "fingers: 6 fingers, more than the limit of 5");
 }
 
 // What the wire cannot carry is refused, not silently changed: an X_PO that is
@@ -336,10 +338,10 @@ TEST(WireCodec, ObjectRequestCarriesMeshBytesAndChecksTheUnit) {
   EXPECT_EQ(out.sample_seed, 9u);
   graspd_ObjectRequest bad = encoder.sample();
   bad.unit = static_cast<graspd_LengthUnit>(3);
-  EXPECT_THROW(DecodeObjectRequest(bad), std::invalid_argument);
+  grasp::testing::ExpectInvalid([&] { DecodeObjectRequest(bad); }, "unit has the unknown value 3");
   bad = encoder.sample();
   bad.mesh_bytes._length = graspd_MAX_MESH_BYTES + 1u;
-  EXPECT_THROW(DecodeObjectRequest(bad), std::invalid_argument);
+  grasp::testing::ExpectInvalid([&] { DecodeObjectRequest(bad); }, "mesh_bytes has 16777217 elements, more than the limit of 16777216");
 }
 
 TEST(WireCodec, StatusEnumsMatchTheIdlOrder) {
@@ -350,7 +352,7 @@ TEST(WireCodec, StatusEnumsMatchTheIdlOrder) {
   EXPECT_EQ(EncodeStatus(ReplyStatus::kDeadlineExceeded), graspd_STATUS_DEADLINE_EXCEEDED);
   EXPECT_EQ(EncodeStatus(ReplyStatus::kShuttingDown), graspd_STATUS_SHUTTING_DOWN);
   EXPECT_EQ(EncodeStatus(ReplyStatus::kInternalError), graspd_STATUS_INTERNAL_ERROR);
-  EXPECT_THROW(DecodeStatus(static_cast<graspd_Status>(7)), std::invalid_argument);
+  grasp::testing::ExpectInvalid([] { DecodeStatus(static_cast<graspd_Status>(7)); }, "status has the unknown value 7");
   EXPECT_EQ(ToString(ReplyStatus::kDeadlineExceeded), "DEADLINE_EXCEEDED");
 }
 
