@@ -437,7 +437,7 @@ class ClientImpl {
   void Address(wire::ObjectRequestEncoder& encoder, const Id16& target) const { encoder.set_service_id(target); }
   void Address(wire::PlanRequestEncoder& encoder, const Id16& target) const {
     encoder.set_service_id(target);
-    if (!encoder.sets_up_to_limit()) return;
+    if (encoder.set_limit() == PlanCall::SetLimit::kAsSet) return;
     // The target's own limit, or for any service the smallest known.
     std::int64_t limit = 0;
     std::lock_guard<std::mutex> lock(services_mutex_);
@@ -448,7 +448,9 @@ class ClientImpl {
       if (target != Id16{} ? id != target : samples[i].state != graspd_STATE_RUNNING || lost_.count(id) > 0) continue;
       limit = limit == 0 ? samples[i].max_sets : std::min<std::int64_t>(limit, samples[i].max_sets);
     }
-    if (limit > 0) encoder.set_max_sets(limit);
+    std::int64_t sets = encoder.requested_max_sets();  // none known: as set
+    if (limit > 0) sets = encoder.set_limit() == PlanCall::SetLimit::kLimit ? limit : std::min(sets, limit);
+    encoder.set_max_sets(sets);
   }
 
   // The live service with the fewest requests queued and running (then the

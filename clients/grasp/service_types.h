@@ -46,11 +46,15 @@ struct PlanCall {
   /// quaternion, which any other matrix would silently become.
   PlanRequest request;
   double deadline_ms{0};  ///< longest time from receipt to reply; <= 0: service default
-  /// Draw as many sets as the serving service accepts: request.max_sets is
-  /// replaced by that service's limits.max_sets when the request is addressed
-  /// to it (to any service: the smallest limit known; none known: max_sets).
-  /// With a time budget, "as many sets as time allows" whichever service serves.
-  bool sets_up_to_limit{false};
+  /// How request.max_sets meets the serving service's limits.max_sets, applied
+  /// when the client addresses the request to it (to any service: the smallest
+  /// limit of the running ones; none known: max_sets as set).
+  enum class SetLimit {
+    kAsSet,        ///< sent as set (a service with a lower limit answers BAD_REQUEST)
+    kAtMostLimit,  ///< lowered to the limit when above it (a default, not a demand)
+    kLimit,        ///< the limit itself: with a time budget, as many sets as time allows
+  };
+  SetLimit set_limit{SetLimit::kAsSet};
 };
 
 struct PlanReply {
@@ -62,7 +66,7 @@ struct PlanReply {
   /// The service that answered (its participant GUID, as ServiceInfo::service_id),
   /// from the reply's writer; zero when not known. Not on the wire.
   Id16 service_id{};
-  /// The max_sets of the request as last sent (see PlanCall::sets_up_to_limit).
+  /// The max_sets of the request as last sent (see PlanCall::set_limit).
   /// Not on the wire.
   std::int64_t max_sets{0};
 };

@@ -114,7 +114,8 @@ PlanRequestEncoder::PlanRequestEncoder(const Id16& client_id, std::uint64_t requ
   const PlanRequest& r = call.request;
   FromId16(client_id, sample_.client_id);
   sample_.request_id = request_id;
-  sets_up_to_limit_ = call.sets_up_to_limit;
+  set_limit_ = call.set_limit;
+  requested_max_sets_ = r.max_sets;
   CopyName(call.object, sample_.object_name, "object_name");
   ToArray(r.X_PO.translation(), sample_.X_PO.position);
   // Fields the wire does not carry are refused rather than dropped unseen.

@@ -39,12 +39,14 @@ class PlanRequestEncoder {
   const graspd_PlanRequest& sample() const { return sample_; }
   /// The service to serve the request; all zero (the default): any.
   void set_service_id(const Id16& service_id) { FromId16(service_id, sample_.service_id); }
-  /// PlanCall::sets_up_to_limit: max_sets is the serving service's limit.
-  bool sets_up_to_limit() const { return sets_up_to_limit_; }
+  /// PlanCall::set_limit and the max_sets the call asked for.
+  PlanCall::SetLimit set_limit() const { return set_limit_; }
+  std::int64_t requested_max_sets() const { return requested_max_sets_; }
   void set_max_sets(std::int64_t max_sets) { sample_.max_sets = max_sets; }
 
  private:
-  bool sets_up_to_limit_{false};
+  PlanCall::SetLimit set_limit_{PlanCall::SetLimit::kAsSet};
+  std::int64_t requested_max_sets_{0};
   graspd_PlanRequest sample_{};
   std::vector<graspd_FingerRegion> fingers_;
 };

@@ -299,8 +299,13 @@ int RunPlanOnline(Args args) {
   const grasp::ClientOptions options = ClientOptionsOf(parser);
   grasp::Client client(options);
   // As plan --local, a time budget alone means "as many sets as time allows":
-  // here as many as the serving service accepts.
-  call.sets_up_to_limit = parser.Has("time-ms") && !parser.Has("candidates");
+  // here as many as the serving service accepts. Without --candidates its
+  // default is lowered to a smaller limit of the service: a default is no
+  // demand to refuse.
+  const std::int64_t asked_sets = r.max_sets;
+  call.set_limit = parser.Has("candidates")   ? grasp::PlanCall::SetLimit::kAsSet
+                   : parser.Has("time-ms")    ? grasp::PlanCall::SetLimit::kLimit
+                                              : grasp::PlanCall::SetLimit::kAtMostLimit;
   grasp::PlanReply reply;
   try {
     reply = client.Plan(call, left());
@@ -310,7 +315,7 @@ int RunPlanOnline(Args args) {
     return TimedOut("plan", timeout, options.domain_id, parser.Has("json"));
   }
   if (reply.status != grasp::ReplyStatus::kOk) return Refused("plan", reply.status, reply.message, as_json);
-  r.max_sets = reply.max_sets;  // as sent (the service's limit with sets_up_to_limit)
+  r.max_sets = reply.max_sets;  // as sent (see PlanCall::set_limit)
 
   // The object's report comes from the catalogue, as plan --local prints its own:
   // the entry of the service that answered (with several services on a domain,
@@ -337,6 +342,10 @@ int RunPlanOnline(Args args) {
     std::snprintf(times, sizeof(times), "; graspd queue %.2f, receipt to reply %.2f", reply.queue_ms,
                   reply.service_ms);
     PrintPlanTable(report, call.request, reply.result, {"on graspd", times});
+    if (call.set_limit == grasp::PlanCall::SetLimit::kAtMostLimit && r.max_sets < asked_sets) {
+      std::printf("note: %lld sets, graspd's limit (max_sets), not the default %lld of --candidates\n",
+                  static_cast<long long>(r.max_sets), static_cast<long long>(asked_sets));
+    }
   }
   return 0;
 }

@@ -333,10 +333,11 @@ TEST_F(GraspctlTest, EachRunFindsTheServiceHoldingItsObject) {
   EXPECT_EQ(unload.exit_code, 0) << unload.err;
 }
 
-// A time budget alone asks for as many sets as the service accepts: with two
-// services of different limits, the limit of the one that serves (each holds
-// its own object, so which serves is known).
-TEST_F(GraspctlTest, TimeBudgetAloneDrawsUpToTheServingServicesLimit) {
+// A time budget alone asks for as many sets as the service accepts, and the
+// default --candidates no more than it accepts: with two services of different
+// limits, the limit of the one that serves (each holds its own object, so which
+// serves is known).
+TEST_F(GraspctlTest, SetCountsFollowTheServingServicesLimit) {
   constexpr std::int64_t kSmallLimit = 5000;
   const TempDir dir;
   const std::filesystem::path config =
@@ -352,6 +353,22 @@ TEST_F(GraspctlTest, TimeBudgetAloneDrawsUpToTheServingServicesLimit) {
   std::int64_t large_limit = 0;
   for (const ServiceInfo& s : observer.Services(kStartTimeout)) large_limit = std::max(large_limit, s.limits.max_sets);
   ASSERT_GT(large_limit, kSmallLimit);
+  // Without --candidates or --time-ms, the default 10,000 sets, lowered to a
+  // smaller limit rather than refused, and said so.
+  const CommandResult by_default = Run({"plan", "--object", "cylinder", "--mu", "0.5", "--top", "1"});
+  ASSERT_EQ(by_default.exit_code, 0) << by_default.err;
+  EXPECT_NE(by_default.out.find("note: 5000 sets, graspd's limit (max_sets), not the default 10000 of --candidates"),
+            std::string::npos)
+      << by_default.out;
+  const CommandResult large_default = Run({"plan", "--object", "large", "--mu", "0.5", "--top", "1", "--json"});
+  ASSERT_EQ(large_default.exit_code, 0) << large_default.err;
+  EXPECT_EQ(ParseJson(large_default)["request"]["max_sets"].get<std::int64_t>(), 10000);
+  // Asked for explicitly, more than the limit is refused.
+  const CommandResult explicit_sets =
+      Run({"plan", "--object", "cylinder", "--mu", "0.5", "--top", "1", "--candidates", "10000"});
+  EXPECT_EQ(explicit_sets.exit_code, 2) << explicit_sets.out;
+  EXPECT_NE(explicit_sets.err.find("max_sets 10000 exceeds the service's limit of 5000"), std::string::npos)
+      << explicit_sets.err;
   for (int run = 0; run < 3; ++run) {
     for (const auto& [object, limit] : {std::pair<std::string, std::int64_t>{"cylinder", kSmallLimit}, {"large", large_limit}}) {
       const CommandResult r = Run({"plan", "--object", object, "--mu", "0.5", "--time-ms", "20", "--top", "1",
