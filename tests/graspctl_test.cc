@@ -35,7 +35,7 @@ FakePlan MakeFakePlan(double epsilon, std::int64_t sets, std::int64_t max_sets) 
   grasp::PlannedGrasp g;
   g.rank = 1;
   g.epsilon = epsilon;
-  g.min_mu = 2.131e-07;
+  g.min_mu = 0.2131;
   for (const grasp::FingerRegion& finger : plan.request.fingers) {
     grasp::PlannedContact c;
     c.finger = finger.finger;
@@ -64,8 +64,21 @@ TEST(PlanTableTest, TinyEpsilonsStayReadable) {
   EXPECT_EQ(FormatEpsilon(kSmallEpsilon), "0.000100");  // the switch is strictly below it
   EXPECT_EQ(FormatEpsilon(0.0), "0.000000");
   const std::string table = PrintedTable(MakeFakePlan(kTiny, 10, 10));
-  EXPECT_NE(table.find("   1  6.533e-07  2.131e-07"), std::string::npos) << table;
+  EXPECT_NE(table.find("   1  6.533e-07  0.2131 "), std::string::npos) << table;
   EXPECT_EQ(table.find("0.000000"), std::string::npos) << table;
+}
+
+// A min_mu at the search's floor (kMinFrictionFloor of mu, at least kMinFriction)
+// is a bound, not a measurement: the table marks it; a NaN stays nan.
+TEST(PlanTableTest, MinMuAtTheFloorIsMarkedAsABound) {
+  FakePlan plan = MakeFakePlan(0.1, 10, 10);
+  plan.request.mu = 0.5;
+  plan.result.grasps[0].min_mu = grasp::MinFrictionFloor(plan.request.mu);
+  EXPECT_NE(PrintedTable(plan).find("   1  0.100000   <=0.0001   "), std::string::npos) << PrintedTable(plan);
+  plan.result.grasps[0].min_mu = 2 * grasp::MinFrictionFloor(plan.request.mu);
+  EXPECT_NE(PrintedTable(plan).find("   1  0.100000   0.0002     "), std::string::npos) << PrintedTable(plan);
+  plan.result.grasps[0].min_mu = std::nan("");
+  EXPECT_NE(PrintedTable(plan).find("   1  0.100000   nan        "), std::string::npos) << PrintedTable(plan);
 }
 
 TEST(PlanTableTest, SearchStoppedEarlyIsNoted) {

@@ -60,11 +60,16 @@ void PrintPlanTable(const grasp::ObjectReport& report, const grasp::PlanRequest&
     std::printf("%4s  %-10s %-10s %-5s  %-8s %-33s %s\n", "rank", "epsilon", "min_mu", "paper",
                 "finger", "point (planning frame, m)", "inward normal");
   }
+  // A min_mu at the search's floor is no measurement: the grasp closes with any
+  // friction down to there, and the table says "<=" (--json keeps the number).
+  const double floor_mu = grasp::MinFrictionFloor(request.mu);
   for (const grasp::PlannedGrasp& g : result.grasps) {
+    char min_mu[32];
+    std::snprintf(min_mu, sizeof(min_mu), "%s%.4g", g.min_mu <= floor_mu ? "<=" : "", g.min_mu);
     for (std::size_t c = 0; c < g.contacts.size(); ++c) {
       const grasp::PlannedContact& contact = g.contacts[c];
       if (c == 0) {
-        std::printf("%4d  %-10s %-10.4g %-5s  ", g.rank, FormatEpsilon(g.epsilon).c_str(), g.min_mu,
+        std::printf("%4d  %-10s %-10s %-5s  ", g.rank, FormatEpsilon(g.epsilon).c_str(), min_mu,
                     g.geometric ? "yes" : "no");
       } else {
         std::printf("%4s  %-10s %-10s %-5s  ", "", "", "", "");
