@@ -38,13 +38,13 @@ namespace {
 // Fewest surface samples an object may have: fewer cannot place five fingers
 // apart, let alone give a choice of grasps.
 constexpr int kMinSampleCount = 16;
-}  // namespace
 
 std::string Format(double value) {
   std::ostringstream out;
   out << value;
   return out.str();
 }
+}  // namespace
 
 void ValidateServiceOptions(const ServiceOptions& o) {
   const auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
@@ -64,10 +64,8 @@ void ValidateServiceOptions(const ServiceOptions& o) {
     fail("limits.max_deadline_ms", Format(l.max_deadline_ms), "must be finite and > 0");
   }
   if (!(l.default_deadline_ms > 0) || l.default_deadline_ms > l.max_deadline_ms) {
-    std::ostringstream max;
-    max << l.max_deadline_ms;
     fail("limits.default_deadline_ms", Format(l.default_deadline_ms),
-         "must be in (0, " + max.str() + "] (max_deadline_ms)");
+         "must be in (0, " + Format(l.max_deadline_ms) + "] (max_deadline_ms)");
   }
   if (l.max_top_k < 1 || l.max_top_k > graspd_MAX_GRASPS) {
     fail("limits.max_top_k", std::to_string(l.max_top_k), "must be in 1.." + std::to_string(graspd_MAX_GRASPS));

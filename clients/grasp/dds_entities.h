@@ -83,7 +83,6 @@ class Entity {
   dds_entity_t handle_{0};
 };
 
-/// QoS builder (owns a dds_qos_t).
 /// Listener callbacks (an owned dds_listener_t). dds_set_listener copies them,
 /// so one may go once set.
 class Listener {
@@ -101,6 +100,7 @@ class Listener {
   dds_listener_t* listener_;
 };
 
+/// QoS builder (owns a dds_qos_t).
 class Qos {
  public:
   Qos() : qos_(dds_create_qos()) {}

@@ -1,5 +1,8 @@
 #include "args.h"
 
+#include "grasp/force_closure.h"
+#include "grasp/planner.h"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -67,6 +70,25 @@ std::optional<std::int64_t> ArgParser::Int(const std::string& name) const {
     throw UsageError{"option --" + name + " needs an integer, got '" + *text + "'"};
   }
   return value;
+}
+
+int ConeEdgesOption(const ArgParser& parser) {
+  const std::int64_t edges = parser.Int("cone-edges").value_or(0);
+  if (edges != 0 && (edges < 3 || edges > grasp::kMaxConeEdges)) {
+    throw UsageError{"option --cone-edges must be 0 or in 3.." + std::to_string(grasp::kMaxConeEdges) + ", got " +
+                     std::to_string(edges)};
+  }
+  return static_cast<int>(edges);
+}
+
+int ThreadsOption(const ArgParser& parser, int fallback) {
+  const std::optional<std::int64_t> threads = parser.Int("threads");
+  if (!threads) return fallback;
+  if (*threads < 1 || *threads > grasp::kMaxPlanThreads) {
+    throw UsageError{"option --threads must be in 1.." + std::to_string(grasp::kMaxPlanThreads) + ", got " +
+                     std::to_string(*threads)};
+  }
+  return static_cast<int>(*threads);
 }
 
 }  // namespace graspctl

@@ -47,4 +47,12 @@ auto ParseOption(const ArgParser& parser, const std::string& name, Parse parse)
   }
 }
 
+/// --cone-edges, checked before it is narrowed to int (4294967299 once became 3):
+/// 0 (exact cones) or 3..grasp::kMaxConeEdges; 0 when absent.
+int ConeEdgesOption(const ArgParser& parser);
+
+/// --threads, checked before it is narrowed to int: 1..grasp::kMaxPlanThreads;
+/// `fallback` when absent.
+int ThreadsOption(const ArgParser& parser, int fallback);
+
 }  // namespace graspctl

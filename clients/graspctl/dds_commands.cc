@@ -259,11 +259,7 @@ int RunPlanOnline(Args args) {
   r.top_k = int32_option("top", r.top_k);
   // Ignored here (graspd sizes its pool), but held to --local's range, so that a
   // command line that plans online also plans locally.
-  if (const std::optional<std::int64_t> threads = parser.Int("threads");
-      threads && (*threads < 1 || *threads > grasp::kMaxPlanThreads)) {
-    throw UsageError{"option --threads must be in 1.." + std::to_string(grasp::kMaxPlanThreads) + ", got " +
-                     std::to_string(*threads)};
-  }
+  ThreadsOption(parser, 1);
   r.classify_all = parser.Has("classify-all");
   if (const std::optional<std::int64_t> seed = parser.Int("seed")) {
     if (*seed < 0) throw UsageError{"option --seed must be >= 0, got " + std::to_string(*seed)};

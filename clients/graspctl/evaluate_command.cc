@@ -159,19 +159,9 @@ int RunEvaluate(Args args) {
   } else {
     throw UsageError{"option --method must be geometric, exact or all, got '" + method + "'"};
   }
-  // Checked here, in plan's ranges, before the cast to int (4294967299 cone edges became 3).
-  const std::int64_t cone_edges = parser.Int("cone-edges").value_or(0);
-  if (cone_edges != 0 && (cone_edges < 3 || cone_edges > grasp::kMaxConeEdges)) {
-    throw UsageError{"option --cone-edges must be 0 or in 3.." + std::to_string(grasp::kMaxConeEdges) + ", got " +
-                     std::to_string(cone_edges)};
-  }
-  options.exact.cone_edges = static_cast<int>(cone_edges);
-  const std::int64_t threads = parser.Int("threads").value_or(1);
-  if (threads < 1 || threads > grasp::kMaxPlanThreads) {
-    throw UsageError{"option --threads must be in 1.." + std::to_string(grasp::kMaxPlanThreads) + ", got " +
-                     std::to_string(threads)};
-  }
-  options.threads = static_cast<int>(threads);
+  // In plan's ranges, checked before the cast to int.
+  options.exact.cone_edges = ConeEdgesOption(parser);
+  options.threads = ThreadsOption(parser, 1);
   options.quality = !parser.Has("no-quality");
   const std::optional<double> mu_override = parser.Double("mu");
   if (mu_override) grasp::ValidateFriction(*mu_override, "--mu");

@@ -127,14 +127,8 @@ int RunPlanLocal(Args args) {
   }
   request.method = ParseOption(parser, "method", grasp::ParseMethod).value_or(request.method);
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  request.threads = static_cast<int>(PositiveInt(parser, "threads", cores, grasp::kMaxPlanThreads));
-  if (const std::optional<std::int64_t> edges = parser.Int("cone-edges")) {
-    if (*edges != 0 && (*edges < 3 || *edges > grasp::kMaxConeEdges)) {
-      throw UsageError{"option --cone-edges must be 0 or in 3.." +
-                       std::to_string(grasp::kMaxConeEdges) + ", got " + std::to_string(*edges)};
-    }
-    request.exact.cone_edges = static_cast<int>(*edges);
-  }
+  request.threads = ThreadsOption(parser, cores);
+  request.exact.cone_edges = ConeEdgesOption(parser);
   if (const std::optional<std::string> path = parser.String("workspace")) {
     if (parser.Has("fingers")) {
       throw UsageError{"options --workspace and --fingers exclude each other (the workspace lists "

@@ -59,7 +59,8 @@ std::vector<GraspEvaluation> EvaluateGrasps(std::span<const Grasp> grasps,
   // Solvers (and so their scratch) are built before the clock starts, one per
   // worker that has grasps to evaluate.
   std::vector<ForceClosureSolver> solvers;
-  for (std::size_t w = 0; w < WorkerCount(grasps.size(), options.threads); ++w) solvers.emplace_back(options.exact);
+  const std::size_t workers = WorkerCount(grasps.size(), options.threads);
+  for (std::size_t w = 0; w < workers; ++w) solvers.emplace_back(options.exact);
 
   const Clock::time_point classify_start = Clock::now();
   ParallelChunks(grasps.size(), options.threads,

@@ -444,7 +444,6 @@ struct SearchInput {
   // Fingers closer than this (squared, in metres^2) are one contact.
   double min_separation2{0.0};
   double length{1.0};  // L of the exact test and its bounds, metres
-  bool paper_decides{true};  // the paper's yes is closure (circular cones)
 };
 
 // Sets drawn and found by all workers so far, and the first bounds timed (for
@@ -515,6 +514,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
   const ContactSource& contacts = in.contacts;
   const auto& candidates = *in.candidates;
   const bool exact = request.method == Method::kExact;
+  const bool paper_decides = PaperDecides(request);
   const double budget_ms = PacingBudgetMs(request);
   const bool has_time_budget = budget_ms > 0.0;
 
@@ -607,7 +607,7 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
       // The paper's yes proves closure under circular cones only: with linearised
       // ones (pyramids inside them) the set goes on to the exact test as the rest.
       counts.geometric += geometric ? 1 : 0;
-      bool closure = geometric && in.paper_decides;
+      bool closure = geometric && paper_decides;
       Found::Verdict verdict = Found::Verdict::kClosed;
       if (!closure && exact) {
         if (internal::IsCheaplyNotForceClosure(grasp)) {
@@ -1277,7 +1277,6 @@ PlanResult Plan(const ObjectModel& object, const PlanRequest& request, PlanScrat
   input.start = start;
   input.search_start = classify_start;
   input.length = solver_options.characteristic_length;
-  input.paper_decides = PaperDecides(request);
   // Near-duplicate grasps (merged in the ranking) and coincident fingers (never
   // drawn into a set) share one tolerance.
   const double tolerance = kDuplicateFraction * report.characteristic_length;
