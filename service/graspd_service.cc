@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cassert>
 #include <condition_variable>
+#include <cstdio>
 #include <deque>
 #include <iostream>
 #include <map>
@@ -14,6 +15,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "graspd.h"
@@ -100,7 +102,11 @@ double MsBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-void Log(const std::string& line) { std::cerr << "graspd: " << line << std::endl; }
+// One write per line: threads log at once, and `cerr <<` pieces interleaved.
+void Log(const std::string& line) {
+  const std::string text = "graspd: " + line + "\n";
+  std::fwrite(text.data(), 1, text.size(), stderr);
+}
 
 // `text` with every `from` replaced by `to`.
 std::string ReplaceAll(std::string text, const std::string& from, const std::string& to) {
@@ -383,6 +389,10 @@ class ServiceImpl {
   void TakePlanRequest(const graspd_PlanRequest& sample, const Id16& participant) {
     if (ForAnotherService(sample.service_id)) return;
     const Requester to{wire::ToId16(sample.client_id), sample.request_id, participant};
+    if (to.client == Id16{}) {
+      RefuseZeroClient<PlanReply>("plan", to);
+      return;
+    }
     const Id16& client = to.client;
     const std::uint64_t id = to.id;
     std::shared_ptr<const PlanReply> cached;
@@ -493,6 +503,10 @@ class ServiceImpl {
   void TakeObjectRequest(const graspd_ObjectRequest& sample, const Id16& participant) {
     if (ForAnotherService(sample.service_id)) return;
     const Requester to{wire::ToId16(sample.client_id), sample.request_id, participant};
+    if (to.client == Id16{}) {
+      RefuseZeroClient<ObjectReply>("object", to);
+      return;
+    }
     const Id16& client = to.client;
     const std::uint64_t id = to.id;
     std::shared_ptr<const ObjectReply> cached;
@@ -795,7 +809,6 @@ class ServiceImpl {
   // reply carries them escaped, as the log does, since clients print them.
   void FinishPlan(const Requester& to, PlanReply reply) {
     reply.message = EscapeControls(reply.message);
-    Count(reply.status);
     LogRefusal("plan", to, reply.status, reply.message);
     auto shared = std::make_shared<const PlanReply>(std::move(reply));
     const bool current = shared->status == ReplyStatus::kBusy
@@ -805,12 +818,12 @@ class ServiceImpl {
       DropSuperseded("plan", to);
       return;
     }
+    Count(shared->status);  // (a reply dropped above is not one served)
     Deliver(Outgoing{to, std::move(shared), nullptr, Clock::now()});
   }
 
   void FinishObject(const Requester& to, ObjectReply reply) {
     reply.message = EscapeControls(reply.message);
-    Count(reply.status);
     LogRefusal("object", to, reply.status, reply.message);
     auto shared = std::make_shared<const ObjectReply>(std::move(reply));
     const bool current = shared->status == ReplyStatus::kBusy
@@ -820,7 +833,27 @@ class ServiceImpl {
       DropSuperseded("object", to);
       return;
     }
+    Count(shared->status);
     Deliver(Outgoing{to, nullptr, std::move(shared), Clock::now()});
+  }
+
+  // The all-zero client id is no participant's GUID, the mistake of a zeroed
+  // struct: every client keyed so would take the reply, and under one cache
+  // entry one client's grasps went to another. Refused, never cached.
+  template <typename Reply>
+  void RefuseZeroClient(const char* kind, const Requester& to) {
+    Reply reply = MakeError<Reply>(ReplyStatus::kBadRequest,
+                                   "client_id is all zero: set it to the GUID of the participant that reads "
+                                   "the replies (Cyclone: dds_get_guid), which keys them");
+    LogRefusal(kind, to, reply.status, reply.message);
+    Count(reply.status);
+    reply_instances_.Expect(to.client);  // Write() calls Done()
+    auto shared = std::make_shared<const Reply>(std::move(reply));
+    if constexpr (std::is_same_v<Reply, PlanReply>) {
+      Deliver(Outgoing{to, std::move(shared), nullptr, Clock::now()});
+    } else {
+      Deliver(Outgoing{to, nullptr, std::move(shared), Clock::now()});
+    }
   }
 
   // A reply whose client id a newer participant has used since (a client

@@ -191,13 +191,16 @@ class RawObjectClient : public RawEndpoints<graspd_ObjectRequest, graspd_ObjectR
     const wire::ObjectRequestEncoder encoder(participant_.guid(), request_id, call);
     writer_.Write(encoder.sample());
   }
-  // The next reply to `request_id`, or one with status kInternalError and message "timeout".
-  ObjectReply Receive(std::uint64_t request_id) {
+  void Send(const graspd_ObjectRequest& sample) const { writer_.Write(sample); }
+  // The next reply to `request_id` under `client` (default: this participant's
+  // GUID), or one with status kInternalError and message "timeout".
+  ObjectReply Receive(std::uint64_t request_id, std::optional<Id16> client = std::nullopt) {
+    const Id16 key = client.value_or(participant_.guid());
     const auto deadline = std::chrono::steady_clock::now() + kCallTimeout;
     while (std::chrono::steady_clock::now() < deadline) {
       const dds::LoanedSamples<graspd_ObjectReply> samples = reader_.Take();
       for (int i = 0; i < samples.size(); ++i) {
-        if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == participant_.guid() &&
+        if (samples.info(i).valid_data && wire::ToId16(samples[i].client_id) == key &&
             samples[i].request_id == request_id) {
           return wire::DecodeObjectReply(samples[i]);
         }
@@ -492,6 +495,42 @@ TEST_F(GraspdServiceTest, AClientIdThatIsNotAParticipantGuidIsAnsweredOnceItsRea
   raw.Send(encoder.sample());
   const PlanReply reply = raw.Receive(7, other);
   EXPECT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+}
+
+// The all-zero client id (a zeroed struct) is refused, for plans and object
+// requests alike, and never cached: two such clients used to share one cache
+// entry and take each other's grasps.
+TEST_F(GraspdServiceTest, AnAllZeroClientIdIsRefused) {
+  StartService();
+  RawClient raw(domain_);
+  const Id16 zero{};
+  for (const std::uint64_t id : {1u, 1u}) {  // twice: a retry is refused again, not answered from a cache
+    const wire::PlanRequestEncoder encoder(zero, id, SphereCall());
+    raw.Send(encoder.sample());
+    const PlanReply reply = raw.Receive(id, zero);
+    EXPECT_EQ(reply.status, ReplyStatus::kBadRequest) << reply.message;
+    EXPECT_NE(reply.message.find("client_id is all zero"), std::string::npos) << reply.message;
+    EXPECT_TRUE(reply.result.grasps.empty());
+  }
+  RawObjectClient objects(domain_);
+  ObjectCall load;
+  load.operation = ObjectCall::Operation::kLoadPrimitive;
+  load.name = "zero_box";
+  load.source = "box:x=0.1,y=0.1,z=0.1";
+  const wire::ObjectRequestEncoder load_request(zero, 2, load);
+  objects.Send(load_request.sample());
+  const ObjectReply object_reply = objects.Receive(2, zero);
+  EXPECT_EQ(object_reply.status, ReplyStatus::kBadRequest) << object_reply.message;
+  EXPECT_NE(object_reply.message.find("client_id is all zero"), std::string::npos) << object_reply.message;
+  // Nothing was loaded, and the same requests under a real id are served.
+  const wire::PlanRequestEncoder own(raw.id(), 1, SphereCall());
+  raw.Send(own.sample());
+  const PlanReply good = raw.Receive(1);
+  EXPECT_EQ(good.status, ReplyStatus::kOk) << good.message;
+  EXPECT_FALSE(good.result.grasps.empty());
+  objects.Send(2, load);
+  const ObjectReply loaded = objects.Receive(2);
+  EXPECT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
 }
 
 // A client restarted with the same client id, within the old participant's
