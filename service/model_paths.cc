@@ -67,20 +67,16 @@ std::vector<fs::path> ListMeshFiles(const fs::path& folder) {
 
 ModelFolder ListModelFolder(const fs::path& folder) {
   ModelFolder out;
-  std::map<std::string, fs::path> by_stem;
+  std::map<std::string, std::size_t> by_stem;  // name -> index into out.stems
   for (const fs::path& file : ListFiles(folder)) {
     if (!IsMeshFile(file)) {
       out.skipped.push_back("skipped '" + file.string() + "': not a mesh format graspd reads");
       continue;
     }
     const std::string stem = file.stem().string();
-    const auto [it, inserted] = by_stem.try_emplace(stem, file);
-    if (!inserted) {
-      out.skipped.push_back("skipped '" + file.string() + "': object '" + stem + "' is loaded from '" +
-                            it->second.filename().string() + "'");
-      continue;
-    }
-    out.meshes.push_back(file);
+    const auto [it, inserted] = by_stem.try_emplace(stem, out.stems.size());
+    if (inserted) out.stems.push_back(ModelFolder::Stem{stem, {}});
+    out.stems[it->second].files.push_back(file);
   }
   return out;
 }

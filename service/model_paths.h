@@ -22,11 +22,16 @@ bool IsMeshFile(const std::filesystem::path& path);
 /// `folder` is not a readable directory.
 std::vector<std::filesystem::path> ListMeshFiles(const std::filesystem::path& folder);
 
-/// What graspd loads from a models folder: one mesh file per stem (the object's
-/// name), the first in sorted order, and a line for each regular file skipped
-/// (not a mesh format, or a stem already taken), naming it.
+/// What graspd loads from a models folder: per stem (the object's name), its mesh
+/// files in sorted order, of which the first that loads is the object (a broken
+/// `mug.dae` does not hide a good `mug.stl`); and a line for each regular file
+/// skipped as not a mesh format, naming it.
 struct ModelFolder {
-  std::vector<std::filesystem::path> meshes;
+  struct Stem {
+    std::string name;
+    std::vector<std::filesystem::path> files;  // sorted, never empty
+  };
+  std::vector<Stem> stems;  // sorted by their first file
   std::vector<std::string> skipped;
 };
 /// @throws std::invalid_argument as ListMeshFiles.

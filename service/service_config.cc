@@ -303,27 +303,48 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
     const ModelFolder listing = ListModelFolder(folder);
     // File names are anyone's: control characters in them are shown, not written.
     for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << EscapeControls(line) << "\n";
-    for (const fs::path& file : listing.meshes) {
-      if (cancelled()) return;
-      const std::string name = file.stem().string();
+    for (const ModelFolder::Stem& stem : listing.stems) {
+      const std::string& name = stem.name;
       if (const auto it = from_folders.find(name); it != from_folders.end()) {
-        std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': object '"
-                  << EscapeControls(name) << "' is already loaded from '" << EscapeControls(it->second) << "'\n";
+        for (const fs::path& file : stem.files) {
+          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': object '"
+                    << EscapeControls(name) << "' is already loaded from '" << EscapeControls(it->second) << "'\n";
+        }
         continue;
       }
       try {
         CheckObjectName(name);  // before the parse, which a bad name would waste
-        // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
-        service.AddObject(name,
-                          LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
-                                            name, config.service.mesh_sandbox, cancel),
-                          CatalogueSource(file, root));
-        from_folders.emplace(name, file.string());
-      } catch (const MeshParseCancelled&) {
-        return;
       } catch (const std::exception& e) {
-        std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': " << EscapeControls(e.what())
-                  << "\n";
+        for (const fs::path& file : stem.files) {
+          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': "
+                    << EscapeControls(e.what()) << "\n";
+        }
+        continue;
+      }
+      // The stem's files in order until one loads; those after it are named.
+      for (const fs::path& file : stem.files) {
+        if (cancelled()) return;
+        if (const auto it = from_folders.find(name); it != from_folders.end()) {
+          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': object '"
+                    << EscapeControls(name) << "' is loaded from '"
+                    << EscapeControls(fs::path(it->second).filename().string()) << "'\n";
+          continue;
+        }
+        try {
+          // Whatever lies in a models folder is parsed in the sandbox, as uploads are.
+          service.AddObject(name,
+                            LoadMeshSandboxed(MeshSource::FromFile(file.string()), config.models_unit, sampling,
+                                              name, config.service.mesh_sandbox, cancel),
+                            CatalogueSource(file, root));
+          from_folders.emplace(name, file.string());
+        } catch (const MeshParseCancelled&) {
+          return;
+        } catch (const std::exception& e) {
+          const bool more = file != stem.files.back();
+          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': " << EscapeControls(e.what())
+                    << (more ? " (trying the next file of stem '" + EscapeControls(name) + "')" : std::string())
+                    << "\n";
+        }
       }
     }
   }

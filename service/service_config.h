@@ -21,7 +21,7 @@
 //                "max_top_k": 64, "max_mesh_bytes": 16777216, "max_objects": 256}
 //   }
 // Command-line options override the file. --models DIR loads every file in DIR
-// that assimp reads (ListModelFolder: name = file stem, the first of a stem) and
+// that assimp reads (ListModelFolder: name = file stem, the first of a stem that loads) and
 // makes DIR the model root unless the file set one.
 
 #include <atomic>

@@ -631,6 +631,36 @@ TEST_F(GraspdTest, AModelsFileWhoseNameForgesALogLineIsSkippedAndShownEscaped) {
   EXPECT_EQ(log.find("\ngraspd: forged"), std::string::npos) << log;
 }
 
+// A broken file does not hide a good one of the same stem: the stem's files are
+// tried in sorted order until one loads (mug.dae used to be taken for mug, fail,
+// and leave no mug, with mug.stl named as skipped for it).
+TEST_F(GraspdTest, AModelsStemWhoseFirstFileIsBrokenLoadsTheNext) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.path() / "models");
+  dir.Write("models/mug.dae", std::string("<COLLADA broken"));
+  dir.Write("models/mug.stl", CubeStl(0.1));
+  dir.Write("models/plate.obj", CubeStl(0.1));  // STL bytes: fails, with no other file
+  const auto graspd = StartGraspd(domain_, {"--models", (dir.path() / "models").string()});
+  Client client(OptionsFor(domain_));
+  const std::vector<ObjectInfo> objects = WaitForObjects(client, {"mug"}, kStartTimeout);
+  const ObjectInfo* mug = Find(objects, "mug");
+  ASSERT_NE(mug, nullptr) << graspd->Log();
+  EXPECT_EQ(std::filesystem::path(mug->report.source).filename(), "mug.stl") << mug->report.source;
+  EXPECT_GT(mug->report.triangles, 0);
+  std::string log = graspd->Log();
+  for (const Clock::time_point start = Clock::now();
+       log.find("serving on DDS domain") == std::string::npos && Clock::now() - start < kStartTimeout;
+       log = graspd->Log()) {
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  EXPECT_EQ(client.Objects(kCallTimeout).size(), 1u) << log;
+  EXPECT_NE(log.find("mug.dae': "), std::string::npos) << log;
+  EXPECT_NE(log.find("(trying the next file of stem 'mug')"), std::string::npos) << log;
+  EXPECT_EQ(log.find("is loaded from 'mug.dae'"), std::string::npos) << log;
+  EXPECT_NE(log.find("plate.obj': "), std::string::npos) << log;
+  EXPECT_EQ(log.find("next file of stem 'plate'"), std::string::npos) << log;
+}
+
 // A mesh named by --object goes through the sandbox too (it used to be parsed
 // in graspd, where a hanging file held start-up until a second signal).
 TEST_F(GraspdTest, SigtermDuringAnObjectOptionParseStopsAtOnce) {

@@ -99,21 +99,28 @@ TEST_F(ModelRoot, ListsMeshFilesOnly) {
 }
 
 // Every format assimp reads is a mesh file (as for load --file), motion capture
-// is not; each file skipped is named once, and one object per stem is kept.
-TEST_F(ModelRoot, ModelFolderKeepsTheFirstFileOfAStemAndNamesEverySkippedFile) {
+// is not; each file that is not is named once, and a stem's files are kept in
+// sorted order (the first that loads is the object).
+TEST_F(ModelRoot, ModelFolderGroupsAStemsFilesInOrderAndNamesEverySkippedFile) {
   for (const char* file : {"house.blend", "ship.x", "plant.ifc", "knight.md2", "part.amf", "walk.bvh",
                            "fence.csm", "notes.txt", "box.obj", "box.OBJ", "box.off"}) {
     std::ofstream(root() / file) << "x";
   }
   const ModelFolder folder = ListModelFolder(root());
   std::vector<std::string> names;
-  for (const fs::path& f : folder.meshes) names.push_back(f.filename().string());
-  EXPECT_EQ(names, (std::vector<std::string>{"box.OBJ", "house.blend", "knight.md2", "link.stl", "part.amf",
-                                             "plant.ifc", "ship.x"}));
+  for (const ModelFolder::Stem& stem : folder.stems) {
+    std::string line = stem.name + ":";
+    for (const fs::path& f : stem.files) {
+      line += ' ';
+      line += f.filename().string();
+    }
+    names.push_back(line);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"box: box.OBJ box.obj box.off", "house: house.blend",
+                                             "knight: knight.md2", "link: link.stl", "part: part.amf",
+                                             "plant: plant.ifc", "ship: ship.x"}));
   const std::string r = root().string();
   EXPECT_EQ(folder.skipped, (std::vector<std::string>{
-                                "skipped '" + r + "/box.obj': object 'box' is loaded from 'box.OBJ'",
-                                "skipped '" + r + "/box.off': object 'box' is loaded from 'box.OBJ'",
                                 "skipped '" + r + "/fence.csm': not a mesh format graspd reads",
                                 "skipped '" + r + "/notes.txt': not a mesh format graspd reads",
                                 "skipped '" + r + "/walk.bvh': not a mesh format graspd reads"}));
@@ -713,9 +720,10 @@ TEST(GraspdConfigTest, ShippedExampleLoadsAsShipped) {
   ASSERT_EQ(config.model_folders.size(), 1u);
   const ModelFolder folder = ListModelFolder(config.model_folders[0]);
   for (const std::string& line : folder.skipped) ADD_FAILURE() << line;
-  ASSERT_EQ(folder.meshes.size(), 1u);
-  EXPECT_EQ(folder.meshes[0].filename(), "block.obj");
-  const auto block = ObjectModel::LoadMesh(folder.meshes[0].string(), config.models_unit, sampling, "block");
+  ASSERT_EQ(folder.stems.size(), 1u);
+  ASSERT_EQ(folder.stems[0].files.size(), 1u);
+  EXPECT_EQ(folder.stems[0].files[0].filename(), "block.obj");
+  const auto block = ObjectModel::LoadMesh(folder.stems[0].files[0].string(), config.models_unit, sampling, "block");
   const ObjectReport& report = block->report();
   EXPECT_TRUE(report.watertight);
   for (const std::string& warning : report.warnings) ADD_FAILURE() << "block.obj: " << warning;
