@@ -1159,6 +1159,48 @@ TEST(PlannerTest, CheapRejectionIsNecessary) {
   EXPECT_TRUE(internal::IsCheaplyNotForceClosure(Grasp(same)));
 }
 
+// The search's pacing: a timed bound that measured a preemption (milliseconds
+// for a microsecond's work) used to stand for every set found, and a 1 s search
+// stopped after 16 ms. Such a sample counts for at most kMaxRatio times the
+// fastest timed before it; the first only sets the fastest.
+TEST(PlannerTest, BoundCostEstimateIsNotMovedByOnePreemptedSample) {
+  constexpr std::int64_t kRatio = internal::BoundCostEstimate::kMaxRatio;
+  internal::BoundCostEstimate estimate;
+  EXPECT_EQ(estimate.count(), 0);
+  EXPECT_EQ(estimate.mean_ns(), 0.0);
+  estimate.Add(600);  // the first: nothing to compare it to
+  EXPECT_EQ(estimate.count(), 0);
+  estimate.Add(500);
+  estimate.Add(700);
+  EXPECT_EQ(estimate.count(), 2);
+  EXPECT_DOUBLE_EQ(estimate.mean_ns(), 600.0);
+  estimate.Add(5'000'000);  // preempted: counts as kRatio x the fastest (500)
+  EXPECT_DOUBLE_EQ(estimate.mean_ns(), (500.0 + 700.0 + kRatio * 500.0) / 3.0);
+  // A preempted first sample is no worse: the next one is its own.
+  internal::BoundCostEstimate late;
+  late.Add(3'000'000);
+  late.Add(400);
+  EXPECT_DOUBLE_EQ(late.mean_ns(), 400.0);
+  late.Add(-5);  // a clock that went back counts as 1 ns, never below
+  EXPECT_EQ(late.count(), 2);
+  EXPECT_GE(late.mean_ns(), 0.5);
+
+  // Threads adding at once lose no sample, and the cap holds for each.
+  internal::BoundCostEstimate shared;
+  shared.Add(1000);
+  constexpr int kThreads = 4, kEach = 20000;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&shared, t] {
+      for (int i = 0; i < kEach; ++i) shared.Add(i % 100 == 0 ? 1'000'000 + t : 1000 + (i % 7));
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(shared.count(), kThreads * kEach);
+  EXPECT_LE(shared.mean_ns(), 1006.0 + kRatio * 1000.0 / 100.0 + 1.0);
+  EXPECT_GE(shared.mean_ns(), 1000.0);
+}
+
 // The cheap bound must never be below the solver's epsilon, with exact or
 // linearised cones, and must not be useless either.
 TEST(PlannerTest, EpsilonUpperBoundBoundsEpsilon) {

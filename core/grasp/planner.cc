@@ -451,8 +451,7 @@ struct SearchInput {
 struct SearchProgress {
   std::atomic<std::int64_t> drawn{0};
   std::atomic<std::int64_t> found{0};
-  std::atomic<std::int64_t> bounds_timed{0};
-  std::atomic<std::int64_t> bound_ns{0};
+  internal::BoundCostEstimate bound_cost;
   int threads{1};  // of the search, and so of the first-bounds pass
 };
 
@@ -474,11 +473,9 @@ bool SearchBudgetSpent(double budget_ms, Clock::time_point start, Clock::time_po
   const double elapsed_ms = MsSince(start);
   const std::int64_t drawn = progress.drawn.load(std::memory_order_relaxed);
   const std::int64_t found = progress.found.load(std::memory_order_relaxed);
-  const std::int64_t timed = progress.bounds_timed.load(std::memory_order_relaxed);
   double bounds_ms = 0.0;
-  if (timed > 0) {
-    const double per_bound_ms = 1e-6 * static_cast<double>(progress.bound_ns.load(std::memory_order_relaxed)) /
-                                static_cast<double>(timed);
+  if (progress.bound_cost.count() > 0) {
+    const double per_bound_ms = 1e-6 * progress.bound_cost.mean_ns();
     bounds_ms = per_bound_ms * static_cast<double>(found) / progress.threads;
   } else if (drawn > 0) {
     bounds_ms = kBoundCostPerDrawnSetCost * MsSince(search_start) * static_cast<double>(found) / static_cast<double>(drawn);
@@ -634,9 +631,8 @@ void SearchWorker(const SearchInput& in, ForceClosureSolver* solver,
         const Clock::time_point bound_start = Clock::now();
         internal::UpperBoundSearch bound;
         internal::StartEpsilonUpperBound(grasp, in.length, kBoundStarts, &bound);
-        const std::int64_t ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - bound_start).count();
-        progress->bound_ns.fetch_add(ns, std::memory_order_relaxed);
-        progress->bounds_timed.fetch_add(1, std::memory_order_relaxed);
+        progress->bound_cost.Add(
+            std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - bound_start).count());
       }
     }
     progress->drawn.fetch_add(end - begin, std::memory_order_relaxed);
@@ -1182,6 +1178,22 @@ double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, i
   StartEpsilonUpperBound(grasp, characteristic_length, starts, &search);
   return ContinueEpsilonUpperBound(grasp, characteristic_length, iterations, stop_below,
                                    std::numeric_limits<int>::max(), &search);
+}
+
+void BoundCostEstimate::Add(std::int64_t ns) {
+  ns = std::max<std::int64_t>(ns, 1);
+  std::int64_t fastest = fastest_ns_.load(std::memory_order_relaxed);
+  while ((fastest == 0 || ns < fastest) &&
+         !fastest_ns_.compare_exchange_weak(fastest, ns, std::memory_order_relaxed)) {
+  }
+  if (fastest == 0) return;  // the first: only the fastest so far
+  sum_ns_.fetch_add(std::min(ns, kMaxRatio * fastest), std::memory_order_relaxed);
+  counted_.fetch_add(1, std::memory_order_relaxed);
+}
+
+double BoundCostEstimate::mean_ns() const {
+  const std::int64_t n = count();
+  return n > 0 ? static_cast<double>(sum_ns_.load(std::memory_order_relaxed)) / static_cast<double>(n) : 0.0;
 }
 
 }  // namespace internal

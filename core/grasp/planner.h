@@ -382,5 +382,31 @@ double ContinueEpsilonUpperBound(const Grasp& grasp, double characteristic_lengt
                                  int iterations, double stop_below, int max_steps,
                                  UpperBoundSearch* search);
 
+/// The search's running estimate of what one first bound costs, from bounds it
+/// times (one per 64 sets found) on any of its threads. A thread
+/// preempted while timing measures the scheduler, milliseconds for a bound of
+/// about a microsecond, and the estimate stands for every set found: one such
+/// sample ended a 1 s search after 16 ms (9,000 sets instead of 300,000). So a
+/// sample counts for at most kMaxRatio times the fastest timed before it, and the
+/// first, with nothing to compare it to, only sets that fastest. Thread-safe.
+class BoundCostEstimate {
+ public:
+  // Measured on the paper's sphere: ~0.45 us fastest, ~0.6 us mean, and about 5
+  // in 4000 above 16x (17 us to 0.3 ms: interrupts and preemptions, not bounds).
+  static constexpr std::int64_t kMaxRatio = 16;
+
+  /// Adds a bound timed at `ns` nanoseconds (clamped to >= 1).
+  void Add(std::int64_t ns);
+  /// Samples counted (the first one timed is not).
+  std::int64_t count() const { return counted_.load(std::memory_order_relaxed); }
+  /// Mean of the counted samples, ns; 0 before any.
+  double mean_ns() const;
+
+ private:
+  std::atomic<std::int64_t> fastest_ns_{0};  // 0 before the first sample
+  std::atomic<std::int64_t> counted_{0};
+  std::atomic<std::int64_t> sum_ns_{0};
+};
+
 }  // namespace internal
 }  // namespace grasp

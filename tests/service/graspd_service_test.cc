@@ -470,9 +470,12 @@ TEST_F(GraspdServiceTest, RequestsWhoseInstanceIsDisposedOrUnregisteredAreAnswer
   PlanCall slow = SphereCall(1000000);
   slow.request.time_budget_ms = 1000;
   for (const std::uint64_t id : {1u, 2u}) {
+    // Idle first: a status from between reply 1's count and the end of its job
+    // reads in flight with one served, as if request 2 ran.
+    ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 0; }));
     const wire::PlanRequestEncoder encoder(raw.id(), id, slow);
     raw.Send(encoder.sample());
-    WaitForInFlight(static_cast<std::int64_t>(id) - 1);
+    ASSERT_NO_FATAL_FAILURE(WaitForInFlight(static_cast<std::int64_t>(id) - 1));
     id == 1 ? raw.Dispose(encoder.sample()) : raw.Unregister(encoder.sample());
     const PlanReply reply = raw.Receive(id);
     EXPECT_EQ(reply.status, ReplyStatus::kOk) << "request " << id << ": " << reply.message;
@@ -555,7 +558,7 @@ TEST_F(GraspdServiceTest, AClientIdReusedByANewParticipantIsANewClient) {
   slow.request.time_budget_ms = 500;
   const wire::PlanRequestEncoder slow_request(fixed, 2, slow);
   old_run.Send(slow_request.sample());
-  WaitForInFlight();
+  ASSERT_NO_FATAL_FAILURE(WaitForInFlight());
 
   RawClient new_run(domain_);  // the restart: the old participant still lives
   PlanCall five = SphereCall();
@@ -598,7 +601,7 @@ TEST_F(GraspdServiceTest, ClientsLeavingBeforeTheirReplyLeaveNoReplyInstance) {
     slow.request.time_budget_ms = 1000;  // seen running (the status comes every 100 ms)
     const wire::PlanRequestEncoder encoder(raw->id(), 1, slow);
     raw->Send(encoder.sample());
-    WaitForInFlight(round);
+    ASSERT_NO_FATAL_FAILURE(WaitForInFlight(round));
     raw.reset();  // leaves while its plan runs
     ASSERT_TRUE(WaitForStatus(client(), [&](const ServiceInfo& s) {
       return s.requests_served >= static_cast<std::uint64_t>(round + 1);
@@ -637,7 +640,7 @@ TEST_F(GraspdServiceTest, FullQueueAnswersBusyAtOnce) {
   slow.request.time_budget_ms = 1500;  // keeps the single worker busy
   std::vector<std::future<PlanReply>> replies;
   replies.push_back(client().PlanAsync(slow, kCallTimeout));
-  WaitForInFlight();
+  ASSERT_NO_FATAL_FAILURE(WaitForInFlight());
   slow.request.time_budget_ms = 100;
   for (int i = 0; i < 4; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
   // A full queue is found at once (the region checks, which scan every sample,
@@ -694,7 +697,7 @@ TEST_F(GraspdServiceTest, PlanFloodNeitherFillsNorStarvesTheObjectLane) {
   slow.request.time_budget_ms = 3000;
   std::vector<std::future<PlanReply>> plans;
   plans.push_back(client().PlanAsync(slow, kCallTimeout));
-  WaitForInFlight();
+  ASSERT_NO_FATAL_FAILURE(WaitForInFlight());
   for (int i = 0; i < 3; ++i) plans.push_back(client().PlanAsync(slow, kCallTimeout));  // 2 queued, 1 BUSY
   const ObjectReply load = client().LoadPrimitive("extra", "sphere:radius=0.04", kCallTimeout);
   EXPECT_EQ(load.status, ReplyStatus::kOk) << load.message;
@@ -719,7 +722,7 @@ TEST_F(GraspdServiceTest, DeadlinePassedInTheQueueIsReported) {
   PlanCall slow = SphereCall(1000000);
   slow.request.time_budget_ms = 1500;
   std::future<PlanReply> first = client().PlanAsync(slow, kCallTimeout);
-  WaitForInFlight();
+  ASSERT_NO_FATAL_FAILURE(WaitForInFlight());
   PlanCall hurried = SphereCall();
   hurried.deadline_ms = 50;
   const PlanReply late = client().Plan(hurried, kCallTimeout);
@@ -843,7 +846,7 @@ TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   slow.request.time_budget_ms = 8000;  // far longer than the test waits before stopping
   std::vector<std::future<PlanReply>> replies;
   replies.push_back(client().PlanAsync(slow, kCallTimeout));
-  WaitForInFlight();
+  ASSERT_NO_FATAL_FAILURE(WaitForInFlight());
   for (int i = 0; i < 3; ++i) replies.push_back(client().PlanAsync(slow, kCallTimeout));
   // Until the three are queued (the status counts them), so that the queued
   // path is the one tested; requests arriving later are answered alike.
