@@ -147,6 +147,10 @@ struct Outgoing {
   Clock::time_point since{};
 };
 
+// The reply to a request not started because its client left (nobody reads it;
+// the log shows it).
+constexpr const char* kLeftWhileQueued = "not started: the client left while the request waited in the queue";
+
 // Worker-pool lanes: object requests are queued apart from plans, so a flood of
 // plans neither delays them behind it nor fills their queue (BUSY).
 constexpr int kPlanLane = 0;
@@ -380,6 +384,15 @@ class ServiceImpl {
     if (reply_instances_.Left(client)) UnregisterClient(client);
   }
 
+  // Whether a queued request's client has gone (its request instance lost its
+  // writers, as when its participant ends) with no reply reader of it left: a
+  // graspctl that timed out behind long loads has exited, and its load, run
+  // anyway, put an object in the catalogue that the user was told had failed.
+  // (A client that only disposed its request, or closed one writer, still reads.)
+  bool LeftWhileQueued(const Requester& to, bool plan) {
+    return reply_instances_.Gone(to.client) && !ReaderMatched(to, plan);
+  }
+
   // A request addressed to another service (several on one domain) is theirs.
   bool ForAnotherService(const graspd_Id16& service_id) const {
     const Id16 target = wire::ToId16(service_id);
@@ -434,6 +447,10 @@ class ServiceImpl {
           received + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
       WorkerPool::Job job;
       job.run = [this, to, call, model, received, deadline] {
+        if (LeftWhileQueued(to, /*plan=*/true)) {
+          FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded, kLeftWhileQueued));
+          return;
+        }
         RunPlan(to, call, *model, received, deadline);
       };
       job.reject = [this, to] {
@@ -535,7 +552,13 @@ class ServiceImpl {
         return;
       }
       WorkerPool::Job job;
-      job.run = [this, to, call] { RunObject(to, call); };
+      job.run = [this, to, call] {
+        if (LeftWhileQueued(to, /*plan=*/false)) {
+          FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kDeadlineExceeded, kLeftWhileQueued));
+          return;
+        }
+        RunObject(to, call);
+      };
       job.reject = [this, to] {
         FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
       };
@@ -874,10 +897,11 @@ class ServiceImpl {
   // Whether a reply reader of the client is matched: the participant whose GUID
   // the client id is (as the contract asks), or else the participant of the
   // request's writer (clients that key by another id, e.g. their writer's GUID).
-  bool ReaderMatched(const Outgoing& o) {
-    dds::MatchedParticipants& matched = o.plan ? plan_matched_ : object_matched_;
+  bool ReaderMatched(const Outgoing& o) { return ReaderMatched(o.to, o.plan != nullptr); }
+  bool ReaderMatched(const Requester& to, bool plan) {
+    dds::MatchedParticipants& matched = plan ? plan_matched_ : object_matched_;
     try {
-      return matched.Contains(o.to.client) || (o.to.participant != Id16{} && matched.Contains(o.to.participant));
+      return matched.Contains(to.client) || (to.participant != Id16{} && matched.Contains(to.participant));
     } catch (const dds::DdsError& e) {
       Log(std::string("matching query failed: ") + e.what());
       return false;

@@ -153,9 +153,13 @@ int Fail(const char* verb, const std::string& status, const std::string& message
 }
 
 int TimedOut(const char* verb, milliseconds timeout, int domain, bool as_json) {
+  // graspd skips what is still queued once this client has gone, but a load it
+  // has started ends, and its object appears.
+  const std::string running =
+      std::string(verb) == "load" ? "; a load graspd had started may still complete: see graspctl objects" : "";
   return Fail(verb, "TIMEOUT",
               "no reply from graspd within " + std::to_string(timeout.count()) + " ms (DDS domain " +
-                  std::to_string(domain) + ")",
+                  std::to_string(domain) + ")" + running,
               as_json, 1);
 }
 

@@ -384,6 +384,7 @@ TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
   for (const std::vector<std::string>& verb :
        {std::vector<std::string>{"status"}, std::vector<std::string>{"objects"},
         std::vector<std::string>{"unload", "--name", "x"},
+        std::vector<std::string>{"load", "--name", "x", "--primitive", "sphere:radius=0.1"},
         std::vector<std::string>{"plan", "--object", "cylinder", "--mu", "0.5"}}) {
     std::vector<std::string> args = verb;
     args.insert(args.end(), {"--timeout-ms", "300"});
@@ -396,6 +397,8 @@ TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
     if (finds_services) {
       EXPECT_TRUE(Contains(r.err, " within 300 ms (none running there")) << r.err;
     }
+    // A load graspd started ends even when its client has gone.
+    EXPECT_EQ(Contains(r.err, "a load graspd had started may still complete"), verb[0] == "load") << r.err;
     // Scripts reading --json's stdout see the failure too.
     args.push_back("--json");
     const CommandResult j = Run(args);

@@ -836,6 +836,60 @@ TEST_F(GraspdServiceTest, SlowLoadsLeaveAWorkerToPlansAndShutdownKillsThem) {
   std::filesystem::remove(script);
 }
 
+// A client that leaves while its requests wait in the queue (graspctl timing
+// out behind long loads, then exiting) has them skipped when their turn comes:
+// its load used to run anyway and put an object in the catalogue that the user
+// had been told was not loaded.
+TEST_F(GraspdServiceTest, QueuedRequestsOfAClientThatLeftAreNotRun) {
+  const std::filesystem::path script =
+      std::filesystem::temp_directory_path() / ("graspd_slow_parser_" + std::to_string(::getpid()) + ".sh");
+  std::ofstream(script) << "#!/bin/sh\nsleep 3\nexit 3\n";  // a slow parse that then fails
+  std::filesystem::permissions(script, std::filesystem::perms::owner_all);
+  ServiceOptions options;
+  options.threads = 1;  // one plan worker, one object worker
+  options.mesh_sandbox.parser_path = script.string();
+  StartService(options);
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  const ServiceInfo before = FreshStatus(client());
+  PlanCall slow = SphereCall(1000000);
+  slow.request.time_budget_ms = 3000;
+  std::future<PlanReply> plan = client().PlanAsync(slow, kCallTimeout);
+  ObjectCall mesh;
+  mesh.operation = ObjectCall::Operation::kLoadMesh;
+  mesh.name = "slow";
+  mesh.format_hint = "stl";
+  mesh.mesh_bytes = "solid x\nendsolid x\n";
+  std::future<ObjectReply> load =
+      std::async(std::launch::async, [this, &mesh] { return client().Object(mesh, kCallTimeout); });
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 2; }))
+      << "the plan and the load did not start";
+  {
+    ClientOptions leaver_options;
+    leaver_options.domain_id = domain_;
+    Client leaver(leaver_options);
+    ASSERT_TRUE(leaver.WaitForService(kCallTimeout));
+    std::future<PlanReply> queued_plan = leaver.PlanAsync(SphereCall(), milliseconds(200));
+    EXPECT_THROW(leaver.LoadPrimitive("left_box", "box:x=0.1,y=0.1,z=0.1", milliseconds(200)), TimeoutError);
+    EXPECT_THROW(queued_plan.get(), TimeoutError);
+    ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) {
+      return s.in_flight == 2 && s.queue_depth == 2 && s.plan_queue_depth == 1;
+    })) << "the leaver's plan and load did not queue";
+  }  // the leaver's participant ends
+  ASSERT_EQ(plan.wait_for(kCallTimeout), std::future_status::ready);
+  EXPECT_EQ(plan.get().status, ReplyStatus::kOk);
+  ASSERT_EQ(load.wait_for(kCallTimeout), std::future_status::ready);
+  EXPECT_NE(load.get().status, ReplyStatus::kOk);  // the script's parse failed
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 0 && s.queue_depth == 0; }));
+  const ServiceInfo after = FreshStatus(client());
+  EXPECT_EQ(after.requests_served, before.requests_served + 1) << "the leaver's plan was run";
+  EXPECT_EQ(after.errors, before.errors + 3);  // the failed load, and the leaver's two skipped
+  for (const ObjectInfo& object : client().Objects(kCallTimeout)) {
+    EXPECT_NE(object.report.name, "left_box") << "the leaver's load was run";
+  }
+  EXPECT_EQ(client().LoadPrimitive("left_box", "box:x=0.1,y=0.1,z=0.1", kCallTimeout).status, ReplyStatus::kOk);
+  std::filesystem::remove(script);
+}
+
 TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   ServiceOptions options;
   options.threads = 1;
