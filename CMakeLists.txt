@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.22)
 # C is enabled because Cyclone's idlc emits C type support for the IDL.
-project(graspd VERSION 0.5.0 DESCRIPTION "Grasp-planning service for multi-fingered hands" LANGUAGES C CXX)
+project(graspd VERSION 0.6.0 DESCRIPTION "Grasp-planning service for multi-fingered hands" LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

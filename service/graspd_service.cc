@@ -242,6 +242,7 @@ class ServiceImpl {
         throw std::invalid_argument("name '" + name + "': the catalogue is full (limits.max_objects = " +
                                     std::to_string(options_.limits.max_objects) + ")");
       }
+      info.revision = ++loads_;
       const wire::ObjectInfoEncoder encoder(info);
       // Written under the lock so that DDS sees catalogue changes in map order.
       catalogue_writer_.Write(encoder.sample());
@@ -429,7 +430,8 @@ class ServiceImpl {
       PlanCall call = wire::DecodePlanRequest(sample);
       CheckObjectName(call.object, "object_name");
       const double deadline_ms = CheckPlanLimits(call);
-      std::shared_ptr<const ObjectModel> model = FindObject(call.object);
+      std::uint64_t revision = 0;
+      std::shared_ptr<const ObjectModel> model = FindObject(call.object, &revision);
       if (!model) {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kUnknownObject,
                                                     "object '" + call.object + "' is not in the catalogue"));
@@ -446,12 +448,12 @@ class ServiceImpl {
       const Clock::time_point deadline =
           received + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(deadline_ms));
       WorkerPool::Job job;
-      job.run = [this, to, call, model, received, deadline] {
+      job.run = [this, to, call, model, revision, received, deadline] {
         if (LeftWhileQueued(to, /*plan=*/true)) {
           FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded, kLeftWhileQueued));
           return;
         }
-        RunPlan(to, call, *model, received, deadline);
+        RunPlan(to, call, *model, revision, received, deadline);
       };
       job.reject = [this, to] {
         FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
@@ -623,7 +625,7 @@ class ServiceImpl {
 
   // ---- workers -------------------------------------------------------------------
 
-  void RunPlan(const Requester& to, const PlanCall& call, const ObjectModel& model,
+  void RunPlan(const Requester& to, const PlanCall& call, const ObjectModel& model, std::uint64_t revision,
                Clock::time_point received, Clock::time_point deadline) {
     PlanReply reply;
     const Clock::time_point start = Clock::now();
@@ -675,6 +677,9 @@ class ServiceImpl {
                           FormatSetsDrawn(reply.result.stats, request.max_sets) + " with no force-closure grasp found";
         } else {
           reply.status = ReplyStatus::kOk;
+          reply.object.revision = revision;
+          reply.object.p_OCentroid = model.report().p_OCentroid;
+          reply.object.characteristic_length = model.report().characteristic_length;
         }
       } catch (const std::invalid_argument& e) {
         reply = MakeError<PlanReply>(ReplyStatus::kBadRequest, e.what());
@@ -775,10 +780,12 @@ class ServiceImpl {
     return reply;
   }
 
-  std::shared_ptr<const ObjectModel> FindObject(const std::string& name) const {
+  std::shared_ptr<const ObjectModel> FindObject(const std::string& name, std::uint64_t* revision = nullptr) const {
     std::shared_lock<std::shared_mutex> lock(catalogue_mutex_);
     const auto it = catalogue_.find(name);
-    return it == catalogue_.end() ? nullptr : it->second.model;
+    if (it == catalogue_.end()) return nullptr;
+    if (revision != nullptr) *revision = it->second.info.revision;
+    return it->second.model;
   }
 
   // ---- replies -------------------------------------------------------------------
@@ -1080,6 +1087,7 @@ class ServiceImpl {
 
   mutable std::shared_mutex catalogue_mutex_;
   std::map<std::string, Entry> catalogue_;
+  std::uint64_t loads_{0};  // ObjectInfo::revision of the last load (under catalogue_mutex_)
   std::mutex status_mutex_;
 
   ReplyCache<PlanReply> plan_cache_;

@@ -57,10 +57,19 @@ struct PlanCall {
   SetLimit set_limit{SetLimit::kAsSet};
 };
 
+/// The catalogue object a plan ran on (graspd::PlannedObject): a name unloaded or
+/// reloaded while the plan ran names another object, or none, by then.
+struct PlannedObject {
+  std::uint64_t revision{0};  ///< ObjectInfo::revision of that object; 0 unless kOk
+  Eigen::Vector3d p_OCentroid{Eigen::Vector3d::Zero()};  ///< its centroid in O, metres
+  double characteristic_length{0};                       ///< its L, metres
+};
+
 struct PlanReply {
   ReplyStatus status{ReplyStatus::kInternalError};
   std::string message;  ///< empty on kOk, else names the field and value
   PlanResult result;    ///< grasps are empty unless kOk
+  PlannedObject object;  ///< what the grasps are on (kOk)
   double queue_ms{0};   ///< time waiting for a worker
   double service_ms{0}; ///< receipt to reply
   /// The service that answered (its participant GUID, as ServiceInfo::service_id),
@@ -90,6 +99,9 @@ struct ObjectInfo {
   Id16 service_id{};  ///< the service holding it
   ObjectReport report;
   int sample_count{0};
+  /// The service's count of loads when this one was made (from 1; 0: not known):
+  /// with service_id it tells one load of a name from another (PlanReply::object).
+  std::uint64_t revision{0};
 };
 
 struct ObjectReply {

@@ -291,6 +291,9 @@ PlanReplyEncoder::PlanReplyEncoder(const Id16& client_id, std::uint64_t request_
   ws.total_ms = st.total_ms;
   ws.queue_ms = reply.queue_ms;
   ws.service_ms = reply.service_ms;
+  sample_.planned_object.revision = reply.object.revision;
+  ToArray(reply.object.p_OCentroid, sample_.planned_object.p_OCentroid);
+  sample_.planned_object.characteristic_length = reply.object.characteristic_length;
 }
 
 PlanReply DecodePlanReply(const graspd_PlanReply& s) {
@@ -343,6 +346,9 @@ PlanReply DecodePlanReply(const graspd_PlanReply& s) {
   st.total_ms = ws.total_ms;
   reply.queue_ms = ws.queue_ms;
   reply.service_ms = ws.service_ms;
+  reply.object.revision = s.planned_object.revision;
+  reply.object.p_OCentroid = FromArray(s.planned_object.p_OCentroid);
+  reply.object.characteristic_length = s.planned_object.characteristic_length;
   return reply;
 }
 
@@ -367,6 +373,7 @@ ObjectInfoEncoder::ObjectInfoEncoder(const ObjectInfo& info) {
   ToArray(r.bbox_max_O, sample_.bbox_max_O);
   sample_.characteristic_length = r.characteristic_length;
   sample_.sample_count = info.sample_count;
+  sample_.revision = info.revision;
   const std::size_t n = std::min(r.warnings.size(), static_cast<std::size_t>(graspd_MAX_WARNINGS));
   warnings_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -386,6 +393,7 @@ ObjectInfo DecodeObjectInfo(const graspd_ObjectInfo& s) {
   ObjectReport& r = info.report;
   info.object_id = ToId16(s.object_id);
   info.service_id = ToId16(s.service_id);
+  info.revision = s.revision;
   r.name = ReadString(s.name, "name");
   r.source = ReadString(s.source, "source");
   r.kind = ReadString(s.kind, "kind");

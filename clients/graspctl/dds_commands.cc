@@ -192,6 +192,7 @@ json ObjectInfoToJson(const grasp::ObjectInfo& info) {
   j["object_id"] = grasp::dds::ToHex(info.object_id);
   j["service_id"] = grasp::dds::ToHex(info.service_id);
   j["sample_count"] = info.sample_count;
+  j["revision"] = info.revision;
   return j;
 }
 
@@ -319,17 +320,30 @@ int RunPlanOnline(Args args) {
 
   // The object's report comes from the catalogue, as plan --local prints its own:
   // the entry of the service that answered (with several services on a domain,
-  // one name may be loaded on more than one).
+  // one name may be loaded on more than one) if it is still the object planned
+  // on. A name unloaded or reloaded while the plan ran is another object, or
+  // none: a reloaded name's report was shown for grasps on the old object. Then
+  // only the reply's centroid and L are known, and a warning says so.
   grasp::ObjectReport report;
   report.name = *object;
-  bool from_answering = false;
+  bool planned_entry = false;
   for (const grasp::ObjectInfo& info : client.Objects(std::min(left(), milliseconds(2000)))) {
-    if (info.report.name != *object || from_answering) continue;
+    const bool same_service = reply.service_id == grasp::Id16{} || info.service_id == reply.service_id;
+    if (info.report.name != *object || !same_service || info.revision != reply.object.revision) continue;
     report = info.report;
-    from_answering = reply.service_id != grasp::Id16{} && info.service_id == reply.service_id;
+    planned_entry = true;
+    break;
   }
+  if (!planned_entry) {
+    report.warnings.push_back("the catalogue no longer holds the object this plan ran on ('" + *object +
+                              "' was unloaded or reloaded meanwhile, or its entry was not received): "
+                              "only its centroid and L are shown, from the reply");
+  }
+  report.p_OCentroid = reply.object.p_OCentroid;  // the reply's own: right whatever the catalogue holds
+  report.characteristic_length = reply.object.characteristic_length;
   if (as_json) {
     json out = grasp::PlanResultToJson(reply.result, report);
+    out["object"]["revision"] = reply.object.revision;
     out["request"] = PlanRequestToJson(r);
     out["request"]["deadline_ms"] = call.deadline_ms;
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},

@@ -273,6 +273,32 @@ TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
   EXPECT_LT(waited_s, kSoonS);
 }
 
+// The report printed with a plan is the planned object's: a name reloaded while
+// the plan ran used to print the new object's report (a sphere's centroid and L
+// for grasps on a cylinder), which users take to re-check the grasps.
+TEST_F(GraspctlTest, APlanWhoseObjectIsReloadedMeanwhileShowsThePlannedObject) {
+  ASSERT_NO_FATAL_FAILURE(StartService());
+  ASSERT_EQ(Run({"load", "--name", "victim", "--primitive", "cylinder:radius=0.03,height=0.1"}).exit_code, 0);
+  ChildProcess plan({GraspctlPath(), "plan", "--object", "victim", "--mu", "0.5", "--candidates", "1000000",
+                     "--time-ms", "1500", "--top", "1", "--domain", std::to_string(domain_)},
+                    "graspctl_plan");
+  ASSERT_TRUE(PlanInFlight());
+  ASSERT_EQ(Run({"unload", "--name", "victim"}).exit_code, 0);
+  ASSERT_EQ(Run({"load", "--name", "victim", "--primitive", "sphere:radius=0.2"}).exit_code, 0);
+  const std::optional<int> status = plan.WaitExit(kStartTimeout);
+  ASSERT_TRUE(status.has_value()) << plan.Log();
+  ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << plan.Log();
+  const std::string log = plan.Log();
+  EXPECT_TRUE(Contains(log, "L 0.05831 m")) << log;  // the cylinder's, sqrt(0.03^2 + 0.05^2)
+  EXPECT_TRUE(Contains(log, "warning: the catalogue no longer holds the object this plan ran on")) << log;
+  // Unchanged, the entry's report is shown, with no warning.
+  const CommandResult now = Run({"plan", "--object", "victim", "--mu", "0.5", "--candidates", "1000", "--top", "1"});
+  ASSERT_EQ(now.exit_code, 0) << now.err;
+  EXPECT_TRUE(Contains(now.out, "object victim (sphere): centroid")) << now.out;
+  EXPECT_TRUE(Contains(now.out, "L 0.2 m")) << now.out;
+  EXPECT_FALSE(Contains(now.out, "no longer holds")) << now.out;
+}
+
 TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
   ASSERT_NO_FATAL_FAILURE(StartService());
   std::vector<std::string> args = {GraspctlPath(), "plan", "--object", "cylinder", "--mu", "0.5",

@@ -890,6 +890,55 @@ TEST_F(GraspdServiceTest, QueuedRequestsOfAClientThatLeftAreNotRun) {
   std::filesystem::remove(script);
 }
 
+// A plan says which object its grasps are on: a name unloaded and reloaded
+// while the plan ran is another object, with another revision, and a client
+// reading the catalogue then showed the new object's report for the old one's
+// grasps.
+TEST_F(GraspdServiceTest, APlanReplyNamesTheObjectItRanOn) {
+  constexpr double kLengthTol = 1e-12;
+  StartService();
+  ASSERT_TRUE(client().WaitForService(kCallTimeout));
+  const auto entry = [this](const std::string& name) {
+    for (const ObjectInfo& info : client().Objects(kCallTimeout)) {
+      if (info.report.name == name) return info;
+    }
+    return ObjectInfo{};
+  };
+  ASSERT_EQ(client().LoadPrimitive("victim", "cylinder:radius=0.03,height=0.1", kCallTimeout).status,
+            ReplyStatus::kOk);
+  const ObjectInfo cylinder = entry("victim");
+  ASSERT_GT(cylinder.revision, 0u);
+  EXPECT_NE(cylinder.revision, entry("ball").revision);
+  PlanCall slow = SphereCall(1000000);
+  slow.object = "victim";
+  slow.request.time_budget_ms = 1500;
+  // Idle first, so that the status seen next in flight is the plan's, not the load's.
+  ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 0; }));
+  const std::uint64_t served = FreshStatus(client()).requests_served;
+  std::future<PlanReply> plan = client().PlanAsync(slow, kCallTimeout);
+  ASSERT_NO_FATAL_FAILURE(WaitForInFlight(static_cast<std::int64_t>(served)));
+  ASSERT_EQ(client().Unload("victim", kCallTimeout).status, ReplyStatus::kOk);
+  ASSERT_EQ(client().LoadPrimitive("victim", "sphere:radius=0.2", kCallTimeout).status, ReplyStatus::kOk);
+  const ObjectInfo sphere = entry("victim");
+  EXPECT_GT(sphere.revision, cylinder.revision);
+  const PlanReply reply = plan.get();
+  ASSERT_EQ(reply.status, ReplyStatus::kOk) << reply.message;
+  EXPECT_EQ(reply.object.revision, cylinder.revision);
+  EXPECT_NEAR(reply.object.characteristic_length, cylinder.report.characteristic_length, kLengthTol);
+  EXPECT_EQ(reply.object.p_OCentroid, cylinder.report.p_OCentroid);
+  ASSERT_FALSE(reply.result.grasps.empty());
+  for (const PlannedContact& c : reply.result.grasps[0].contacts) {
+    EXPECT_LE(c.p_OC.norm(), cylinder.report.characteristic_length + kLengthTol) << "not on the cylinder";
+  }
+  // A plan now runs on the sphere, and says so.
+  PlanCall quick = SphereCall();
+  quick.object = "victim";
+  const PlanReply now = client().Plan(quick, kCallTimeout);
+  ASSERT_EQ(now.status, ReplyStatus::kOk) << now.message;
+  EXPECT_EQ(now.object.revision, sphere.revision);
+  EXPECT_NEAR(now.object.characteristic_length, 0.2, kLengthTol);
+}
+
 TEST_F(GraspdServiceTest, ShutdownAnswersEveryRequest) {
   ServiceOptions options;
   options.threads = 1;

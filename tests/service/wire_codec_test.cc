@@ -134,6 +134,9 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   in.result.stats.limit_cut = true;
   in.queue_ms = 3;
   in.service_ms = 20;
+  in.object.revision = 0x1234567890abcdefULL;
+  in.object.p_OCentroid = Eigen::Vector3d(0.01, -0.02, 0.03);
+  in.object.characteristic_length = 0.125;
   const PlanReplyEncoder encoder(SomeId(9), 5, in);
   const PlanReply out = DecodePlanReply(encoder.sample());
   EXPECT_EQ(out.status, in.status);
@@ -169,6 +172,9 @@ TEST(WireCodec, PlanReplyRoundTrips) {
   EXPECT_EQ(out.message, in.message);
   EXPECT_EQ(out.queue_ms, 3);
   EXPECT_EQ(out.service_ms, 20);
+  EXPECT_EQ(out.object.revision, in.object.revision);
+  EXPECT_EQ(out.object.p_OCentroid, in.object.p_OCentroid);
+  EXPECT_EQ(out.object.characteristic_length, 0.125);
 }
 
 TEST(WireCodec, LongMessagesAreCutAtTheBound) {
@@ -305,6 +311,7 @@ TEST(WireCodec, ObjectInfoRoundTripsWithWarnings) {
   in.report.p_OCentroid = Eigen::Vector3d(0.01, 0.02, 0.03);
   in.report.warnings = {"open mesh: 4 boundary edges", std::string(2000, 'w')};
   in.sample_count = 5000;
+  in.revision = 77;
   const ObjectInfoEncoder encoder(in);
   const ObjectInfo out = DecodeObjectInfo(encoder.sample());
   EXPECT_EQ(out.object_id, in.object_id);
@@ -318,6 +325,7 @@ TEST(WireCodec, ObjectInfoRoundTripsWithWarnings) {
   EXPECT_EQ(out.report.warnings[0], in.report.warnings[0]);
   EXPECT_EQ(out.report.warnings[1].size(), static_cast<std::size_t>(graspd_MAX_MESSAGE_LENGTH));
   EXPECT_EQ(out.sample_count, 5000);
+  EXPECT_EQ(out.revision, 77u);
 }
 
 TEST(WireCodec, ObjectRequestCarriesMeshBytesAndChecksTheUnit) {
