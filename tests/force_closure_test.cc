@@ -931,4 +931,42 @@ TEST(ForceClosureSolverTest, MovedSolverKeepsWorking) {
 }
 
 }  // namespace
+// The README states where a pyramid's edges lie, so that users can rebuild the
+// same polytope: checked against that text, written out independently here
+// (ties of |n_i| included: y before z before x).
+TEST(WrenchSpaceTest, PyramidEdgesFollowTheDocumentedRule) {
+  constexpr double kTol = 1e-14;
+  constexpr int kEdges = 5;
+  constexpr double kMu = 0.4;
+  const std::vector<Eigen::Vector3d> normals = {
+      Eigen::Vector3d(0, 0, 1),  Eigen::Vector3d(1, 0, 0),      Eigen::Vector3d(0, -1, 0),
+      Eigen::Vector3d(0.6, 0.8, 0), Eigen::Vector3d(1, 1, 1).normalized(), Eigen::Vector3d(-0.2, 0.3, -0.9).normalized()};
+  std::vector<Contact> contacts;
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    contacts.push_back(MakeContact(Eigen::Vector3d(0.1 * static_cast<double>(i), 0.0, 0.0), normals[i], kMu));
+  }
+  const Grasp grasp(contacts);
+  internal::WrenchSpace ws;
+  internal::BuildWrenchSpace(grasp, kEdges, 1.0, 0.0, &ws);
+  const double t = std::atan(kMu);
+  for (std::size_t i = 0; i < normals.size(); ++i) {
+    const Eigen::Vector3d& n = normals[i];
+    const Eigen::Vector3d m = n.cwiseAbs();
+    // The axis of smallest |n_i|, y before z before x on ties.
+    Eigen::Vector3d a = Eigen::Vector3d::UnitX();
+    if (m.y() <= m.z() && m.y() <= m.x()) {
+      a = Eigen::Vector3d::UnitY();
+    } else if (m.z() <= m.x()) {
+      a = Eigen::Vector3d::UnitZ();
+    }
+    const Eigen::Vector3d e1 = n.cross(a).normalized();
+    const Eigen::Vector3d e2 = n.cross(e1);
+    for (int k = 0; k < kEdges; ++k) {
+      const double phi = 2.0 * std::acos(-1.0) * k / kEdges;
+      const Eigen::Vector3d expected = std::cos(t) * n + std::sin(t) * (std::cos(phi) * e1 + std::sin(phi) * e2);
+      EXPECT_LT((ws.EdgeForce(static_cast<int>(i), k) - expected).norm(), kTol) << "normal " << i << ", edge " << k;
+    }
+  }
+}
+
 }  // namespace grasp
