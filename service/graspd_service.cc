@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
+#include <malloc.h>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -551,6 +552,7 @@ class ServiceImpl {
         // Quick (no parse, nothing that blocks): answered here, so that an unload
         // never waits behind loads holding the object lane's workers.
         FinishObject(to, Unload(call.name));
+        ReleaseFreedMemory();
         return;
       }
       WorkerPool::Job job;
@@ -756,7 +758,15 @@ class ServiceImpl {
       reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
     }
     FinishObject(to, std::move(reply));
+    ReleaseFreedMemory();  // the request's mesh bytes and the parse's buffers
   }
+
+  // Gives freed memory back to the system. graspd keeps freed blocks in the
+  // process (see main: plans would page-fault their tables in afresh), and the
+  // buffers of mesh uploads (up to 16 MiB each, several copies) stayed with it:
+  // 404 MB resident after three 16 MiB uploads were unloaded, against 12 MB at
+  // start. Loads and unloads are rare next to plans, so plans pay little.
+  static void ReleaseFreedMemory() { malloc_trim(0); }
 
   ObjectReply Unload(const std::string& name) {
     ObjectReply reply;

@@ -31,6 +31,12 @@ fs::path ResolveUnderRoot(const fs::path& root, const std::string& requested) {
   // a path out of the root gets one answer whether or not it exists: a client
   // cannot probe the host's files...
   const fs::path lexical = joined.lexically_normal();
+  const auto same = [](const fs::path& a, const fs::path& b) {
+    return a.lexically_normal().lexically_relative(b.lexically_normal()) == ".";
+  };
+  if (same(lexical, canonical_root) || same(lexical, root)) {
+    throw std::invalid_argument("source '" + requested + "' is the model root itself, not a file under it");
+  }
   if (!under(canonical_root, lexical) && !under(root.lexically_normal(), lexical)) throw outside;
   const fs::path target = fs::canonical(joined, ec);
   if (ec) throw std::invalid_argument("source '" + requested + "': no such file under the model root");

@@ -6,6 +6,8 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -907,6 +909,79 @@ TEST_F(GraspdTest, CatalogueLateJoinerSeesTheObjects) {
   Client later(OptionsFor(domain_));
   ASSERT_TRUE(later.WaitForService(kStartTimeout));
   EXPECT_EQ(Names(later.Objects(kStartTimeout)), (std::vector<std::string>{"cylinder", "sphere"}));
+}
+
+// A binary STL of the cube [0, size]^3 with each face cut into k x k squares
+// (12 k^2 triangles, 50 bytes each), wound outward and watertight.
+std::string GridCubeStl(double size, int k) {
+  struct Face {
+    Eigen::Vector3d origin, u, v;  // u x v points out
+  };
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX(), y = Eigen::Vector3d::UnitY(), z = Eigen::Vector3d::UnitZ();
+  const Face faces[6] = {{Eigen::Vector3d::Zero(), y, x}, {size * z, x, y},       {Eigen::Vector3d::Zero(), x, z},
+                         {size * y, z, x},               {Eigen::Vector3d::Zero(), z, y}, {size * x, y, z}};
+  std::string stl(80, ' ');
+  const std::uint32_t count = 12u * static_cast<std::uint32_t>(k * k);
+  stl.append(reinterpret_cast<const char*>(&count), 4);
+  const auto put = [&stl](const Eigen::Vector3d& p) {
+    for (int a = 0; a < 3; ++a) {
+      const float f = static_cast<float>(p[a]);
+      stl.append(reinterpret_cast<const char*>(&f), 4);
+    }
+  };
+  for (const Face& f : faces) {
+    const auto at = [&](int i, int j) -> Eigen::Vector3d {
+      return f.origin + (size * i / k) * f.u + (size * j / k) * f.v;
+    };
+    for (int i = 0; i < k; ++i) {
+      for (int j = 0; j < k; ++j) {
+        for (const std::array<Eigen::Vector3d, 3>& t :
+             {std::array<Eigen::Vector3d, 3>{at(i, j), at(i + 1, j), at(i + 1, j + 1)},
+              std::array<Eigen::Vector3d, 3>{at(i, j), at(i + 1, j + 1), at(i, j + 1)}}) {
+          put(f.u.cross(f.v));
+          for (const Eigen::Vector3d& p : t) put(p);
+          stl.append(2, '\0');
+        }
+      }
+    }
+  }
+  return stl;
+}
+
+// Resident memory of `pid`, kB (0 if unreadable).
+long ResidentKb(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  }
+  return 0;
+}
+
+// graspd keeps freed memory for its plans' sake, and the buffers of mesh uploads
+// used to stay with it: 404 MB resident after three 16 MiB uploads had been
+// unloaded, against 12 MB at start. Unloading now gives memory back.
+TEST_F(GraspdTest, UnloadingUploadsGivesTheirMemoryBack) {
+  const auto graspd = StartWithDemoObjects();
+  Client client(OptionsFor(domain_));
+  ASSERT_TRUE(client.WaitForService(kStartTimeout));
+  ObjectCall upload;
+  upload.operation = ObjectCall::Operation::kLoadMesh;
+  upload.format_hint = "stl";
+  upload.mesh_bytes = GridCubeStl(0.1, 90);  // 97,200 triangles, 4.9 MB
+  upload.sample_count = 1000;
+  for (const char* name : {"big1", "big2"}) {
+    upload.name = name;
+    const ObjectReply loaded = client.Object(upload, kCallTimeout);
+    ASSERT_EQ(loaded.status, ReplyStatus::kOk) << loaded.message;
+    EXPECT_TRUE(loaded.object.report.watertight);
+  }
+  const long loaded_kb = ResidentKb(graspd->pid());
+  for (const char* name : {"big1", "big2"}) ASSERT_EQ(client.Unload(name, kCallTimeout).status, ReplyStatus::kOk);
+  const long unloaded_kb = ResidentKb(graspd->pid());
+  ASSERT_GT(loaded_kb, 0);
+  // Two models of ~100k triangles and the uploads' buffers, against what is left:
+  // without giving memory back the two were equal.
+  EXPECT_LT(unloaded_kb, loaded_kb * 3 / 4) << "loaded " << loaded_kb << " kB, unloaded " << unloaded_kb << " kB";
 }
 
 TEST_F(GraspdTest, LoadAndUnloadRoundTripAndPathsOutsideTheRootAreRefused) {

@@ -61,6 +61,11 @@ TEST_F(ModelRoot, AcceptsFilesInsideTheRoot) {
 }
 
 TEST_F(ModelRoot, RefusesPathsLeavingTheRoot) {
+  for (const std::string& itself : {std::string("."), std::string("sub/.."), root().string(), root().string() + "/"}) {
+    EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), itself); }).find("' is the model root itself, not a file"),
+              std::string::npos)
+        << itself;
+  }
   EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "../secret.stl"); }).find("outside the model root"),
             std::string::npos);
   EXPECT_NE(ErrorOf([&] { ResolveUnderRoot(root(), "link.stl"); }).find("outside the model root"),
