@@ -311,8 +311,12 @@ TEST(ObjectModelSize, ObjectsOutsideThePlannableSizeAreRefused) {
   ExpectThrowWith<std::invalid_argument>([] { ObjectModel::MakeBox(Eigen::Vector3d(1e-7, 1e-7, 1e-7)); },
                                          {"box", "8.66"});
   ExpectThrowWith<std::invalid_argument>(
+      [] { ObjectModel::LoadMeshFromMemory(CubeObj(7e5), "obj", LengthUnit::kMetre); },
+      {"<memory>.obj", "its surface reaches 12124", "m from its centroid", "unit"});
+  // Wider than any accepted object could be: refused before its vertices are welded.
+  ExpectThrowWith<std::invalid_argument>(
       [] { ObjectModel::LoadMeshFromMemory(CubeObj(1e7), "obj", LengthUnit::kMetre); },
-      {"<memory>.obj", "17320508"});
+      {"<memory>.obj", "its vertices span 2e+07 m", "unit"});
   // The limits themselves are accepted.
   EXPECT_EQ(ObjectModel::MakeSphere(kMaxObjectSize)->report().characteristic_length, kMaxObjectSize);
   EXPECT_EQ(ObjectModel::MakeSphere(kMinObjectSize)->report().characteristic_length, kMinObjectSize);
@@ -1528,6 +1532,11 @@ TEST(ObjectModelSoups, FromMeshSoupRefusesWhatACrashedOrHostileParserMightSend) 
   chatty.warnings.assign(kMaxMeshSoupWarnings + 1, "assimp: x");
   expect_refused(chatty, {"9 warnings; at most 8"});
   expect_refused(MeshSoup{}, {"mesh 'up.stl' has no triangles"});
+  // One corrupt coordinate is named as such, not as the weld it would cause.
+  MeshSoup far = TetrahedronSoup();
+  far.vertices[far.triangles[1][2]].z() = 1.2e12;
+  expect_refused(far, {"mesh 'up.stl': its vertices span 1.2e+12 m", "more than the 2e+06 m",
+                       "a corrupt coordinate, or the wrong length unit?"});
   expect_refused(TetrahedronSoup(), {"up.stl: sample count -3"}, {-3, 1});
 }
 

@@ -769,6 +769,23 @@ GatheredMesh WeldSoup(MeshSoup* soup, const std::string& source) {
   }
   soup->vertices.clear();
   soup->vertices.shrink_to_fit();
+  // Checked before the weld, whose tolerance follows the size: one corrupt
+  // coordinate (a bit flipped in an exponent) made it weld the whole mesh away,
+  // and the refusal spoke of degenerate triangles and a 1.2e12 m weld.
+  if (!out.vertices.empty()) {
+    Eigen::Vector3d lo = out.vertices.front(), hi = out.vertices.front();
+    for (const Eigen::Vector3d& p_O : out.vertices) {
+      lo = lo.cwiseMin(p_O);
+      hi = hi.cwiseMax(p_O);
+    }
+    if ((hi - lo).maxCoeff() > 2.0 * kMaxObjectSize) {
+      throw std::invalid_argument("mesh '" + source + "': its vertices span " + FormatNumber((hi - lo).maxCoeff()) +
+                                  " m (from " + FormatVector(lo) + " to " + FormatVector(hi) + "), more than the " +
+                                  FormatNumber(2.0 * kMaxObjectSize) +
+                                  " m an object that planning accepts can span (a corrupt coordinate, or the "
+                                  "wrong length unit?)");
+    }
+  }
   out.merge = internal::MergeNearVertices(&out.vertices, &out.triangles, kWeldRelTolerance);
   return out;
 }
