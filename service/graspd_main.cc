@@ -13,6 +13,7 @@
 
 #include "grasp/dds_entities.h"
 #include "graspd_service.h"
+#include "log_line.h"
 #include "service_config.h"
 
 namespace {
@@ -42,10 +43,10 @@ class SignalWatcher {
         const int sig = sigtimedwait(&set_, nullptr, &poll);
         if (sig != SIGINT && sig != SIGTERM) continue;
         if (++signals == 1) {
-          std::cerr << "graspd: " << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ", shutting down\n";
+          grasp::service::WriteLogLine(std::string(sig == SIGINT ? "SIGINT" : "SIGTERM") + ", shutting down");
           on_stop();
         } else {
-          std::cerr << "graspd: second signal, exiting at once\n";
+          grasp::service::WriteLogLine("second signal, exiting at once");
           std::_Exit(128 + sig);  // the shell's convention for death by that signal
         }
       }

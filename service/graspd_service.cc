@@ -23,6 +23,7 @@
 #include "grasp/dds_entities.h"
 #include "grasp/graspd_topics.h"
 #include "grasp/wire_codec.h"
+#include "log_line.h"
 #include "model_paths.h"
 #include "object_names.h"
 #include "reply_cache.h"
@@ -103,11 +104,7 @@ double MsBetween(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
 }
 
-// One write per line: threads log at once, and `cerr <<` pieces interleaved.
-void Log(const std::string& line) {
-  const std::string text = "graspd: " + line + "\n";
-  std::fwrite(text.data(), 1, text.size(), stderr);
-}
+void Log(const std::string& line) { WriteLogLine(line); }
 
 // `text` with every `from` replaced by `to`.
 std::string ReplaceAll(std::string text, const std::string& from, const std::string& to) {
@@ -147,10 +144,6 @@ struct Outgoing {
   std::shared_ptr<const ObjectReply> object;
   Clock::time_point since{};
 };
-
-// The reply to a request not started because its client left (nobody reads it;
-// the log shows it).
-constexpr const char* kLeftWhileQueued = "not started: the client left while the request waited in the queue";
 
 // Worker-pool lanes: object requests are queued apart from plans, so a flood of
 // plans neither delays them behind it nor fills their queue (BUSY).
@@ -386,13 +379,26 @@ class ServiceImpl {
     if (reply_instances_.Left(client)) UnregisterClient(client);
   }
 
-  // Whether a queued request's client has gone (its request instance lost its
-  // writers, as when its participant ends) with no reply reader of it left: a
-  // graspctl that timed out behind long loads has exited, and its load, run
-  // anyway, put an object in the catalogue that the user was told had failed.
-  // (A client that only disposed its request, or closed one writer, still reads.)
+  // Whether a queued request's client left (its request instance stopped being
+  // alive: disposed, unregistered, or its writers gone, as when its participant
+  // ends) at least reply_match_timeout ago and no reply reader of it is matched:
+  // its reply would be dropped (TrySend), so the work is not done. A graspctl
+  // that timed out behind long loads had exited, and its load, run anyway, put
+  // an object in the catalogue that the user had been told was not loaded. The
+  // grace is that a reply gets: a client whose request writer went at once, and
+  // whose reader matches late, is still served.
   bool LeftWhileQueued(const Requester& to, bool plan) {
-    return reply_instances_.Gone(to.client) && !ReaderMatched(to, plan);
+    return reply_instances_.GoneFor(to.client) >= options_.reply_match_timeout && !ReaderMatched(to, plan);
+  }
+
+  // Drops a request LeftWhileQueued(): nothing is written (nobody reads it) or
+  // cached (a retry, were there one, is run).
+  template <typename Reply>
+  void SkipLeft(const char* kind, const Requester& to, ReplyCache<Reply>* cache) {
+    cache->Forget(to.client, to.id, to.participant);
+    Log(std::string("skipped ") + kind + " request " + std::to_string(to.id) + " of client " +
+        dds::ToHex(to.client) + ": the client left while it waited in the queue");
+    if (reply_instances_.Done(to.client)) UnregisterClient(to.client);
   }
 
   // A request addressed to another service (several on one domain) is theirs.
@@ -451,7 +457,7 @@ class ServiceImpl {
       WorkerPool::Job job;
       job.run = [this, to, call, model, revision, received, deadline] {
         if (LeftWhileQueued(to, /*plan=*/true)) {
-          FinishPlan(to, MakeError<PlanReply>(ReplyStatus::kDeadlineExceeded, kLeftWhileQueued));
+          SkipLeft("plan", to, &plan_cache_);
           return;
         }
         RunPlan(to, call, *model, revision, received, deadline);
@@ -558,7 +564,7 @@ class ServiceImpl {
       WorkerPool::Job job;
       job.run = [this, to, call] {
         if (LeftWhileQueued(to, /*plan=*/false)) {
-          FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kDeadlineExceeded, kLeftWhileQueued));
+          SkipLeft("object", to, &object_cache_);
           return;
         }
         RunObject(to, call);

@@ -8,7 +8,9 @@
 // after reply_match_timeout), so that a new client's first reply is not lost.
 // Run()'s thread publishes the status and shuts down.
 // Every request is answered exactly once per (client id, request id): exceptions
-// are caught once per request at this boundary and mapped to a status.
+// are caught once per request at this boundary and mapped to a status. (Save
+// requests under the all-zero client id, refused per sample, and queued requests
+// of a client that has left, not run: see the README.)
 
 #include <atomic>
 #include <chrono>

@@ -12,6 +12,7 @@
 // its reply reader is still matched (else skipped), and its instances are
 // unregistered once the last of them is done. Thread-safe.
 
+#include <chrono>
 #include <map>
 #include <mutex>
 
@@ -31,10 +32,14 @@ class ReplyInstances {
   }
 
   /// True when `client` has left: its reply is not to be written.
-  bool Gone(const Id16& client) const {
+  bool Gone(const Id16& client) const { return GoneFor(client) >= std::chrono::steady_clock::duration::zero(); }
+
+  /// How long ago `client` left; negative when it has not (or is unknown).
+  std::chrono::steady_clock::duration GoneFor(const Id16& client) const {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto it = clients_.find(client);
-    return it != clients_.end() && it->second.gone;
+    if (it == clients_.end() || !it->second.gone) return std::chrono::steady_clock::duration(-1);
+    return std::chrono::steady_clock::now() - it->second.gone_at;
   }
 
   /// A reply Expect()ed was written or skipped. @returns true when the client's
@@ -55,6 +60,7 @@ class ReplyInstances {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto it = clients_.find(client);
     if (it == clients_.end()) return true;
+    if (!it->second.gone) it->second.gone_at = std::chrono::steady_clock::now();
     it->second.gone = true;
     return false;
   }
@@ -69,6 +75,7 @@ class ReplyInstances {
   struct Entry {
     int pending{0};
     bool gone{false};
+    std::chrono::steady_clock::time_point gone_at{};  // when `gone` was set
   };
   mutable std::mutex mutex_;
   std::map<Id16, Entry> clients_;

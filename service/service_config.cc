@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "log_line.h"
 #include "model_paths.h"
 #include "object_names.h"
 #include "grasp/workspace_json.h"
@@ -118,8 +119,9 @@ const char* GraspdUsage() {
          "              [--domain ID] [--threads N]\n"
          "  --config FILE       JSON configuration: objects, limits, model root (see the README)\n"
          "  --models DIR        load every file in DIR that assimp reads (name = file stem; of\n"
-         "                      files sharing a stem, the first in sorted order); DIR becomes the\n"
-         "                      model root for load requests unless the configuration sets one\n"
+         "                      files sharing a stem, the first in sorted order that loads); DIR\n"
+         "                      becomes the model root for load requests unless the\n"
+         "                      configuration sets one\n"
          "  --models-unit U     unit of the models folders' files (default m, or the config's)\n"
          "  --object NAME=SPEC  load an object: PATH[:scale=mm|cm|m], sphere:radius=R,\n"
          "                      cylinder:radius=R,height=H or box:x=X,y=Y,z=Z (metres)\n"
@@ -287,6 +289,8 @@ std::string CatalogueSource(const fs::path& file, const fs::path& root) {
   return ec || relative.empty() || *relative.begin() == ".." ? file.string() : relative.string();
 }
 
+void Warn(const std::string& text) { WriteLogLine("warning: " + text); }
+
 }  // namespace
 
 void LoadStartupObjects(const GraspdConfig& config, Service& service, const std::atomic<bool>* cancel) {
@@ -302,13 +306,13 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
   for (const fs::path& folder : config.model_folders) {
     const ModelFolder listing = ListModelFolder(folder);
     // File names are anyone's: control characters in them are shown, not written.
-    for (const std::string& line : listing.skipped) std::cerr << "graspd: warning: " << EscapeControls(line) << "\n";
+    for (const std::string& line : listing.skipped) Warn(EscapeControls(line));
     for (const ModelFolder::Stem& stem : listing.stems) {
       const std::string& name = stem.name;
       if (const auto it = from_folders.find(name); it != from_folders.end()) {
         for (const fs::path& file : stem.files) {
-          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': object '"
-                    << EscapeControls(name) << "' is already loaded from '" << EscapeControls(it->second) << "'\n";
+          Warn("skipped '" + EscapeControls(file.string()) + "': object '" + EscapeControls(name) +
+               "' is already loaded from '" + EscapeControls(it->second) + "'");
         }
         continue;
       }
@@ -316,8 +320,7 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
         CheckObjectName(name);  // before the parse, which a bad name would waste
       } catch (const std::exception& e) {
         for (const fs::path& file : stem.files) {
-          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': "
-                    << EscapeControls(e.what()) << "\n";
+          Warn("skipped '" + EscapeControls(file.string()) + "': " + EscapeControls(e.what()));
         }
         continue;
       }
@@ -325,9 +328,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
       for (const fs::path& file : stem.files) {
         if (cancelled()) return;
         if (const auto it = from_folders.find(name); it != from_folders.end()) {
-          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': object '"
-                    << EscapeControls(name) << "' is loaded from '"
-                    << EscapeControls(fs::path(it->second).filename().string()) << "'\n";
+          Warn("skipped '" + EscapeControls(file.string()) + "': object '" + EscapeControls(name) +
+               "' is loaded from '" + EscapeControls(fs::path(it->second).filename().string()) + "'");
           continue;
         }
         try {
@@ -341,9 +343,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
           return;
         } catch (const std::exception& e) {
           const bool more = file != stem.files.back();
-          std::cerr << "graspd: warning: skipped '" << EscapeControls(file.string()) << "': " << EscapeControls(e.what())
-                    << (more ? " (trying the next file of stem '" + EscapeControls(name) + "')" : std::string())
-                    << "\n";
+          Warn("skipped '" + EscapeControls(file.string()) + "': " + EscapeControls(e.what()) +
+               (more ? " (trying the next file of stem '" + EscapeControls(name) + "')" : std::string()));
         }
       }
     }
@@ -351,8 +352,8 @@ void LoadStartupObjects(const GraspdConfig& config, Service& service, const std:
   for (const StartupObject& object : config.objects) {
     if (cancelled()) return;
     if (const auto it = from_folders.find(object.name); it != from_folders.end()) {
-      std::cerr << "graspd: warning: object '" << object.name << "' (" << EscapeControls(object.spec) << ") replaces '"
-                << EscapeControls(it->second) << "' from the models folder\n";
+      Warn("object '" + object.name + "' (" + EscapeControls(object.spec) + ") replaces '" +
+           EscapeControls(it->second) + "' from the models folder");
     }
     try {
       if (IsPrimitiveSpec(object.spec)) {

@@ -1181,9 +1181,11 @@ TEST(PlannerTest, BoundCostEstimateIsNotMovedByOnePreemptedSample) {
   late.Add(3'000'000);
   late.Add(400);
   EXPECT_DOUBLE_EQ(late.mean_ns(), 400.0);
-  late.Add(-5);  // a clock that went back counts as 1 ns, never below
-  EXPECT_EQ(late.count(), 2);
-  EXPECT_GE(late.mean_ns(), 0.5);
+  late.Add(0);  // no measurement: ignored, and does not become the fastest
+  late.Add(-5);
+  EXPECT_EQ(late.count(), 1);
+  late.Add(2'000'000);
+  EXPECT_DOUBLE_EQ(late.mean_ns(), (400.0 + kRatio * 400.0) / 2.0);
 
   // Threads adding at once lose no sample, and the cap holds for each.
   internal::BoundCostEstimate shared;

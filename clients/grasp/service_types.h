@@ -69,7 +69,6 @@ struct PlanReply {
   ReplyStatus status{ReplyStatus::kInternalError};
   std::string message;  ///< empty on kOk, else names the field and value
   PlanResult result;    ///< grasps are empty unless kOk
-  PlannedObject object;  ///< what the grasps are on (kOk)
   double queue_ms{0};   ///< time waiting for a worker
   double service_ms{0}; ///< receipt to reply
   /// The service that answered (its participant GUID, as ServiceInfo::service_id),
@@ -78,6 +77,7 @@ struct PlanReply {
   /// The max_sets of the request as last sent (see PlanCall::set_limit).
   /// Not on the wire.
   std::int64_t max_sets{0};
+  PlannedObject object;  ///< what the grasps are on (kOk); IDL PlanReply.planned_object
 };
 
 /// Load or unload an object (graspd::ObjectRequest).

@@ -152,14 +152,11 @@ int Fail(const char* verb, const std::string& status, const std::string& message
   return exit_code;
 }
 
-int TimedOut(const char* verb, milliseconds timeout, int domain, bool as_json) {
-  // graspd skips what is still queued once this client has gone, but a load it
-  // has started ends, and its object appears.
-  const std::string running =
-      std::string(verb) == "load" ? "; a load graspd had started may still complete: see graspctl objects" : "";
+// `note` is appended to the message.
+int TimedOut(const char* verb, milliseconds timeout, int domain, bool as_json, const std::string& note = "") {
   return Fail(verb, "TIMEOUT",
               "no reply from graspd within " + std::to_string(timeout.count()) + " ms (DDS domain " +
-                  std::to_string(domain) + ")" + running,
+                  std::to_string(domain) + ")" + note,
               as_json, 1);
 }
 
@@ -328,7 +325,13 @@ int RunPlanOnline(Args args) {
   report.name = *object;
   bool planned_entry = false;
   for (const grasp::ObjectInfo& info : client.Objects(std::min(left(), milliseconds(2000)))) {
-    const bool same_service = reply.service_id == grasp::Id16{} || info.service_id == reply.service_id;
+    // Revisions count each service's loads: with the answering service unknown,
+    // the object's own centroid and L must agree too.
+    const bool same_service =
+        reply.service_id == grasp::Id16{}
+            ? info.report.p_OCentroid == reply.object.p_OCentroid &&
+                  info.report.characteristic_length == reply.object.characteristic_length
+            : info.service_id == reply.service_id;
     if (info.report.name != *object || !same_service || info.revision != reply.object.revision) continue;
     report = info.report;
     planned_entry = true;
@@ -344,6 +347,15 @@ int RunPlanOnline(Args args) {
   if (as_json) {
     json out = grasp::PlanResultToJson(reply.result, report);
     out["object"]["revision"] = reply.object.revision;
+    if (!planned_entry) {
+      // Only what the reply says: a default kind, volume or watertightness would read as data.
+      const json& o = out["object"];
+      out["object"] = json{{"name", o["name"]},
+                           {"centroid", o["centroid"]},
+                           {"characteristic_length", o["characteristic_length"]},
+                           {"revision", o["revision"]},
+                           {"warnings", o["warnings"]}};
+    }
     out["request"] = PlanRequestToJson(r);
     out["request"]["deadline_ms"] = call.deadline_ms;
     out["service"] = {{"status", "OK"}, {"queue_ms", reply.queue_ms}, {"service_ms", reply.service_ms},
@@ -451,7 +463,11 @@ int RunLoad(Args args) {
   } catch (const grasp::ServiceLostError& e) {
     return Lost("load", e, parser.Has("json"));
   } catch (const grasp::TimeoutError&) {
-    return TimedOut("load", timeout, options.domain_id, parser.Has("json"));
+    // graspd skips what is still queued once this client has gone, but a load it
+    // has started ends, and its object appears (said only when a graspd is there).
+    const bool seen = !client.Services(milliseconds(0)).empty();
+    return TimedOut("load", timeout, options.domain_id, parser.Has("json"),
+                    seen ? "; a load graspd had started may still complete: see graspctl objects" : "");
   }
   const bool as_json = parser.Has("json");
   if (reply.status != grasp::ReplyStatus::kOk) {

@@ -1181,7 +1181,7 @@ double CalcEpsilonUpperBound(const Grasp& grasp, double characteristic_length, i
 }
 
 void BoundCostEstimate::Add(std::int64_t ns) {
-  ns = std::max<std::int64_t>(ns, 1);
+  if (ns <= 0) return;  // no measurement (steady_clock never goes back; coarse ticks may read 0)
   std::int64_t fastest = fastest_ns_.load(std::memory_order_relaxed);
   while ((fastest == 0 || ns < fastest) &&
          !fastest_ns_.compare_exchange_weak(fastest, ns, std::memory_order_relaxed)) {

@@ -395,7 +395,8 @@ class BoundCostEstimate {
   // in 4000 above 16x (17 us to 0.3 ms: interrupts and preemptions, not bounds).
   static constexpr std::int64_t kMaxRatio = 16;
 
-  /// Adds a bound timed at `ns` nanoseconds (clamped to >= 1).
+  /// Adds a bound timed at `ns` nanoseconds (ignored unless > 0: a zero would
+  /// cap every later sample at 0).
   void Add(std::int64_t ns);
   /// Samples counted (the first one timed is not).
   std::int64_t count() const { return counted_.load(std::memory_order_relaxed); }

@@ -3,7 +3,11 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <cmath>
+#include <cstdint>
 #include <csignal>
+#include <cstdlib>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
@@ -277,26 +281,53 @@ TEST_F(GraspctlTest, PlanFailsSoonWhenGraspdDiesMidPlan) {
 // the plan ran used to print the new object's report (a sphere's centroid and L
 // for grasps on a cylinder), which users take to re-check the grasps.
 TEST_F(GraspctlTest, APlanWhoseObjectIsReloadedMeanwhileShowsThePlannedObject) {
-  ASSERT_NO_FATAL_FAILURE(StartService());
+  // No cap of sets, so that the plan runs for its whole time budget.
+  const TempDir config_dir;
+  const std::filesystem::path config =
+      config_dir.Write("graspd.json", "{\"limits\": {\"max_sets\": 1000000000000}}");
+  graspd_ = StartGraspd(domain_, {"--config", config.string()});
+  ASSERT_EQ(Run({"status", "--timeout-ms", std::to_string(kStartTimeout.count())}).exit_code, 0);
   ASSERT_EQ(Run({"load", "--name", "victim", "--primitive", "cylinder:radius=0.03,height=0.1"}).exit_code, 0);
-  ChildProcess plan({GraspctlPath(), "plan", "--object", "victim", "--mu", "0.5", "--candidates", "1000000",
-                     "--time-ms", "1500", "--top", "1", "--domain", std::to_string(domain_)},
+  // Idle first: the load's own status reads in flight (graspd republishes once a
+  // second), and the unload must not overtake the plan.
+  ClientOptions observer_options;
+  observer_options.domain_id = domain_;
+  Client observer(observer_options);
+  ASSERT_TRUE(WaitForStatus(observer, [](const ServiceInfo& s) { return s.in_flight == 0; }, kStartTimeout));
+  ChildProcess plan({GraspctlPath(), "plan", "--object", "victim", "--mu", "0.5", "--candidates", "1000000000",
+                     "--time-ms", "5000", "--top", "1", "--json", "--domain", std::to_string(domain_)},
                     "graspctl_plan");
-  ASSERT_TRUE(PlanInFlight());
+  ASSERT_TRUE(WaitForStatus(observer, [](const ServiceInfo& s) { return s.in_flight >= 1; }, kStartTimeout));
   ASSERT_EQ(Run({"unload", "--name", "victim"}).exit_code, 0);
   ASSERT_EQ(Run({"load", "--name", "victim", "--primitive", "sphere:radius=0.2"}).exit_code, 0);
   const std::optional<int> status = plan.WaitExit(kStartTimeout);
   ASSERT_TRUE(status.has_value()) << plan.Log();
   ASSERT_TRUE(WIFEXITED(*status) && WEXITSTATUS(*status) == 0) << plan.Log();
   const std::string log = plan.Log();
-  EXPECT_TRUE(Contains(log, "L 0.05831 m")) << log;  // the cylinder's, sqrt(0.03^2 + 0.05^2)
-  EXPECT_TRUE(Contains(log, "warning: the catalogue no longer holds the object this plan ran on")) << log;
+  const std::size_t brace = log.find('{');
+  ASSERT_NE(brace, std::string::npos) << log;
+  const json out = json::parse(log.substr(brace));
+  const json& object = out.at("object");
+  // The cylinder's L, sqrt(0.03^2 + 0.05^2), and only what the reply says of it.
+  EXPECT_NEAR(object.at("characteristic_length").get<double>(), std::hypot(0.03, 0.05), 1e-12) << object;
+  EXPECT_FALSE(object.contains("kind")) << object;
+  EXPECT_FALSE(object.contains("volume")) << object;
+  ASSERT_EQ(object.at("warnings").size(), 1u) << object;
+  EXPECT_TRUE(Contains(object.at("warnings")[0].get<std::string>(),
+                       "the catalogue no longer holds the object this plan ran on"))
+      << object;
   // Unchanged, the entry's report is shown, with no warning.
   const CommandResult now = Run({"plan", "--object", "victim", "--mu", "0.5", "--candidates", "1000", "--top", "1"});
   ASSERT_EQ(now.exit_code, 0) << now.err;
   EXPECT_TRUE(Contains(now.out, "object victim (sphere): centroid")) << now.out;
   EXPECT_TRUE(Contains(now.out, "L 0.2 m")) << now.out;
   EXPECT_FALSE(Contains(now.out, "no longer holds")) << now.out;
+  const CommandResult as_json =
+      Run({"plan", "--object", "victim", "--mu", "0.5", "--candidates", "1000", "--top", "1", "--json"});
+  ASSERT_EQ(as_json.exit_code, 0) << as_json.err;
+  const json entry = ParseJson(as_json).at("object");
+  EXPECT_EQ(entry.at("kind"), "sphere");
+  EXPECT_GT(entry.at("revision").get<std::uint64_t>(), object.at("revision").get<std::uint64_t>());
 }
 
 TEST_F(GraspctlTest, WaitThroughRestartGetsTheReplyFromTheRestartedService) {
@@ -405,6 +436,23 @@ TEST_F(GraspctlTest, SetCountsFollowTheServingServicesLimit) {
   }
 }
 
+// A load that times out on a graspd may still be running there, and end: the
+// message says so (the object may appear in the catalogue after all).
+TEST_F(GraspctlTest, ALoadThatTimesOutSaysItMayStillComplete) {
+  TempDir dir;
+  const std::filesystem::path parser = dir.Write("stuck-parser", "#!/bin/sh\nexec sleep 60\n");
+  std::filesystem::permissions(parser, std::filesystem::perms::owner_all);
+  const std::filesystem::path cube = dir.Write("cube.stl", CubeStl(0.1));
+  ASSERT_EQ(setenv("GRASPD_MESH_PARSER", parser.c_str(), 1), 0);
+  graspd_ = StartGraspd(domain_, {});
+  unsetenv("GRASPD_MESH_PARSER");
+  ASSERT_EQ(Run({"status", "--timeout-ms", std::to_string(kStartTimeout.count())}).exit_code, 0);
+  const CommandResult r = Run({"load", "--name", "cube", "--mesh", cube.string(), "--timeout-ms", "1000"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_TRUE(Contains(r.err, "no reply from graspd within 1000 ms")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "; a load graspd had started may still complete: see graspctl objects")) << r.err;
+}
+
 TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
   // Nothing runs on this test's domain.
   for (const std::vector<std::string>& verb :
@@ -423,8 +471,8 @@ TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {
     if (finds_services) {
       EXPECT_TRUE(Contains(r.err, " within 300 ms (none running there")) << r.err;
     }
-    // A load graspd started ends even when its client has gone.
-    EXPECT_EQ(Contains(r.err, "a load graspd had started may still complete"), verb[0] == "load") << r.err;
+    // With no graspd there is no load that may still complete.
+    EXPECT_FALSE(Contains(r.err, "may still complete")) << r.err;
     // Scripts reading --json's stdout see the failure too.
     args.push_back("--json");
     const CommandResult j = Run(args);

@@ -848,6 +848,7 @@ TEST_F(GraspdServiceTest, QueuedRequestsOfAClientThatLeftAreNotRun) {
   ServiceOptions options;
   options.threads = 1;  // one plan worker, one object worker
   options.mesh_sandbox.parser_path = script.string();
+  options.reply_match_timeout = milliseconds(200);  // the grace after leaving, well inside the 3 s ahead
   StartService(options);
   ASSERT_TRUE(client().WaitForService(kCallTimeout));
   const ServiceInfo before = FreshStatus(client());
@@ -863,6 +864,11 @@ TEST_F(GraspdServiceTest, QueuedRequestsOfAClientThatLeftAreNotRun) {
       std::async(std::launch::async, [this, &mesh] { return client().Object(mesh, kCallTimeout); });
   ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 2; }))
       << "the plan and the load did not start";
+  // A client that disposes its request but still reads is not one that left.
+  RawClient disposer(domain_);
+  const wire::PlanRequestEncoder disposed(disposer.id(), 1, SphereCall());
+  disposer.Send(disposed.sample());
+  disposer.Dispose(disposed.sample());
   {
     ClientOptions leaver_options;
     leaver_options.domain_id = domain_;
@@ -872,17 +878,21 @@ TEST_F(GraspdServiceTest, QueuedRequestsOfAClientThatLeftAreNotRun) {
     EXPECT_THROW(leaver.LoadPrimitive("left_box", "box:x=0.1,y=0.1,z=0.1", milliseconds(200)), TimeoutError);
     EXPECT_THROW(queued_plan.get(), TimeoutError);
     ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) {
-      return s.in_flight == 2 && s.queue_depth == 2 && s.plan_queue_depth == 1;
+      return s.in_flight == 2 && s.queue_depth == 3 && s.plan_queue_depth == 2;
     })) << "the leaver's plan and load did not queue";
   }  // the leaver's participant ends
   ASSERT_EQ(plan.wait_for(kCallTimeout), std::future_status::ready);
   EXPECT_EQ(plan.get().status, ReplyStatus::kOk);
   ASSERT_EQ(load.wait_for(kCallTimeout), std::future_status::ready);
   EXPECT_NE(load.get().status, ReplyStatus::kOk);  // the script's parse failed
+  const PlanReply disposer_reply = disposer.Receive(1);
+  EXPECT_EQ(disposer_reply.status, ReplyStatus::kOk) << disposer_reply.message;
+  EXPECT_FALSE(disposer_reply.result.grasps.empty());
   ASSERT_TRUE(WaitForStatus(client(), [](const ServiceInfo& s) { return s.in_flight == 0 && s.queue_depth == 0; }));
   const ServiceInfo after = FreshStatus(client());
-  EXPECT_EQ(after.requests_served, before.requests_served + 1) << "the leaver's plan was run";
-  EXPECT_EQ(after.errors, before.errors + 3);  // the failed load, and the leaver's two skipped
+  // The slow plan and the disposer's; the leaver's two are neither served nor answered.
+  EXPECT_EQ(after.requests_served, before.requests_served + 2) << "the leaver's plan was run";
+  EXPECT_EQ(after.errors, before.errors + 1);  // the failed load
   for (const ObjectInfo& object : client().Objects(kCallTimeout)) {
     EXPECT_NE(object.report.name, "left_box") << "the leaver's load was run";
   }
