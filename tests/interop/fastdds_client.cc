@@ -135,7 +135,8 @@ Json ObjectInfoJson(const graspd::ObjectInfo& o) {
           {"bbox_max_O", Vec(o.bbox_max_O())},
           {"characteristic_length", o.characteristic_length()},
           {"sample_count", o.sample_count()},
-          {"warnings", warnings}};
+          {"warnings", warnings},
+          {"revision", o.revision()}};
 }
 
 /// Parsed "verb key=value ..." step.
@@ -488,7 +489,12 @@ class Client {
               {"search_cut", s.search_cut()},
               {"limit_cut", s.limit_cut()},
               {"total_ms", s.total_ms()},
-              {"service_ms", s.service_ms()}}}});
+              {"service_ms", s.service_ms()}}},
+            // The struct after the stats, last on the wire.
+            {"planned_object",
+             {{"revision", r.planned_object().revision()},
+              {"p_OCentroid", Vec(r.planned_object().p_OCentroid())},
+              {"characteristic_length", r.planned_object().characteristic_length()}}}});
     }
     for (graspd::ObjectReply r; object_reply_reader_->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK;) {
       if (!info.valid_data || r.client_id() != client_id_) continue;

@@ -215,6 +215,8 @@ TEST_F(FastDdsInteropTest, CatalogueAndStatusReachAFastDdsReaderIntact) {
     EXPECT_EQ(got->at("watertight"), ref.report.watertight);
     EXPECT_EQ(got->at("triangles"), ref.report.triangles);
     EXPECT_EQ(got->at("sample_count"), ref.sample_count);
+    EXPECT_EQ(got->at("revision"), ref.revision);  // after the warnings sequence
+    EXPECT_GT(ref.revision, 0u);
     // Bit-identical doubles: the XCDR1 layout (8-octet alignment) is the same.
     EXPECT_EQ(got->at("area").get<double>(), ref.report.area);
     EXPECT_EQ(got->at("volume").get<double>(), ref.report.volume);
@@ -285,6 +287,12 @@ void ExpectSameGraspsPassingTheExactTest(const Json& reply, const PlanReply& ref
   EXPECT_EQ(reply.at("stats").at("distinct_sets"), reference.result.stats.distinct_sets);
   EXPECT_EQ(reply.at("stats").at("search_cut"), reference.result.stats.search_cut);
   EXPECT_EQ(reply.at("stats").at("limit_cut"), reference.result.stats.limit_cut);
+  // The planned object, after the grasps and stats: the catalogue entry's.
+  const Json& planned = reply.at("planned_object");
+  EXPECT_EQ(planned.at("revision"), object_info.at("revision"));
+  EXPECT_EQ(Vec(planned.at("p_OCentroid")), Vec(object_info.at("p_OCentroid")));
+  EXPECT_EQ(planned.at("characteristic_length").get<double>(), object_info.at("characteristic_length").get<double>());
+  EXPECT_EQ(planned.at("revision"), reference.object.revision);
   const double total_ms = reply.at("stats").at("total_ms").get<double>();
   EXPECT_GT(total_ms, 0.0);
   EXPECT_LT(total_ms, 60000.0);
