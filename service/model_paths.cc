@@ -51,16 +51,22 @@ fs::path ResolveUnderRoot(const fs::path& root, const std::string& requested) {
 bool IsMeshFile(const fs::path& path) { return IsMeshFileExtension(path.extension().string()); }
 
 namespace {
-// The regular files directly in `folder`, sorted.
-std::vector<fs::path> ListFiles(const fs::path& folder) {
+// The regular files directly in `folder`, sorted; symbolic links that lead
+// nowhere (a model share not mounted) in `dangling`, sorted, if given.
+std::vector<fs::path> ListFiles(const fs::path& folder, std::vector<fs::path>* dangling = nullptr) {
   std::error_code ec;
   fs::directory_iterator it(folder, ec);
   if (ec) throw std::invalid_argument("models folder '" + folder.string() + "': " + ec.message());
   std::vector<fs::path> out;
   for (const fs::directory_entry& entry : it) {
-    if (entry.is_regular_file(ec)) out.push_back(entry.path());
+    if (entry.is_regular_file(ec)) {
+      out.push_back(entry.path());
+    } else if (dangling != nullptr && entry.is_symlink(ec) && !fs::exists(entry.path(), ec)) {
+      dangling->push_back(entry.path());
+    }
   }
   std::sort(out.begin(), out.end());
+  if (dangling != nullptr) std::sort(dangling->begin(), dangling->end());
   return out;
 }
 }  // namespace
@@ -74,7 +80,13 @@ std::vector<fs::path> ListMeshFiles(const fs::path& folder) {
 ModelFolder ListModelFolder(const fs::path& folder) {
   ModelFolder out;
   std::map<std::string, std::size_t> by_stem;  // name -> index into out.stems
-  for (const fs::path& file : ListFiles(folder)) {
+  std::vector<fs::path> dangling;
+  const std::vector<fs::path> files = ListFiles(folder, &dangling);
+  for (const fs::path& link : dangling) {
+    out.skipped.push_back("skipped '" + link.string() + "': a symbolic link to '" +
+                          fs::read_symlink(link).string() + "', which does not exist");
+  }
+  for (const fs::path& file : files) {
     if (!IsMeshFile(file)) {
       out.skipped.push_back("skipped '" + file.string() + "': not a mesh format graspd reads");
       continue;

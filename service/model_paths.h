@@ -25,7 +25,7 @@ std::vector<std::filesystem::path> ListMeshFiles(const std::filesystem::path& fo
 /// What graspd loads from a models folder: per stem (the object's name), its mesh
 /// files in sorted order, of which the first that loads is the object (a broken
 /// `mug.dae` does not hide a good `mug.stl`); and a line for each regular file
-/// skipped as not a mesh format, naming it.
+/// skipped as not a mesh format, and for each symbolic link to nothing, naming it.
 struct ModelFolder {
   struct Stem {
     std::string name;

@@ -111,6 +111,7 @@ TEST_F(ModelRoot, ModelFolderGroupsAStemsFilesInOrderAndNamesEverySkippedFile) {
                            "fence.csm", "notes.txt", "box.obj", "box.OBJ", "box.off"}) {
     std::ofstream(root() / file) << "x";
   }
+  fs::create_symlink(base_ / "unmounted" / "mug.stl", root() / "mug.stl");  // a share not mounted
   const ModelFolder folder = ListModelFolder(root());
   std::vector<std::string> names;
   for (const ModelFolder::Stem& stem : folder.stems) {
@@ -126,6 +127,8 @@ TEST_F(ModelRoot, ModelFolderGroupsAStemsFilesInOrderAndNamesEverySkippedFile) {
                                              "plant: plant.ifc", "ship: ship.x"}));
   const std::string r = root().string();
   EXPECT_EQ(folder.skipped, (std::vector<std::string>{
+                                "skipped '" + r + "/mug.stl': a symbolic link to '" + (base_ / "unmounted" / "mug.stl").string() +
+                                    "', which does not exist",
                                 "skipped '" + r + "/fence.csm': not a mesh format graspd reads",
                                 "skipped '" + r + "/notes.txt': not a mesh format graspd reads",
                                 "skipped '" + r + "/walk.bvh': not a mesh format graspd reads"}));
