@@ -83,8 +83,10 @@ ModelFolder ListModelFolder(const fs::path& folder) {
   std::vector<fs::path> dangling;
   const std::vector<fs::path> files = ListFiles(folder, &dangling);
   for (const fs::path& link : dangling) {
-    out.skipped.push_back("skipped '" + link.string() + "': a symbolic link to '" +
-                          fs::read_symlink(link).string() + "', which does not exist");
+    std::error_code ec;  // (gone since it was listed: named all the same)
+    const fs::path target = fs::read_symlink(link, ec);
+    out.skipped.push_back("skipped '" + link.string() + "': a symbolic link to '" + target.string() +
+                          "', which does not exist");
   }
   for (const fs::path& file : files) {
     if (!IsMeshFile(file)) {
