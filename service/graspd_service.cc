@@ -59,6 +59,9 @@ void ValidateServiceOptions(const ServiceOptions& o) {
   }
   if (o.threads < 0 || o.threads > 256) fail("threads", std::to_string(o.threads), "must be in 0..256");
   if (o.queue_capacity < 0) fail("queue_capacity", std::to_string(o.queue_capacity), "must be >= 0");
+  if (o.reply_match_timeout.count() < 0) {
+    fail("reply_match_timeout", std::to_string(o.reply_match_timeout.count()) + " ms", "must be >= 0");
+  }
   const ServiceLimits& l = o.limits;
   if (l.max_sets < 1) fail("limits.max_sets", std::to_string(l.max_sets), "must be >= 1");
   if (!(l.max_time_budget_ms > 0) || !std::isfinite(l.max_time_budget_ms)) {
@@ -221,6 +224,13 @@ class ServiceImpl {
   void AddObject(const std::string& name, std::shared_ptr<const ObjectModel> model, const std::string& source,
                  bool replace = true) {
     if (!model) throw std::invalid_argument("object '" + name + "': no model");
+    // The catalogue's handle (and every plan's copy of it): once the last goes,
+    // the model is freed (unless its caller keeps one) and a trim is asked for.
+    const ObjectModel* raw = model.get();
+    model = std::shared_ptr<const ObjectModel>(raw, [this, held = std::move(model)](const ObjectModel*) mutable {
+      held.reset();
+      trim_requested_ = true;
+    });
     CheckObjectName(name);
     ObjectInfo info;
     info.service_id = participant_.guid();
@@ -269,6 +279,7 @@ class ServiceImpl {
       if (Clock::now() >= next_status) {
         PublishStatus();
         FlushRefusalLog(false);
+        if (trim_requested_.exchange(false)) ReleaseFreedMemory();
         next_status = Clock::now() + period;
       }
     }
@@ -360,6 +371,9 @@ class ServiceImpl {
         if (samples.info(i).valid_data) {
           const std::optional<dds::Guid> participant = writers.Find(samples.info(i).publication_handle);
           (this->*take)(samples[i], participant.value_or(Id16{}));
+          // A request not yet taken when its writer went: Cyclone then adds no
+          // sample without data, and the leave shows only here.
+          if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) ClientGone(wire::ToId16(samples[i].client_id));
         } else if (samples.info(i).instance_state != DDS_ALIVE_INSTANCE_STATE) {
           ClientGone(wire::ToId16(samples[i].client_id));  // only the key is valid
         }
@@ -423,6 +437,7 @@ class ServiceImpl {
         Deliver(Outgoing{to, cached, nullptr, Clock::now()});  // a retry: same reply again
         return;
       case ReplyCache<PlanReply>::State::kInProgress:
+        reply_instances_.Seen(client);  // back if it had left: the queued request is run
         return;  // a retry of a request being served: its reply is on the way
       case ReplyCache<PlanReply>::State::kNew:
         reply_instances_.Expect(client);  // FinishPlan() follows exactly once
@@ -542,6 +557,7 @@ class ServiceImpl {
         Deliver(Outgoing{to, nullptr, cached, Clock::now()});
         return;
       case ReplyCache<ObjectReply>::State::kInProgress:
+        reply_instances_.Seen(client);
         return;
       case ReplyCache<ObjectReply>::State::kNew:
         reply_instances_.Expect(client);  // FinishObject() follows exactly once
@@ -557,17 +573,17 @@ class ServiceImpl {
       if (call.operation == ObjectCall::Operation::kUnload) {
         // Quick (no parse, nothing that blocks): answered here, so that an unload
         // never waits behind loads holding the object lane's workers.
-        FinishObject(to, Unload(call.name));
-        ReleaseFreedMemory();
+        FinishObject(to, Unload(call.name));  // (the model's last handle asks for a trim)
         return;
       }
       WorkerPool::Job job;
-      job.run = [this, to, call] {
+      job.run = [this, to, call]() mutable {
         if (LeftWhileQueued(to, /*plan=*/false)) {
           SkipLeft("object", to, &object_cache_);
           return;
         }
-        RunObject(to, call);
+        RunObject(to, std::move(call));  // the upload's bytes go with RunObject's copy
+        trim_requested_ = true;           // the request's and the parse's buffers
       };
       job.reject = [this, to] {
         FinishObject(to, MakeError<ObjectReply>(ReplyStatus::kShuttingDown, "the service is shutting down"));
@@ -700,7 +716,7 @@ class ServiceImpl {
     FinishPlan(to, std::move(reply));
   }
 
-  void RunObject(const Requester& to, const ObjectCall& call) {
+  void RunObject(const Requester& to, ObjectCall call) {
     ObjectReply reply;
     try {
       SamplingOptions sampling;
@@ -764,14 +780,14 @@ class ServiceImpl {
       reply = MakeError<ObjectReply>(ReplyStatus::kInternalError, e.what());
     }
     FinishObject(to, std::move(reply));
-    ReleaseFreedMemory();  // the request's mesh bytes and the parse's buffers
   }
 
   // Gives freed memory back to the system. graspd keeps freed blocks in the
   // process (see main: plans would page-fault their tables in afresh), and the
   // buffers of mesh uploads (up to 16 MiB each, several copies) stayed with it:
   // 404 MB resident after three 16 MiB uploads were unloaded, against 12 MB at
-  // start. Loads and unloads are rare next to plans, so plans pay little.
+  // start. Asked for only after loads and freed models, which are rare next to
+  // plans; the plan after a trim faults its tables in once more.
   static void ReleaseFreedMemory() { malloc_trim(0); }
 
   ObjectReply Unload(const std::string& name) {
@@ -1101,6 +1117,10 @@ class ServiceImpl {
   dds::WriterParticipants plan_writers_, object_writers_;  // of the requests' writers
   std::mutex plan_intake_mutex_, object_intake_mutex_;  // one drain of each reader at a time
 
+  // Set when memory was freed that should go back to the system (a model
+  // destroyed, a load's buffers): Run()'s thread trims at its next status, off
+  // the DDS intake thread. Before catalogue_, whose models' deleters set it.
+  std::atomic<bool> trim_requested_{false};
   mutable std::shared_mutex catalogue_mutex_;
   std::map<std::string, Entry> catalogue_;
   std::uint64_t loads_{0};  // ObjectInfo::revision of the last load (under catalogue_mutex_)

@@ -68,7 +68,10 @@ class ReplyCache {
     std::lock_guard<std::mutex> lock(mutex_);
     ClientEntries& entries = Touch(client);
     const auto it = entries.replies.find(id);
-    if (Superseded(entries, it, participant)) return false;
+    if (Superseded(entries, it, participant)) {
+      EraseOwnInProgress(&entries, id, participant);
+      return false;
+    }
     assert(it == entries.replies.end() || !it->second.reply);  // Begin() gave kNew once for it
     entries.replies[id] = Entry{std::move(reply), participant};
     entries.done.push_back(id);
@@ -87,7 +90,10 @@ class ReplyCache {
     if (client_it == clients_.end()) return true;
     ClientEntries& entries = client_it->second;
     const auto it = entries.replies.find(id);
-    if (Superseded(entries, it, participant)) return false;
+    if (Superseded(entries, it, participant)) {
+      EraseOwnInProgress(&entries, id, participant);
+      return false;
+    }
     if (it != entries.replies.end() && !it->second.reply) entries.replies.erase(it);  // only in progress: done ids stay in `done`
     return true;
   }
@@ -130,6 +136,16 @@ class ReplyCache {
   static bool Superseded(const ClientEntries& entries, EntryIt it, const Id16& participant) {
     return Others(entries.participant, participant) ||
            (it != entries.replies.end() && Others(it->second.participant, participant));
+  }
+
+  // A superseded participant's own run of `id` has ended: its in-progress entry
+  // goes (else the client kept an entry in progress for good, never evicted nor
+  // forgotten); an entry the new participant has taken over stays.
+  static void EraseOwnInProgress(ClientEntries* entries, std::uint64_t id, const Id16& participant) {
+    const auto it = entries->replies.find(id);
+    if (it != entries->replies.end() && !it->second.reply && it->second.participant == participant) {
+      entries->replies.erase(it);
+    }
   }
 
   ClientEntries& Touch(const Id16& client) {

@@ -31,6 +31,14 @@ class ReplyInstances {
     entry.gone = false;
   }
 
+  /// A request from `client` arrived that needs no reply of its own (a retry of
+  /// one being served): it is back, if it had left.
+  void Seen(const Id16& client) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = clients_.find(client);
+    if (it != clients_.end()) it->second.gone = false;
+  }
+
   /// True when `client` has left: its reply is not to be written.
   bool Gone(const Id16& client) const { return GoneFor(client) >= std::chrono::steady_clock::duration::zero(); }
 

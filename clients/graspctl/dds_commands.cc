@@ -467,7 +467,9 @@ int RunLoad(Args args) {
     // has started ends, and its object appears (said only when a graspd is there).
     const bool seen = !client.Services(milliseconds(0)).empty();
     return TimedOut("load", timeout, options.domain_id, parser.Has("json"),
-                    seen ? "; a load graspd had started may still complete: see graspctl objects" : "");
+                    seen ? "; a load graspd had started, or starts within 1 s, may still complete: see "
+                           "graspctl objects"
+                         : "");
   }
   const bool as_json = parser.Has("json");
   if (reply.status != grasp::ReplyStatus::kOk) {

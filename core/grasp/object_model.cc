@@ -782,8 +782,9 @@ GatheredMesh WeldSoup(MeshSoup* soup, const std::string& source) {
       throw std::invalid_argument("mesh '" + source + "': its vertices span " + FormatNumber((hi - lo).maxCoeff()) +
                                   " m (from " + FormatVector(lo) + " to " + FormatVector(hi) + "), more than the " +
                                   FormatNumber(2.0 * kMaxObjectSize) +
-                                  " m an object that planning accepts can span (a corrupt coordinate, or the "
-                                  "wrong length unit?)");
+                                  " m across any object that planning accepts (a corrupt coordinate, or the "
+                                  "wrong length unit?); refused even where only degenerate triangles reach that "
+                                  "far, as welding at that scale would merge the rest away");
     }
   }
   out.merge = internal::MergeNearVertices(&out.vertices, &out.triangles, kWeldRelTolerance);

@@ -450,7 +450,7 @@ TEST_F(GraspctlTest, ALoadThatTimesOutSaysItMayStillComplete) {
   const CommandResult r = Run({"load", "--name", "cube", "--mesh", cube.string(), "--timeout-ms", "1000"});
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_TRUE(Contains(r.err, "no reply from graspd within 1000 ms")) << r.err;
-  EXPECT_TRUE(Contains(r.err, "; a load graspd had started may still complete: see graspctl objects")) << r.err;
+  EXPECT_TRUE(Contains(r.err, "; a load graspd had started, or starts within 1 s, may still complete: see graspctl objects")) << r.err;
 }
 
 TEST_F(GraspctlTest, NoServiceTimesOutWithExitOne) {

@@ -196,6 +196,11 @@ TEST(ReplyCacheTest, AReplacedParticipantsRunningRequestsStayUntilTheyEnd) {
   // The old participant's run ends: not recorded nor sent, and the new
   // participant's 7 is its own.
   EXPECT_FALSE(cache.Finish(client, 7, std::make_shared<const int>(-7), first));
+  // ... and its in-progress entry went with it: forgotten, the client is gone
+  // (an entry kept in progress for good pinned it in the cache).
+  EXPECT_EQ(cache.clients(), 2);
+  cache.ForgetClient(client);
+  EXPECT_EQ(cache.clients(), 1) << "the old participant's entry stayed in progress";
   EXPECT_EQ(cache.Begin(client, 7, &cached, second), State::kNew);
   EXPECT_TRUE(cache.Finish(client, 7, std::make_shared<const int>(7), second));
   ASSERT_EQ(cache.Begin(client, 7, &cached, second), State::kDone);
@@ -295,6 +300,27 @@ TEST(ReplyInstancesTest, ADepartedClientIsUnregisteredAfterItsLastReplyOnly) {
   EXPECT_EQ(instances.clients(), 0);
   EXPECT_TRUE(instances.Left(b)) << "no reply pending: unregister at once";
   EXPECT_FALSE(instances.Done(Id16{9})) << "unbalanced Done() is harmless";
+}
+
+// How long ago a client left decides whether its queued requests still run;
+// a retry from it (no reply of its own) brings it back.
+TEST(ReplyInstancesTest, GoneForCountsFromTheLeaveAndARetryBringsTheClientBack) {
+  ReplyInstances instances;
+  const Id16 a{1};
+  EXPECT_LT(instances.GoneFor(a), std::chrono::steady_clock::duration::zero()) << "unknown: not gone";
+  instances.Expect(a);
+  EXPECT_LT(instances.GoneFor(a), std::chrono::steady_clock::duration::zero());
+  instances.Left(a);
+  const std::chrono::steady_clock::duration first = instances.GoneFor(a);
+  EXPECT_GE(first, std::chrono::steady_clock::duration::zero());
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  instances.Left(a);  // a second notice of the same leave does not restart the count
+  EXPECT_GE(instances.GoneFor(a) - first, std::chrono::milliseconds(5));
+  instances.Seen(a);
+  EXPECT_FALSE(instances.Gone(a));
+  EXPECT_FALSE(instances.Done(a)) << "back: not to be unregistered";
+  instances.Seen(Id16{9});  // unknown: harmless
+  EXPECT_EQ(instances.clients(), 0);
 }
 
 TEST(WorkerPoolTest, FullQueueRefusesAtOnceAndShutdownRejectsQueued) {
