@@ -207,7 +207,14 @@ class ServiceImpl {
       std::error_code ec;
       canonical_root_ = fs::canonical(options_.model_root, ec);
       if (ec || !fs::is_directory(canonical_root_)) {
-        throw std::invalid_argument("model root '" + options_.model_root.string() + "' is not a directory");
+        // A share not mounted shows as a link to nothing: say so.
+        std::error_code link_ec;
+        const bool link = fs::is_symlink(options_.model_root, link_ec);
+        const fs::path target = link ? fs::read_symlink(options_.model_root, link_ec) : fs::path();
+        throw std::invalid_argument("model root '" + options_.model_root.string() + "' is not a directory" +
+                                    (link ? " (a symbolic link to '" + target.string() + "', which " +
+                                                (ec ? "does not exist)" : "is not a directory)")
+                                          : std::string()));
       }
     }
     replier_ = std::thread([this] { SendReplies(); });

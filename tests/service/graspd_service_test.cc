@@ -1235,6 +1235,32 @@ TEST_F(GraspdServiceTest, ACrashingMeshParserCostsOnlyThatLoad) {
 
 // Options Cyclone would take silently (-1 is its default domain, 0) or fail
 // on with a bare return code are refused naming the field.
+// A model root that is not a folder stops the service, saying what it is: a
+// link to nothing (a share not mounted) is named as such.
+TEST(GraspdServiceOptionsTest, AModelRootThatIsNoFolderIsRefusedSayingWhatItIs) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("graspd_root_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "file") << "x";
+  std::filesystem::create_symlink(dir / "unmounted", dir / "share");
+  const auto message = [&](const std::filesystem::path& root) {
+    ServiceOptions options;
+    options.domain_id = ClaimTestDomain();
+    options.model_root = root;
+    try {
+      Service service(options);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  EXPECT_EQ(message(dir / "share"), "model root '" + (dir / "share").string() + "' is not a directory (a symbolic link to '" +
+                                        (dir / "unmounted").string() + "', which does not exist)");
+  EXPECT_EQ(message(dir / "file"), "model root '" + (dir / "file").string() + "' is not a directory");
+  std::filesystem::remove_all(dir);
+}
+
 TEST(GraspClient, RefusesOptionsOutOfRange) {
   for (const int domain : {-1, kMaxDomainId + 1}) {
     ClientOptions options;
