@@ -59,8 +59,9 @@ void ValidateServiceOptions(const ServiceOptions& o) {
   }
   if (o.threads < 0 || o.threads > 256) fail("threads", std::to_string(o.threads), "must be in 0..256");
   if (o.queue_capacity < 0) fail("queue_capacity", std::to_string(o.queue_capacity), "must be >= 0");
-  if (o.reply_match_timeout.count() < 0) {
-    fail("reply_match_timeout", std::to_string(o.reply_match_timeout.count()) + " ms", "must be >= 0");
+  // (Bounded above so that it converts to clock ticks without overflow.)
+  if (o.reply_match_timeout.count() < 0 || o.reply_match_timeout > std::chrono::hours(24)) {
+    fail("reply_match_timeout", std::to_string(o.reply_match_timeout.count()) + " ms", "must be in 0..86400000");
   }
   const ServiceLimits& l = o.limits;
   if (l.max_sets < 1) fail("limits.max_sets", std::to_string(l.max_sets), "must be >= 1");
@@ -207,14 +208,15 @@ class ServiceImpl {
       std::error_code ec;
       canonical_root_ = fs::canonical(options_.model_root, ec);
       if (ec || !fs::is_directory(canonical_root_)) {
-        // A share not mounted shows as a link to nothing: say so.
+        // Why (absent, no permission, a loop), and where a link leads: a share
+        // not mounted shows as a link to nothing.
         std::error_code link_ec;
         const bool link = fs::is_symlink(options_.model_root, link_ec);
-        const fs::path target = link ? fs::read_symlink(options_.model_root, link_ec) : fs::path();
+        fs::path target = link ? fs::read_symlink(options_.model_root, link_ec) : fs::path();
+        if (target.is_relative()) target = options_.model_root.parent_path() / target;
         throw std::invalid_argument("model root '" + options_.model_root.string() + "' is not a directory" +
-                                    (link ? " (a symbolic link to '" + target.string() + "', which " +
-                                                (ec ? "does not exist)" : "is not a directory)")
-                                          : std::string()));
+                                    (ec ? ": " + ec.message() : std::string()) +
+                                    (link ? " (a symbolic link to '" + target.string() + "')" : std::string()));
       }
     }
     replier_ = std::thread([this] { SendReplies(); });
@@ -584,7 +586,7 @@ class ServiceImpl {
         return;
       }
       WorkerPool::Job job;
-      job.run = [this, to, call]() mutable {
+      job.run = [this, to, call = std::move(call)]() mutable {
         if (LeftWhileQueued(to, /*plan=*/false)) {
           SkipLeft("object", to, &object_cache_);
           return;

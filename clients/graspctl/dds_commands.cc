@@ -339,7 +339,7 @@ int RunPlanOnline(Args args) {
   }
   if (!planned_entry) {
     // The table's "(kind)": what is known instead.
-    report.kind = "revision " + std::to_string(reply.object.revision) + ", no longer in the catalogue";
+    report.kind = "revision " + std::to_string(reply.object.revision) + ", not in the catalogue as read";
     report.warnings.push_back("the catalogue no longer holds the object this plan ran on ('" + *object +
                               "' was unloaded or reloaded meanwhile, or its entry was not received): "
                               "only its centroid and L are shown, from the reply");

@@ -979,8 +979,8 @@ TEST_F(GraspdTest, UnloadingUploadsGivesTheirMemoryBack) {
   for (const char* name : {"big1", "big2"}) ASSERT_EQ(client.Unload(name, kCallTimeout).status, ReplyStatus::kOk);
   ASSERT_GT(loaded_kb, 0);
   // Two models of ~100k triangles and the uploads' buffers, against what is left:
-  // without giving memory back the two were equal. (Memory goes back just after
-  // the unload's reply: waited for, not timed.)
+  // without giving memory back the two were equal. (Memory goes back at
+  // graspd's next status after the unload, within a second: waited for, not timed.)
   long unloaded_kb = ResidentKb(graspd->pid());
   for (const Clock::time_point start = Clock::now();
        unloaded_kb >= loaded_kb * 3 / 4 && Clock::now() - start < kCallTimeout; unloaded_kb = ResidentKb(graspd->pid())) {

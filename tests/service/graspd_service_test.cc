@@ -1233,8 +1233,6 @@ TEST_F(GraspdServiceTest, ACrashingMeshParserCostsOnlyThatLoad) {
   std::filesystem::remove(script);
 }
 
-// Options Cyclone would take silently (-1 is its default domain, 0) or fail
-// on with a bare return code are refused naming the field.
 // A model root that is not a folder stops the service, saying what it is: a
 // link to nothing (a share not mounted) is named as such.
 TEST(GraspdServiceOptionsTest, AModelRootThatIsNoFolderIsRefusedSayingWhatItIs) {
@@ -1255,12 +1253,19 @@ TEST(GraspdServiceOptionsTest, AModelRootThatIsNoFolderIsRefusedSayingWhatItIs) 
     }
     return std::string("no exception");
   };
-  EXPECT_EQ(message(dir / "share"), "model root '" + (dir / "share").string() + "' is not a directory (a symbolic link to '" +
-                                        (dir / "unmounted").string() + "', which does not exist)");
+  EXPECT_EQ(message(dir / "share"), "model root '" + (dir / "share").string() +
+                                        "' is not a directory: No such file or directory (a symbolic link to '" +
+                                        (dir / "unmounted").string() + "')");
   EXPECT_EQ(message(dir / "file"), "model root '" + (dir / "file").string() + "' is not a directory");
+  std::filesystem::create_symlink("share", dir / "chain");  // a relative link, to the link above
+  EXPECT_EQ(message(dir / "chain"), "model root '" + (dir / "chain").string() +
+                                        "' is not a directory: No such file or directory (a symbolic link to '" +
+                                        (dir / "share").string() + "')");
   std::filesystem::remove_all(dir);
 }
 
+// Options Cyclone would take silently (-1 is its default domain, 0) or fail
+// on with a bare return code are refused naming the field.
 TEST(GraspClient, RefusesOptionsOutOfRange) {
   for (const int domain : {-1, kMaxDomainId + 1}) {
     ClientOptions options;
