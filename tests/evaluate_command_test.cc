@@ -1,6 +1,7 @@
 // graspctl evaluate, run as a separate process: its JSON, its options, and its
 // error messages and exit codes.
 #include <cmath>
+#include <iterator>
 #include <cstdint>
 #include <string>
 
@@ -196,6 +197,17 @@ struct BadInput {
   std::string expected;  // a piece of the message on stderr
 };
 
+// Each case is refused with exit 2, its message on stderr and nothing on stdout.
+void ExpectRefused(const BadInput* begin, const BadInput* end, const std::string& file_name) {
+  for (const BadInput* c = begin; c != end; ++c) {
+    const auto path = WriteTempFile(file_name, c->document);
+    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c->options);
+    EXPECT_EQ(run.status, 2) << c->expected << "\n" << run.err;
+    EXPECT_NE(run.err.find(c->expected), std::string::npos) << "expected '" << c->expected << "' in: " << run.err;
+    EXPECT_TRUE(run.out.empty()) << run.out;
+  }
+}
+
 TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
   const std::string good = TetrahedronGrasp();
   const BadInput cases[] = {
@@ -232,13 +244,7 @@ TEST(EvaluateCommandTest, BadInputNamesTheGraspAndField) {
       {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--mu nan", "--mu"},
       {R"({"mu": 0.6, "grasps": [)" + good + "]}", "--bogus 1", "unknown option --bogus"},
   };
-  for (const BadInput& c : cases) {
-    const auto path = WriteTempFile("evaluate_bad.json", c.document);
-    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c.options);
-    EXPECT_EQ(run.status, 2) << c.expected << "\n" << run.err;
-    EXPECT_NE(run.err.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << run.err;
-    EXPECT_TRUE(run.out.empty()) << run.out;
-  }
+  ExpectRefused(std::begin(cases), std::end(cases), "evaluate_bad.json");
   const testing::CommandRun missing = RunGraspctl("evaluate --input /nonexistent/grasps.json");
   EXPECT_EQ(missing.status, 2);
   EXPECT_NE(missing.err.find("/nonexistent/grasps.json"), std::string::npos) << missing.err;
@@ -266,13 +272,7 @@ TEST(EvaluateCommandTest, UnknownKeysAreNamedWithTheirPlace) {
       {R"({"grasps": [[{"point":[0.3,0,0],"normal":[-1,0,0],"nromal":[1,0,0]},{"point":[-0.3,0,0],"normal":[1,0,0]}]]})",
        "--mu 0.5", "grasp 0, contact 0: unknown key 'nromal'"},
   };
-  for (const BadInput& c : cases) {
-    const auto path = WriteTempFile("evaluate_unknown_key.json", c.document);
-    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c.options);
-    EXPECT_EQ(run.status, 2) << c.expected << "\n" << run.err;
-    EXPECT_NE(run.err.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << run.err;
-    EXPECT_TRUE(run.out.empty()) << run.out;
-  }
+  ExpectRefused(std::begin(cases), std::end(cases), "evaluate_unknown_key.json");
   // The known keys alone still pass.
   const json out = Evaluate(R"({"mu": 0.5, "grasps": [)" + two + "]}");
   EXPECT_EQ(out.at("grasps").size(), 1u);
@@ -288,13 +288,7 @@ TEST(EvaluateCommandTest, DuplicateKeysAreRefused) {
        R"({"point":[-0.3,0,0],"normal":[1,0,0]}]]})",
        "", "input has the key 'point' twice in one object"},
   };
-  for (const BadInput& c : cases) {
-    const auto path = WriteTempFile("evaluate_duplicate_key.json", c.document);
-    const testing::CommandRun run = RunGraspctl("evaluate --input '" + path.string() + "' " + c.options);
-    EXPECT_EQ(run.status, 2) << c.expected << "\n" << run.err;
-    EXPECT_NE(run.err.find(c.expected), std::string::npos) << "expected '" << c.expected << "' in: " << run.err;
-    EXPECT_TRUE(run.out.empty()) << run.out;
-  }
+  ExpectRefused(std::begin(cases), std::end(cases), "evaluate_duplicate_key.json");
   // The same key in different objects is no duplicate.
   EXPECT_EQ(Evaluate(R"({"mu": 0.5, "grasps": [)" + two + "," + two + "]}").at("grasps").size(), 2u);
 }

@@ -2,6 +2,7 @@
 // uploaded file in graspd's messages (in-process, built from graspctl's sources),
 // and plan's refusal of the other form's options (the built binary).
 #include <cmath>
+#include <iterator>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -18,6 +19,21 @@ namespace {
 
 using grasp::testing::CommandRun;
 using grasp::testing::RunGraspctl;
+
+// A command line refused with exit 2 and a piece of its message on stderr.
+struct RefusedCommand {
+  std::string arguments, expected;
+};
+
+// Runs each of `cases` (with `suffix` appended) and expects its refusal.
+void ExpectRefused(const RefusedCommand* begin, const RefusedCommand* end, const std::string& suffix = "") {
+  for (const RefusedCommand* c = begin; c != end; ++c) {
+    const CommandRun run = RunGraspctl(c->arguments + suffix);
+    EXPECT_EQ(run.status, 2) << c->arguments << "\n" << run.err;
+    EXPECT_NE(run.err.find(c->expected), std::string::npos) << c->arguments << ": expected '" << c->expected
+                                                            << "' in: " << run.err;
+  }
+}
 
 // A plan with one grasp of `epsilon` after `sets` of `max_sets` drawn.
 struct FakePlan {
@@ -164,10 +180,7 @@ TEST(UploadMessageTest, NamesTheFileSent) {
 
 // Each form of plan names the other's options as such, not as unknown.
 TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
-  struct Case {
-    std::string arguments, expected;
-  };
-  const Case cases[] = {
+  const RefusedCommand cases[] = {
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --domain 5",
        "option --domain does not apply with --local: --local plans in this process, without graspd"},
       {"plan --local --object sphere:radius=0.1 --mu 0.5 --deadline-ms=100", "option --deadline-ms does not apply"},
@@ -191,22 +204,14 @@ TEST(PlanOptionsTest, OtherFormsOptionsSayWhereTheyApply) {
       {"plan --object ball --mu 0.5 --threads 0", "option --threads must be in 1..1024, got 0"},
       {"plan --object ball --mu 0.5 --threads 100000", "option --threads must be in 1..1024, got 100000"},
   };
-  for (const Case& c : cases) {
-    const CommandRun run = RunGraspctl(c.arguments);
-    EXPECT_EQ(run.status, 2) << c.arguments << "\n" << run.err;
-    EXPECT_NE(run.err.find(c.expected), std::string::npos) << c.arguments << ": expected '" << c.expected
-                                                           << "' in: " << run.err;
-  }
+  ExpectRefused(std::begin(cases), std::end(cases));
 }
 
 // load refuses what graspd would ignore for its source (a primitive stays in
 // metres whatever --unit says) and what the wire cannot carry, before any DDS
 // entity is made (--timeout-ms 1 bounds a regression that sends the request).
 TEST(LoadOptionsTest, OptionsThatDoNotApplyAreRefused) {
-  struct Case {
-    std::string arguments, expected;
-  };
-  const Case cases[] = {
+  const RefusedCommand cases[] = {
       {"load --name ball --primitive sphere:radius=0.1 --unit mm",
        "option --unit applies to mesh files (--file, --mesh); primitive dimensions are metres"},
       {"load --name ball --primitive sphere:radius=0.1 --format stl",
@@ -216,12 +221,7 @@ TEST(LoadOptionsTest, OptionsThatDoNotApplyAreRefused) {
       {"load --name ball --primitive sphere:radius=0.1 --sample-seed -1", "option --sample-seed must be >= 0, got -1"},
       {"load --name mug --file mug.stl --unit inch", "option --unit: length unit 'inch' is not one of m, cm, mm"},
   };
-  for (const Case& c : cases) {
-    const CommandRun run = RunGraspctl(c.arguments + " --timeout-ms 1");
-    EXPECT_EQ(run.status, 2) << c.arguments << "\n" << run.err;
-    EXPECT_NE(run.err.find(c.expected), std::string::npos) << c.arguments << ": expected '" << c.expected
-                                                           << "' in: " << run.err;
-  }
+  ExpectRefused(std::begin(cases), std::end(cases), " --timeout-ms 1");
   const CommandRun help = RunGraspctl("load --help");
   EXPECT_EQ(help.status, 0);
   EXPECT_NE(help.out.find("--sample-seed S   seed of the samples, >= 0"), std::string::npos) << help.out;

@@ -73,6 +73,12 @@ class CellTable {
 
 }  // namespace
 
+Eigen::AlignedBox3d CalcBoundingBox(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::AlignedBox3d box;  // empty
+  for (const Eigen::Vector3d& p : points) box.extend(p);
+  return box;
+}
+
 VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices_in,
                               std::vector<Eigen::Vector3i>* triangles_in, double rel_tolerance) {
   std::vector<Eigen::Vector3d>& vertices = *vertices_in;
@@ -80,13 +86,9 @@ VertexMerge MergeNearVertices(std::vector<Eigen::Vector3d>* vertices_in,
   assert(rel_tolerance >= 0.0);
   VertexMerge out;
   if (vertices.size() < 2) return out;
-  Eigen::Vector3d lo = vertices.front();
-  Eigen::Vector3d hi = vertices.front();
-  for (const Eigen::Vector3d& v : vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  const Eigen::Vector3d extent = hi - lo;  // may overflow for a hostile soup
+  const Eigen::AlignedBox3d box = CalcBoundingBox(vertices);
+  const Eigen::Vector3d lo = box.min();
+  const Eigen::Vector3d extent = box.sizes();  // may overflow for a hostile soup
   const double diagonal = std::hypot(extent.x(), extent.y(), extent.z());
   const double tolerance = rel_tolerance * diagonal;
   // A tolerance this small or a box this large would make cell indices meaningless;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace grasp::internal {
 
@@ -30,6 +31,9 @@ struct MeshAnalysis {
   Eigen::Vector3d bbox_min_O{Eigen::Vector3d::Zero()};
   Eigen::Vector3d bbox_max_O{Eigen::Vector3d::Zero()};
 };
+
+/// The axis-aligned bounding box of `points` (empty when there are none).
+Eigen::AlignedBox3d CalcBoundingBox(const std::vector<Eigen::Vector3d>& points);
 
 /// What MergeNearVertices did.
 struct VertexMerge {

@@ -772,20 +772,15 @@ GatheredMesh WeldSoup(MeshSoup* soup, const std::string& source) {
   // Checked before the weld, whose tolerance follows the size: one corrupt
   // coordinate (a bit flipped in an exponent) made it weld the whole mesh away,
   // and the refusal spoke of degenerate triangles and a 1.2e12 m weld.
-  if (!out.vertices.empty()) {
-    Eigen::Vector3d lo = out.vertices.front(), hi = out.vertices.front();
-    for (const Eigen::Vector3d& p_O : out.vertices) {
-      lo = lo.cwiseMin(p_O);
-      hi = hi.cwiseMax(p_O);
-    }
-    if ((hi - lo).maxCoeff() > 2.0 * kMaxObjectSize) {
-      throw std::invalid_argument("mesh '" + source + "': its vertices span " + FormatNumber((hi - lo).maxCoeff()) +
-                                  " m (from " + FormatVector(lo) + " to " + FormatVector(hi) + "), more than the " +
+  if (const Eigen::AlignedBox3d box = internal::CalcBoundingBox(out.vertices);
+      !box.isEmpty() && box.sizes().maxCoeff() > 2.0 * kMaxObjectSize) {
+    throw std::invalid_argument("mesh '" + source + "': its vertices span " + FormatNumber(box.sizes().maxCoeff()) +
+                                  " m (from " + FormatVector(box.min()) + " to " + FormatVector(box.max()) +
+                                  "), more than the " +
                                   FormatNumber(2.0 * kMaxObjectSize) +
                                   " m across any object that planning accepts (a corrupt coordinate, or the "
                                   "wrong length unit?); refused even where only degenerate triangles reach that "
                                   "far, as welding at that scale would merge the rest away");
-    }
   }
   out.merge = internal::MergeNearVertices(&out.vertices, &out.triangles, kWeldRelTolerance);
   return out;
