@@ -1,12 +1,13 @@
 #include "worker_pool.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <exception>
 #include <functional>
 #include <numeric>
 #include <stdexcept>
 #include <string>
+
+#include "log_line.h"
 
 namespace grasp::service {
 namespace {
@@ -16,9 +17,9 @@ void RunGuarded(const std::function<void()>& fn, const char* what) {
   try {
     fn();
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "graspd: internal error: %s failed: %s\n", what, e.what());
+    WriteLogLine(std::string("internal error: ") + what + " failed: " + e.what());
   } catch (...) {
-    std::fprintf(stderr, "graspd: internal error: %s failed\n", what);
+    WriteLogLine(std::string("internal error: ") + what + " failed");
   }
 }
 
